@@ -6,6 +6,7 @@
 # (LOCALSIGMA_BENCH_ITERATIONS: 20 passes over the 1024 configurations) and divides by it. The
 # loop itself costs a few instructions per call (overhead/loop). Usage:
 #   benchmarks/callgrind_counts.sh build/bench/benchmarks/localsigma-bench-sigma
+# LOCALSIGMA_CALLGRIND_MODELS="CtdPlastic CoatOnCopper" restricts it to some rows.
 set -euo pipefail
 bin=${1:?usage: $0 path/to/localsigma-bench-sigma}
 command -v valgrind >/dev/null || { echo "callgrind_counts.sh: valgrind not found" >&2; exit 1; }
@@ -23,7 +24,7 @@ count() {  # count <benchmark name>: instructions per iteration
 
 printf '| %-13s | %9s | %-16s | %-16s | %-16s |\n' model "eval Ir" "analytic Ir (x)" "dual Ir (x)" "fd Ir (x)"
 printf '|---------------|----------:|------------------|------------------|------------------|\n'
-for model in Lambert Beckmann Ggx BeckmannNdf Mixture AnyBsdf; do
+for model in ${LOCALSIGMA_CALLGRIND_MODELS:-Lambert Beckmann Ggx BeckmannNdf Mixture AnyBsdf CtdPlastic CoatOnCopper}; do
   e=$(count "eval/$model")
   row=$(printf '| %-13s | %9d |' "$model" "$e")
   for method in analytic dual fd; do

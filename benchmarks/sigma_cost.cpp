@@ -2,11 +2,15 @@
 //
 // For each model (Lambert, Beckmann with conductor Fresnel and height-correlated masking, GGX
 // with dielectric Fresnel, the bare Beckmann NDF, a Lambert + Beckmann mixture and the same
-// Beckmann behind AnyBsdf) this measures the CPU time of one `eval(i, o)` in double and of one
+// Beckmann behind AnyBsdf; issue #3: the CTD preset glossy_plastic — EPD, diffraction and
+// plastic diffuse — and a rough dielectric coat over the copper Beckmann) this measures the CPU
+// time of one `eval(i, o)` in double and of one
 // `local_sigma` with each method (analytic, dual, finite_difference) on the default
 // SigmaOptions (difference slice, slope measure). Every benchmark cycles through the same fixed
 // array of kConfigs random valid configurations (fixed seed), so that branch prediction and
-// caching see realistic inputs and nothing can be constant-folded. After the run a table of
+// caching see realistic inputs and nothing can be constant-folded (the CTD and coat rows use
+// their own array, drawn from the same stream, so that the core rows' configurations are those
+// of the earlier measurements). After the run a table of
 // σ-cost / eval-cost with PASS/MISS against the targets (analytic ≤ 1.3×, dual ≤ 2×,
 // finite_difference ≤ 3×) is printed. docs/performance.md has the measured figures.
 //
@@ -17,6 +21,8 @@
 // count (for benchmarks/callgrind_counts.sh).
 #include <benchmark/benchmark.h>
 
+#include <localsigma/bsdf/ctd.hpp>
+#include <localsigma/bsdf/layered.hpp>
 #include <localsigma/localsigma.hpp>
 
 #include <algorithm>
@@ -28,6 +34,7 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -87,6 +94,15 @@ struct Models {
     ls::Mixture<double> mixture{{{0.4, ls::Lobe<double>(ls::Lambert<double>(ls::Rgb<double>(0.6, 0.5, 0.4)))},
                                  {0.6, ls::Lobe<double>(ls::Beckmann<double>(0.3, copper()))}}};
     ls::AnyBsdf<double> any_beckmann{ls::Beckmann<double>(0.3, copper(), ls::Masking::height_correlated)};
+    // issue #3 (docs/ctd.md, docs/layered.md)
+    /// CTD preset glossy_plastic: EPD β = 0.08, p = 0.8, dielectric η = 1.5, diffraction σs = 4 nm,
+    /// b = 1.5 µm, c = 3, plastic diffuse ρd = (0.6, 0.08, 0.05).
+    ls::Ctd<double> ctd{ls::ctd_presets::glossy_plastic<double>()};
+    /// A Beckmann coat α = 0.05, η = 1.5, absorption (0.2, 0.4, 0.8) × thickness 0.5, over the
+    /// copper Beckmann α = 0.3 above.
+    ls::Layered<double, ls::Beckmann<double>> coat{
+        std::make_shared<const ls::Beckmann<double>>(0.3, copper(), ls::Masking::height_correlated), 0.05, 1.5,
+        ls::Rgb<double>(0.2, 0.4, 0.8), 0.5};
 };
 
 const Models& models() {
@@ -112,25 +128,40 @@ struct ConfigSet {
     std::size_t rejected = 0;
 };
 
+/// kConfigs draws from the seeded stream that pass `keep`.
+template <class Keep>
+ConfigSet draw_configs(Keep&& keep) {
+    ConfigSet s;
+    SplitMix64 rng(kSeed);
+    s.configs.reserve(kConfigs);
+    while (s.configs.size() < kConfigs) {
+        const double a = rng.uniform(), b = rng.uniform(), c = rng.uniform(), d = rng.uniform();
+        const Config cfg{uniform_hemisphere(a, b), uniform_hemisphere(c, d)};
+        if (cfg.i.z >= kMinCos && cfg.o.z >= kMinCos && keep(cfg))
+            s.configs.push_back(cfg);
+        else
+            ++s.rejected;
+    }
+    return s;
+}
+
+/// The configurations of the core models (Lambert … AnyBsdf).
 const ConfigSet& config_set() {
-    static const ConfigSet set = [] {
-        ConfigSet s;
+    static const ConfigSet set = draw_configs([](const Config& cfg) {
         const Models& m = models();
-        SplitMix64 rng(kSeed);
-        s.configs.reserve(kConfigs);
-        while (s.configs.size() < kConfigs) {
-            const double a = rng.uniform(), b = rng.uniform(), c = rng.uniform(), d = rng.uniform();
-            const Config cfg{uniform_hemisphere(a, b), uniform_hemisphere(c, d)};
-            const bool ok = cfg.i.z >= kMinCos && cfg.o.z >= kMinCos && valid_for(m.lambert, cfg) &&
-                            valid_for(m.beckmann, cfg) && valid_for(m.ggx, cfg) && valid_for(m.beckmann_ndf, cfg) &&
-                            valid_for(m.mixture, cfg) && valid_for(m.any_beckmann, cfg);
-            if (ok)
-                s.configs.push_back(cfg);
-            else
-                ++s.rejected;
-        }
-        return s;
-    }();
+        return valid_for(m.lambert, cfg) && valid_for(m.beckmann, cfg) && valid_for(m.ggx, cfg) &&
+               valid_for(m.beckmann_ndf, cfg) && valid_for(m.mixture, cfg) && valid_for(m.any_beckmann, cfg);
+    });
+    return set;
+}
+
+/// The configurations of the CTD and coat rows: the same stream, filtered by those two models
+/// (a separate array, so that adding them did not change the core rows' inputs).
+const ConfigSet& config_set_issue3() {
+    static const ConfigSet set = draw_configs([](const Config& cfg) {
+        const Models& m = models();
+        return valid_for(m.ctd, cfg) && valid_for(m.coat, cfg);
+    });
     return set;
 }
 
@@ -157,8 +188,8 @@ void bench_overhead(benchmark::State& state) {
 }
 
 template <class M>
-void bench_eval(benchmark::State& state, const M* model) {
-    const Config* cfg = opaque(config_set().configs.data());
+void bench_eval(benchmark::State& state, const M* model, const ConfigSet* set) {
+    const Config* cfg = opaque(set->configs.data());
     model = opaque(model);  // the model is data, not a compile-time constant
     std::size_t k = 0;
     for (auto _ : state) {
@@ -170,8 +201,8 @@ void bench_eval(benchmark::State& state, const M* model) {
 }
 
 template <ls::Method Method, class M>
-void bench_sigma(benchmark::State& state, const M* model) {
-    const Config* cfg = opaque(config_set().configs.data());
+void bench_sigma(benchmark::State& state, const M* model, const ConfigSet* set) {
+    const Config* cfg = opaque(set->configs.data());
     model = opaque(model);
     ls::SigmaOptions opt{};  // the defaults, but read at run time as a caller's options would be
     benchmark::DoNotOptimize(opt);
@@ -214,16 +245,19 @@ benchmark::internal::Benchmark* configure(benchmark::internal::Benchmark* b) {
 }
 
 template <class M>
-void register_model(const std::string& name, const M& model) {
+void register_model(const std::string& name, const M& model, const ConfigSet& set = config_set()) {
     model_names().push_back(name);
     const M* p = &model;
-    configure(benchmark::RegisterBenchmark(("eval/" + name).c_str(), [p](benchmark::State& s) { bench_eval(s, p); }));
-    configure(benchmark::RegisterBenchmark(("analytic/" + name).c_str(),
-                                           [p](benchmark::State& s) { bench_sigma<ls::Method::analytic>(s, p); }));
+    const ConfigSet* cs = &set;
+    configure(
+        benchmark::RegisterBenchmark(("eval/" + name).c_str(), [p, cs](benchmark::State& s) { bench_eval(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("analytic/" + name).c_str(), [p, cs](benchmark::State& s) {
+        bench_sigma<ls::Method::analytic>(s, p, cs);
+    }));
     configure(benchmark::RegisterBenchmark(("dual/" + name).c_str(),
-                                           [p](benchmark::State& s) { bench_sigma<ls::Method::dual>(s, p); }));
-    configure(benchmark::RegisterBenchmark(("fd/" + name).c_str(), [p](benchmark::State& s) {
-        bench_sigma<ls::Method::finite_difference>(s, p);
+                                           [p, cs](benchmark::State& s) { bench_sigma<ls::Method::dual>(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("fd/" + name).c_str(), [p, cs](benchmark::State& s) {
+        bench_sigma<ls::Method::finite_difference>(s, p, cs);
     }));
 }
 
@@ -292,9 +326,9 @@ double target_of(ls::Method m) {
 /// Max relative deviation of σ(dual) and σ(fd) from σ(analytic) over the configurations: a
 /// check that the three timed paths compute the same thing.
 template <class M>
-void print_agreement(const std::string& name, const M& model) {
+void print_agreement(const std::string& name, const M& model, const ConfigSet& set = config_set()) {
     double dual_dev = 0, fd_dev = 0;
-    for (const Config& c : config_set().configs) {
+    for (const Config& c : set.configs) {
         const double sa = ls::local_sigma(model, c.i, c.o, ls::Method::analytic).sigma;
         const double sd = ls::local_sigma(model, c.i, c.o, ls::Method::dual).sigma;
         const double sf = ls::local_sigma(model, c.i, c.o, ls::Method::finite_difference).sigma;
@@ -347,6 +381,9 @@ void print_summary(const SummaryReporter& rep) {
     std::printf("  default SigmaOptions (difference slice, slope measure); %zu configurations "
                 "(seed 0x%llx, %zu draws rejected) cycled\n",
                 set.configs.size(), static_cast<unsigned long long>(kSeed), set.rejected);
+    std::printf("  CtdPlastic (CTD glossy_plastic: diffraction + diffuse) and CoatOnCopper (coat a 0.05, eta 1.5\n"
+                "  over the copper Beckmann): their own %zu configurations (same seed, %zu draws rejected)\n",
+                config_set_issue3().configs.size(), config_set_issue3().rejected);
     std::printf("  targets: analytic <= %.1fx, dual <= %.1fx, finite_difference <= %.1fx one eval\n",
                 target_of(ls::Method::analytic), target_of(ls::Method::dual),
                 target_of(ls::Method::finite_difference));
@@ -383,6 +420,8 @@ void print_summary(const SummaryReporter& rep) {
     print_agreement("BeckmannNdf", m.beckmann_ndf);
     print_agreement("Mixture", m.mixture);
     print_agreement("AnyBsdf", m.any_beckmann);
+    print_agreement("CtdPlastic", m.ctd, config_set_issue3());
+    print_agreement("CoatOnCopper", m.coat, config_set_issue3());
 }
 
 }  // namespace
@@ -392,6 +431,7 @@ int main(int argc, char** argv) {
     if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
 
     (void)config_set();  // draw the configurations before any timing
+    (void)config_set_issue3();
     const Models& m = models();
     configure(benchmark::RegisterBenchmark("overhead/loop", bench_overhead));
     register_model("Lambert", m.lambert);
@@ -400,6 +440,8 @@ int main(int argc, char** argv) {
     register_model("BeckmannNdf", m.beckmann_ndf);
     register_model("Mixture", m.mixture);
     register_model("AnyBsdf", m.any_beckmann);
+    register_model("CtdPlastic", m.ctd, config_set_issue3());
+    register_model("CoatOnCopper", m.coat, config_set_issue3());
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

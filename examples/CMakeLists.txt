@@ -34,7 +34,8 @@ if(LOCALSIGMA_BUILD_TESTS)
       unknown_model
       bad_flag
       stdin_bad_line
-      hostile_input)
+      hostile_input
+      ctd)
     foreach(case IN LISTS _probe_cases)
       add_test(NAME probe_cli_${case}
         COMMAND ${LOCALSIGMA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/probe/probe_cli_test.sh

@@ -45,6 +45,8 @@ Material:
   --material JSON|@FILE   the material description, inline JSON text or '@' followed by a
                           file name (schema: docs/materials.md), e.g.
                           '{"type":"beckmann","alpha":0.1,"fresnel":{"type":"conductor","preset":"gold"}}'
+                          types: lambert, beckmann, ggx, beckmann_ndf, ggx_ndf, mix, layered,
+                          merl, ctd (e.g. '{"type":"ctd","preset":"satin_gold"}')
 
 Estimator options (defaults in brackets):
   --method M        analytic | dual | finite_difference | best                     [best]

@@ -5,7 +5,7 @@
 #   probe_cli_test.sh /path/to/localsigma-probe <case>
 #
 # Cases: help, ndf_sigma_equals_alpha, query_formats_agree, bad_json, unknown_model,
-# bad_flag, stdin_bad_line, hostile_input. Exits 0 on success, 1 with a message otherwise.
+# bad_flag, stdin_bad_line, hostile_input, ctd. Exits 0 on success, 1 with a message otherwise.
 set -uo pipefail
 
 PROBE=${1:?usage: probe_cli_test.sh PROBE CASE}
@@ -37,7 +37,8 @@ help)
   run --help
   expect_rc 0
   for word in --material --method --slice --measure --sigma-min --sigma-max --channel --global \
-              --query --query-angles --stdin theta_h sigma2 ln_k theta_h_deg status method "Exit codes"; do
+              --query --query-angles --stdin theta_h sigma2 ln_k theta_h_deg status method "Exit codes" \
+              layered merl ctd; do
     grep -q -- "$word" "$TMP/out" || fail "--help does not mention $word"
   done
   [ ! -s "$TMP/err" ] || fail "--help wrote to stderr"
@@ -214,6 +215,76 @@ hostile_input)
   run --material '{"type":"mix","lobes":[{"weight":1e308,"bsdf":{"type":"lambert"}},{"weight":1e308,"bsdf":{"type":"lambert"}}]}'
   expect_rc 2
   expect_err 'overflows'
+  ;;
+
+ctd)
+  # CTD (docs/ctd.md) with Fresnel none, masking none and no diffraction: f = D/(4 cos θi cos θo).
+  # At phi_d = 90° on the difference slice cos θi = cos θo = cos θd cos θh, so in the slope measure
+  # ln m = ln P22(u) + ln(1 + u) + const, u = t², and from the EPD ln P22 = −(u/β²)^p + const:
+  #   1/σ² = −d ln m/du = (p/β²)(u/β²)^(p−1) − 1/(1 + u),
+  # computed here by awk, independently of the library.
+  beta=0.2
+  for p in 0.5 1 2; do
+    mat="{\"type\":\"ctd\",\"beta\":$beta,\"p\":$p,\"masking\":\"none\",\"fresnel\":{\"type\":\"none\"}}"
+    for method in analytic dual finite_difference; do
+      run --material "$mat" --method "$method" \
+          --query-angles "5,30,40,90" --query-angles "10,0,20,90" --query-angles "25,200,40,90" --query-angles "40,10,30,90"
+      expect_rc 0
+      [ "$(grep -c '"status":"ok"' "$TMP/out")" -eq 4 ] || fail "not every status is ok (p = $p, $method)"
+      tol=1e-10
+      [ "$method" = finite_difference ] && tol=1e-6
+      paste <(field sigma2 < "$TMP/out") <(field t < "$TMP/out") | awk -v b="$beta" -v p="$p" -v tol="$tol" '
+        { s2 = $1; t = $2; u = t * t; x = u / (b * b)
+          inv = (p / (b * b)) * exp((p - 1) * log(x)) - 1 / (1 + u)
+          d = s2 * inv - 1; if (d < 0) d = -d
+          if (d > tol) { print "t " t ": sigma2 " s2 " != " 1 / inv; bad = 1 } n++ }
+        END { exit (bad || n != 4) }' || fail "sigma2 differs from the EPD closed form (p = $p, $method)"
+    done
+  done
+  # p = 1 without diffraction is Beckmann (alpha = beta): the same sigma as the beckmann model,
+  # up to the accuracy of the tabulated EPD Lambda (docs/ctd.md §3), here with gold Fresnel and
+  # height-correlated masking.
+  q=(--query-angles "3,0,30,90" --query-angles "12,40,60,0" --query "0.3,0.1,1;-0.2,0.1,1" --slice incident)
+  run --material '{"type":"ctd","beta":0.3,"p":1,"fresnel":{"type":"conductor","preset":"gold"}}' "${q[@]}"
+  expect_rc 0
+  field sigma < "$TMP/out" > "$TMP/ctd_sigma"
+  run --material '{"type":"beckmann","alpha":0.3,"fresnel":{"type":"conductor","preset":"gold"}}' "${q[@]}"
+  expect_rc 0
+  field sigma < "$TMP/out" > "$TMP/bk_sigma"
+  paste "$TMP/ctd_sigma" "$TMP/bk_sigma" | awk '
+    { d = $1 / $2 - 1; if (d < 0) d = -d; if (d > 1e-6) { print $1 " != " $2; bad = 1 } n++ }
+    END { exit (bad || n != 3) }' || fail "ctd p=1 and beckmann disagree"
+  # Presets parse and fit (with the global fit); explicit keys override a preset.
+  for preset in polished_aluminium glossy_plastic satin_gold rough_ceramic; do
+    run --material "{\"type\":\"ctd\",\"preset\":\"$preset\"}" --global --query-angles "2,0,30,90"
+    expect_rc 0
+    [ "$(grep -c '"status":"ok"' "$TMP/out")" -eq 2 ] || fail "preset $preset: status not ok"
+  done
+  run --material '{"type":"ctd","preset":"satin_gold","sigma_s_um":0,"p":1,"fresnel":{"type":"none"},"masking":"none","beta":0.2}' \
+      --query-angles "10,0,20,90"
+  expect_rc 0
+  field sigma2 < "$TMP/out" | awk '{ u = 0.17632698070846497 ^ 2; d = $1 * (25 - 1 / (1 + u)) - 1; if (d < 0) d = -d; exit !(d < 1e-10) }' ||
+    fail "preset overrides not applied"
+  # Errors name the JSON path.
+  run --material '{"type":"ctd","preset":"glossy"}' --query "0,0,1;0,0,1"
+  expect_rc 2
+  expect_err 'material.preset: unknown CTD preset "glossy" (expected one of: polished_aluminium, glossy_plastic, satin_gold, rough_ceramic)'
+  run --material '{"type":"ctd","p":7}' --query "0,0,1;0,0,1"
+  expect_rc 2
+  expect_err 'material.p: expected a number in \[0.2, 5\], got 7'
+  run --material '{"type":"layered","coat":{"alpha":0.05,"eta":1.5},"base":{"type":"ctd","spectrum_c":0.5}}' --query "0,0,1;0,0,1"
+  expect_rc 2
+  expect_err 'material.base.spectrum_c: expected a number in \[1.01, 101\], got 0.5'
+  run --material '{"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"ctd"}}]}' --query "0,0,1;0,0,1"
+  expect_rc 2
+  expect_err 'material.lobes\[0\].bsdf.type: type "ctd" is not allowed in a mixture lobe'
+  # A coat over a CTD base works with every method.
+  for method in analytic dual finite_difference; do
+    run --material '{"type":"layered","coat":{"alpha":0.02,"eta":1.5},"base":{"type":"ctd","preset":"polished_aluminium"}}' \
+        --method "$method" --query-angles "1,0,30,90" --query-angles "8,0,30,90"
+    expect_rc 0
+    [ "$(grep -c '"status":"ok"' "$TMP/out")" -eq 2 ] || fail "layered over ctd: status not ok ($method)"
+  done
   ;;
 
 *)

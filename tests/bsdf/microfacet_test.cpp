@@ -118,7 +118,7 @@ TEMPLATE_TEST_CASE("NDF normalisation: integral of D(m) cos(theta_m) over the he
     }
 }
 
-TEMPLATE_TEST_CASE("NDF: D matches the spherical-angle closed form; anisotropic with ax = ay is isotropic",
+TEMPLATE_TEST_CASE("NDF: D matches the spherical-angle closed form, anisotropic with ax = ay is isotropic",
                    "[microfacet][ndf]", BeckmannDistribution<double>, GgxDistribution<double>) {
     constexpr bool beckmann = std::is_same_v<TestType, BeckmannDistribution<double>>;
     lstest::Rng rng(7);

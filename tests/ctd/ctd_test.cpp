@@ -13,8 +13,10 @@
 #include <string>
 #include <vector>
 
+#include <localsigma/bsdf/any.hpp>
 #include <localsigma/bsdf/ctd.hpp>
 
+#include "../support/chi2_binning.hpp"
 #include "../support/test_support.hpp"
 
 using namespace localsigma;
@@ -411,61 +413,10 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction on",
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-/// Cells in the scaled slope of h = normalize(i + o): g = r/(1 + r) ∈ [0, 1) (r = |m̃|/s) and the
-/// azimuth — resolves narrow lobes and still covers the whole hemisphere (as in
-/// tests/bsdf/sampling_test.cpp). Expected counts: ∫_cell pdf dω, dω_o = 4(o·h)cos³θh s² r dr dφ,
-/// by a midpoint rule (nsub² points, 4× on cells cut by the horizon).
-struct HalfSlopeBinning {
-    V3 i;
-    double s = 0.1;
-    int nr = 12, nphi = 20, nsub = 12;
-
-    int size() const { return nr * nphi; }
-    int index(const V3& o) const {
-        const V3 h = lstest::unit(i + o);
-        const double p = -h.x / h.z / s, q = -h.y / h.z / s;
-        const double r = std::hypot(p, q);
-        double phi = std::atan2(q, p);
-        if (phi < 0) phi += 2 * kPi;
-        const int ir = std::clamp(static_cast<int>(r / (1 + r) * nr), 0, nr - 1);
-        const int ip = std::clamp(static_cast<int>(phi / (2 * kPi) * nphi), 0, nphi - 1);
-        return ir * nphi + ip;
-    }
-    template <class Pdf>
-    std::vector<double> probabilities(Pdf&& pdf) const {
-        std::vector<double> out(static_cast<std::size_t>(size()), 0.0);
-        const double dg = 1.0 / nr, dp = 2 * kPi / nphi;
-        for (int ir = 0; ir < nr; ++ir)
-            for (int ip = 0; ip < nphi; ++ip) {
-                auto cell = [&](int n, bool& cut) {
-                    double sum = 0;
-                    int inside = 0;
-                    for (int a = 0; a < n; ++a)
-                        for (int b = 0; b < n; ++b) {
-                            const double g = (ir + (a + 0.5) / n) * dg, phi = (ip + (b + 0.5) / n) * dp;
-                            const double r = g / (1 - g), drdg = 1 / ((1 - g) * (1 - g));
-                            const V3 h = lstest::unit(V3(-s * r * std::cos(phi), -s * r * std::sin(phi), 1.0));
-                            const V3 o = lstest::mirror(i, h);
-                            const double ih = lstest::dot3(i, h);
-                            if (!(ih > 0 && o.z > 0)) continue;
-                            ++inside;
-                            sum += pdf(o) * 4 * ih * h.z * h.z * h.z * s * s * r * drdg;
-                        }
-                    cut = inside > 0 && inside < n * n;
-                    return sum * dg * dp / (n * n);
-                };
-                bool cut = false;
-                double v = cell(nsub, cut);
-                if (cut) v = cell(4 * nsub, cut);
-                out[static_cast<std::size_t>(ir * nphi + ip)] = v;
-            }
-        return out;
-    }
-};
-
 template <class M>
 lstest::Chi2Result chi2_case(const M& m, const V3& i, double s, int n, std::uint64_t seed, double& total_pdf) {
-    const HalfSlopeBinning bins{i, s};
+    // cells in the scaled slope of h (isotropic scale s): tests/support/chi2_binning.hpp
+    const lstest::HalfSlopeBinning bins{i, s, s};
     std::vector<double> observed(static_cast<std::size_t>(bins.size() + 1), 0.0);
     lstest::Rng rng(seed);
     double worst_pdf = 0;
@@ -670,7 +621,7 @@ TEST_CASE("CTD: local sigma of the spectrum lobe follows its closed form on the 
 }
 
 // ---------------------------------------------------------------------------------------------
-TEST_CASE("CTD: parameter ranges are enforced; presets construct; float instantiation", "[ctd][params]") {
+TEST_CASE("CTD: parameter ranges are enforced, presets construct, float instantiation", "[ctd][params]") {
     auto bad = [](auto mutate) {
         CtdParams<double> p;
         mutate(p);
@@ -729,4 +680,50 @@ TEST_CASE("CTD: parameter ranges are enforced; presets construct; float instanti
     CHECK(mf.sample(Vec3<float>(0.f, 0.6f, 0.8f), 0.3f, 0.4f, 0.5f).has_value());
     static_assert(AnalyticBsdf<Ctd<double>> && DualDifferentiableBsdf<Ctd<double>> && SamplableBsdf<Ctd<double>>);
     static_assert(AnalyticBsdf<EpdNdfLobe<double>> && SamplableBsdf<EpdNdfLobe<double>>);
+}
+
+// ---------------------------------------------------------------------------------------------
+TEST_CASE("CTD in AnyBsdf and under a coat: the three methods agree", "[ctd][agreement][layered]") {
+    // AnyBsdf only dispatches: σ identical to the bare model. Under a coat (Layered), the base
+    // is evaluated on the refracted configuration, where cos θd′ moves even on the difference
+    // slice (SliceJet::cos_d_constant = false), so the CTD's analytic jets must carry F, L(μd), A
+    // and ξ as jets there. Tolerances as in the agreement test above: analytic vs dual 1e-9;
+    // finite differences vs dual 2e-5·max(1, (1e-2/t)²) + (δ/min cos)².
+    int compared = 0;
+    for (const auto& nm : models()) {
+        const auto base = std::make_shared<const AnyBsdf<double>>(Ctd<double>(nm.params));
+        const Layered<double, AnyBsdf<double>> coated(base, 0.05, 1.5, Rgb<double>(0.3, 0.6, 0.9), 0.2);
+        const Ctd<double> bare(nm.params);
+        for (Slice slice : {Slice::difference, Slice::incident}) {
+            SigmaOptions opt;
+            opt.slice = slice;
+            lstest::Rng rng(777);
+            for (int n = 0; n < 300; ++n) {
+                V3 i, o;
+                if (!random_configuration(coated, rng, n, i, o)) continue;
+                for (const Method method : {Method::analytic, Method::dual, Method::finite_difference}) {
+                    const LocalSigma x = local_sigma(*base, i, o, method, opt), y = local_sigma(bare, i, o, method, opt);
+                    CHECK(x.status == y.status);
+                    CHECK(x.sigma2_raw == y.sigma2_raw);
+                }
+                const LocalSigma a = local_sigma(coated, i, o, Method::analytic, opt);
+                const LocalSigma d = local_sigma(coated, i, o, Method::dual, opt);
+                const LocalSigma f = local_sigma(coated, i, o, Method::finite_difference, opt);
+                INFO(nm.name << " under a coat, " << to_string(slice) << " i=(" << i.x << "," << i.y << "," << i.z << ") o=("
+                             << o.x << "," << o.y << "," << o.z << ") sigma2 a/d/f=" << a.sigma2_raw << "/" << d.sigma2_raw
+                             << "/" << f.sigma2_raw);
+                REQUIRE_FALSE(std::isnan(a.sigma2_raw));
+                if (!a.ok() || !d.ok() || a.status == Status::clamped_max) continue;
+                CHECK(rel(std::sqrt(a.sigma2_raw), std::sqrt(d.sigma2_raw)) <= 1e-9);
+                if (f.ok()) {
+                    const double delta = std::cbrt(std::numeric_limits<double>::epsilon());
+                    const double tfd = 2e-5 * std::max(1.0, std::pow(1e-2 / std::max(a.t, 1e-12), 2)) +
+                                       std::pow(delta / std::min(i.z, o.z), 2);
+                    CHECK(rel(std::sqrt(f.sigma2_raw), std::sqrt(d.sigma2_raw)) <= tfd);
+                }
+                ++compared;
+            }
+        }
+    }
+    CHECK(compared >= 2000);
 }

@@ -461,3 +461,227 @@ TEST_CASE("merl materials read the table at parse time", "[io][material][merl]")
     check_error(R"({"type":"merl","path":")" + file + R"(","negative":"drop"})", "material.negative", "expected \"keep\"");
     std::remove(file.c_str());
 }
+
+// ---------------------------------------------------------------------------------------------
+// CTD (bsdf/ctd.hpp, docs/ctd.md §7–§8)
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+/// The presets of docs/ctd.md §8, typed in from the table (independently of ctd_presets::).
+CtdParams<double> documented_ctd_preset(const std::string& name) {
+    CtdParams<double> q;
+    if (name == "polished_aluminium") {
+        q.beta = 0.02;
+        q.p = 0.5;
+        q.fresnel = Fresnel<double>::conductor({1.430, 0.939, 0.686}, {7.508, 6.420, 5.635});
+        q.sigma_s = 0.008;
+        q.corr_b = 6;
+        q.corr_c = 2.2;
+    } else if (name == "glossy_plastic") {
+        q.beta = 0.08;
+        q.p = 0.8;
+        q.fresnel = Fresnel<double>::dielectric(1.5);
+        q.sigma_s = 0.004;
+        q.corr_b = 1.5;
+        q.corr_c = 3;
+        q.diffuse = Rgb<double>(0.6, 0.08, 0.05);
+    } else if (name == "satin_gold") {
+        q.beta = 0.15;
+        q.p = 1.5;
+        q.fresnel = Fresnel<double>::conductor({0.188, 0.544, 1.332}, {3.403, 2.231, 1.869});
+        q.sigma_s = 0.015;
+        q.corr_b = 2;
+        q.corr_c = 1.8;
+    } else if (name == "rough_ceramic") {
+        q.beta = 0.45;
+        q.p = 1.2;
+        q.fresnel = Fresnel<double>::dielectric(1.5);
+        q.diffuse = Rgb<double>(0.7, 0.68, 0.62);
+    } else {
+        throw std::logic_error("no such documented preset: " + name);
+    }
+    return q;
+}
+
+}  // namespace
+
+TEST_CASE("ctd parses with defaults, every key, and every fresnel and masking option", "[io][material][ctd]") {
+    // No keys: the documented defaults β = 0.1, p = 1, no Fresnel, height-correlated, no
+    // diffraction, no diffuse.
+    CtdParams<double> defaults;
+    defaults.beta = 0.1;
+    defaults.p = 1;
+    check_same(R"({"type":"ctd"})", Ctd<double>(defaults));
+    check_same(R"({"type":"ctd","beta":0.2,"p":0.7})", Ctd<double>(0.2, 0.7));
+    check_same(R"({"type":"ctd","beta":0.05,"p":3,"masking":"separable","fresnel":{"type":"schlick","f0":[0.9,0.6,0.3]}})",
+               [] {
+                   CtdParams<double> q;
+                   q.beta = 0.05;
+                   q.p = 3;
+                   q.masking = Masking::separable;
+                   q.fresnel = Fresnel<double>::schlick(Rgb<double>(0.9, 0.6, 0.3));
+                   return Ctd<double>(q);
+               }());
+    // Every key given explicitly.
+    CtdParams<double> all;
+    all.beta = 0.12;
+    all.p = 0.6;
+    all.fresnel = Fresnel<double>::conductor(Rgb<double>(0.275, 1.116, 1.247), Rgb<double>(3.373, 2.596, 2.456));
+    all.masking = Masking::none;
+    all.sigma_s = 0.01;
+    all.corr_b = 3.5;
+    all.corr_c = 2.5;
+    all.wavelength = Rgb<double>(0.65, 0.55, 0.45);
+    all.diffuse = Rgb<double>(0.1, 0.2, 0.3);
+    check_same(R"({"type":"ctd","name":"coppery","beta":0.12,"p":0.6,"fresnel":{"type":"conductor","preset":"copper"},
+                   "masking":"none","sigma_s_um":0.01,"corr_length_um":3.5,"spectrum_c":2.5,
+                   "wavelengths_um":[0.65,0.55,0.45],"diffuse":[0.1,0.2,0.3]})",
+               Ctd<double>(all));
+    // A number for the RGB keys means all channels; the range ends are accepted.
+    CtdParams<double> ends;
+    ends.beta = 2;
+    ends.p = 0.2;
+    ends.fresnel = Fresnel<double>::dielectric(4);
+    ends.sigma_s = 0.05;
+    ends.corr_b = 1000;
+    ends.corr_c = 101;
+    ends.wavelength = Rgb<double>(0.3);
+    ends.diffuse = Rgb<double>(1.0);
+    check_same(R"({"type":"ctd","beta":2,"p":0.2,"fresnel":{"type":"dielectric","eta":4},"sigma_s_um":0.05,
+                   "corr_length_um":1000,"spectrum_c":101,"wavelengths_um":0.3,"diffuse":1})",
+               Ctd<double>(ends));
+    CtdParams<double> lows;
+    lows.beta = 1e-3;
+    lows.p = 5;
+    lows.fresnel = Fresnel<double>::dielectric(1.0001);
+    lows.sigma_s = 0.02;
+    lows.corr_b = 0.1;
+    lows.corr_c = 1.01;
+    lows.wavelength = Rgb<double>(1.0);
+    check_same(R"({"type":"ctd","beta":0.001,"p":5,"fresnel":{"type":"dielectric","eta":1.0001},"sigma_s_um":0.02,
+                   "corr_length_um":0.1,"spectrum_c":1.01,"wavelengths_um":1,"diffuse":0})",
+               Ctd<double>(lows));
+}
+
+TEST_CASE("ctd presets hold the documented parameters, and explicit keys override them", "[io][material][ctd]") {
+    const char* names[] = {"polished_aluminium", "glossy_plastic", "satin_gold", "rough_ceramic"};
+    REQUIRE(kCtdPresets.size() == std::size(names));
+    for (std::size_t k = 0; k < std::size(names); ++k) {
+        INFO(names[k]);
+        CHECK(kCtdPresets[k].name == names[k]);
+        check_same(std::string(R"({"type":"ctd","preset":")") + names[k] + "\"}", Ctd<double>(documented_ctd_preset(names[k])));
+    }
+    // Overrides: the preset's other fields stay.
+    CtdParams<double> gold = documented_ctd_preset("satin_gold");
+    gold.p = 1;
+    gold.sigma_s = 0;
+    gold.masking = Masking::separable;
+    check_same(R"({"type":"ctd","preset":"satin_gold","p":1,"sigma_s_um":0,"masking":"separable"})", Ctd<double>(gold));
+    CtdParams<double> plastic = documented_ctd_preset("glossy_plastic");
+    plastic.fresnel = Fresnel<double>::none();
+    plastic.diffuse = Rgb<double>(0.2);
+    plastic.wavelength = Rgb<double>(0.6, 0.5, 0.4);
+    check_same(R"({"wavelengths_um":[0.6,0.5,0.4],"diffuse":0.2,"fresnel":{"type":"none"},"type":"ctd","preset":"glossy_plastic"})",
+               Ctd<double>(plastic));
+    // Changing a preset key changes the model (the override is not silently ignored).
+    const AnyBsdf<double> a = parse_material(R"({"type":"ctd","preset":"polished_aluminium"})");
+    const AnyBsdf<double> b = parse_material(R"({"type":"ctd","preset":"polished_aluminium","beta":0.04})");
+    const localsigma::Vec3<double> i = normalize(localsigma::Vec3<double>(0.2, 0.1, 1.0));
+    const localsigma::Vec3<double> o = normalize(localsigma::Vec3<double>(-0.25, -0.05, 1.0));
+    CHECK(a.eval(i, o).x != b.eval(i, o).x);
+}
+
+TEST_CASE("ctd with p = 1 and no diffraction evaluates like the parsed beckmann", "[io][material][ctd]") {
+    // Two independent parse paths and models (tabulated EPD Λ vs Beckmann's closed form): the
+    // values agree to the accuracy of the Λ table (docs/ctd.md §3) and σ to 1e-6.
+    const AnyBsdf<double> ctd =
+        parse_material(R"({"type":"ctd","beta":0.3,"p":1,"fresnel":{"type":"conductor","preset":"gold"}})");
+    const AnyBsdf<double> bk =
+        parse_material(R"({"type":"beckmann","alpha":0.3,"fresnel":{"type":"conductor","preset":"gold"}})");
+    int n = 0;
+    for (const auto& [i, o] : configurations()) {
+        if (i.z < 0.02 || o.z < 0.02) continue;
+        const Rgb<double> a = ctd.eval(i, o), b = bk.eval(i, o);
+        for (int c = 0; c < 3; ++c) CHECK(std::abs(a[c] - b[c]) <= 1e-9 * std::abs(b[c]));
+        const LocalSigma sa = local_sigma(ctd, i, o), sb = local_sigma(bk, i, o);
+        REQUIRE(sb.ok());
+        CHECK(sa.status == sb.status);
+        CHECK(std::abs(sa.sigma - sb.sigma) <= 1e-6 * sb.sigma);
+        ++n;
+    }
+    CHECK(n > 50);
+}
+
+TEST_CASE("ctd inside layered parses as a coat base, and ctd is not a mixture lobe", "[io][material][ctd]") {
+    const AnyBsdf<double> parsed = parse_material(
+        R"({"type":"layered","coat":{"alpha":0.02,"eta":1.5},"absorption":0.5,"thickness":0.1,
+            "base":{"type":"ctd","preset":"satin_gold","beta":0.2}})");
+    CtdParams<double> q = documented_ctd_preset("satin_gold");
+    q.beta = 0.2;
+    const Layered<double, AnyBsdf<double>> direct(std::make_shared<const AnyBsdf<double>>(Ctd<double>(q)), 0.02, 1.5,
+                                                  Rgb<double>(0.5), 0.1);
+    REQUIRE(std::holds_alternative<Layered<double, AnyBsdf<double>>>(parsed.variant()));
+    for (const auto& [i, o] : configurations()) {
+        for (int c = 0; c < 3; ++c) CHECK(parsed.eval(i, o)[c] == direct.eval(i, o)[c]);
+        CHECK(local_sigma(parsed, i, o).sigma == local_sigma(direct, i, o).sigma);
+    }
+    check_error(R"({"type":"layered","coat":{"alpha":0.02,"eta":1.5},"base":{"type":"ctd","beta":9}})", "material.base.beta",
+                "expected a number in [0.001, 2], got 9");
+    // Mixture holds Lambert, Beckmann and GGX lobes only; every other material type gets the same
+    // message.
+    for (const char* t : {"ctd", "layered", "merl"}) {
+        check_error(std::string(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":")") + t + R"("}}]})",
+                    "material.lobes[0].bsdf.type",
+                    std::string("type \"") + t + "\" is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
+    }
+}
+
+TEST_CASE("ctd descriptions are checked: ranges, types, unknown keys and presets", "[io][material][ctd][errors]") {
+    auto err = [](const std::string& keys, const std::string& path, const std::string& frag) {
+        check_error(R"({"type":"ctd")" + std::string(keys.empty() ? "" : ",") + keys + "}", path, frag);
+    };
+    err(R"("beta":0)", "material.beta", "expected a number in [0.001, 2], got 0");
+    err(R"("beta":0.0009)", "material.beta", "got 9e-04");
+    err(R"("beta":2.5)", "material.beta", "expected a number in [0.001, 2], got 2.5");
+    err(R"("beta":"0.1")", "material.beta", "got \"0.1\"");
+    err(R"("beta":[0.1])", "material.beta", "got an array of 1 elements");
+    err(R"("p":0.1)", "material.p", "expected a number in [0.2, 5], got 0.1");
+    err(R"("p":5.5)", "material.p", "expected a number in [0.2, 5], got 5.5");
+    err(R"("p":null)", "material.p", "got null");
+    err(R"("sigma_s_um":-0.001)", "material.sigma_s_um", "expected a number in [0, 0.05], got -0.001");
+    err(R"("sigma_s_um":0.06)", "material.sigma_s_um", "got 0.06");
+    err(R"("corr_length_um":0.05)", "material.corr_length_um", "expected a number in [0.1, 1000], got 0.05");
+    err(R"("corr_length_um":2000)", "material.corr_length_um", "got 2000");
+    err(R"("spectrum_c":1)", "material.spectrum_c", "expected a number in [1.01, 101], got 1");
+    err(R"("spectrum_c":102)", "material.spectrum_c", "got 102");
+    err(R"("wavelengths_um":0.2)", "material.wavelengths_um", "in [0.3, 1] or an array of 3");
+    err(R"("wavelengths_um":[0.6,1.2,0.45])", "material.wavelengths_um[1]", "expected a number in [0.3, 1], got 1.2");
+    err(R"("wavelengths_um":[0.6,0.5])", "material.wavelengths_um", "got an array of 2 elements");
+    err(R"("diffuse":1.1)", "material.diffuse", "in [0, 1] or an array of 3");
+    err(R"("diffuse":[0.1,0.2,-0.3])", "material.diffuse[2]", "got -0.3");
+    err(R"("diffuse":"red")", "material.diffuse", "got \"red\"");
+    err(R"("masking":"smith")", "material.masking", "unknown masking \"smith\"");
+    err(R"("fresnel":{"type":"dielectric","eta":1})", "material.fresnel.eta",
+        "expected a number in [1.0001, 4] (a CTD dielectric), got 1");
+    err(R"("fresnel":{"type":"dielectric","eta":0.8})", "material.fresnel.eta", "(a CTD dielectric), got 0.8");
+    err(R"("fresnel":{"type":"dielectric","eta":5})", "material.fresnel.eta", "got 5");
+    err(R"("fresnel":{"type":"dielectric","eta":200})", "material.fresnel.eta", "expected a number in (0, 100], got 200");
+    err(R"("fresnel":{"type":"conductor","preset":"tin"})", "material.fresnel.preset", "unknown conductor preset \"tin\"");
+    err(R"("fresnel":{"type":"glass"})", "material.fresnel.type", "unknown fresnel type \"glass\"");
+    err(R"("preset":"glossy")", "material.preset",
+        "unknown CTD preset \"glossy\" (expected one of: polished_aluminium, glossy_plastic, satin_gold, rough_ceramic)");
+    err(R"("preset":"Satin_Gold")", "material.preset", "unknown CTD preset");
+    err(R"("preset":3)", "material.preset", "expected a string (one of: polished_aluminium");
+    err(R"("preset":"satin_gold","p":0)", "material.p", "expected a number in [0.2, 5], got 0");
+    err(R"("betta":0.1)", "material.betta",
+        "unknown key \"betta\" (allowed here: type, name, preset, beta, p, fresnel, masking, sigma_s_um, corr_length_um, "
+        "spectrum_c, wavelengths_um, diffuse)");
+    err(R"("alpha":0.1)", "material.alpha", "unknown key \"alpha\"");
+    err(R"("sigma_s":0.01)", "material.sigma_s", "unknown key");
+    err(R"("name":1)", "material.name", "expected a string");
+    err(R"("beta":0.1,"beta":0.2)", "material.beta", "duplicate key \"beta\"");
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    check_error_json(json{{"type", "ctd"}, {"beta", nan}}, "material.beta", "got nan");
+    check_error_json(json{{"type", "ctd"}, {"corr_length_um", inf}}, "material.corr_length_um", "got inf");
+    check_error_json(json{{"type", "ctd"}, {"wavelengths_um", {0.6, nan, 0.4}}}, "material.wavelengths_um[1]", "got nan");
+}

@@ -1,8 +1,11 @@
 // Layered coatings (issue #3): the refracted-lobe σ prediction and the coat/base switch,
-// method agreement, reciprocity, white furnace.
+// method agreement, reciprocity, white furnace, sampling against the pdf (χ²).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -10,6 +13,9 @@
 
 #include <localsigma/bsdf/layered.hpp>
 #include <localsigma/localsigma.hpp>
+
+#include "../support/chi2_binning.hpp"
+#include "../support/test_support.hpp"
 
 using namespace localsigma;
 
@@ -182,5 +188,80 @@ TEST_CASE("layered: white furnace, energy never created", "[layered][furnace]") 
                 CHECK(mean < base_term + Fresnel<>::fresnel_dielectric(i.z, eta) + 0.15);
             }
         }
+    }
+}
+
+namespace {
+
+/// Pearson's χ² of N samples of m.sample(i, ·) against ∫_cell pdf dω (tests/support/chi2_binning.hpp),
+/// plus one cell for the samples sample() rejects (total internal reflection on the way out),
+/// expected N·(1 − ∫pdf). Also checks that sample() reports pdf(i, o).
+template <class M, class Binning>
+lstest::Chi2Result layered_chi2(const M& m, const Vec3<double>& i, const Binning& bins, int n, std::uint64_t seed,
+                                double& total_pdf) {
+    std::vector<double> observed(static_cast<std::size_t>(bins.size() + 1), 0.0);
+    lstest::Rng rng(seed);
+    double worst_pdf = 0;
+    for (int k = 0; k < n; ++k) {
+        const auto smp = m.sample(i, rng.uniform(), rng.uniform(), rng.uniform());
+        if (!smp) {
+            observed.back() += 1;
+            continue;
+        }
+        if (k % 16 == 0) worst_pdf = std::max(worst_pdf, lstest::rel_diff(smp->pdf, m.pdf(i, smp->o)));
+        observed[static_cast<std::size_t>(bins.index(smp->o))] += 1;
+    }
+    CHECK(worst_pdf <= 1e-12);
+    std::vector<double> expected = bins.probabilities([&](const Vec3<double>& o) { return m.pdf(i, o); });
+    total_pdf = 0;
+    for (double& e : expected) {
+        total_pdf += e;
+        e *= n;
+    }
+    expected.push_back(std::max(0.0, 1 - total_pdf) * n);
+    return lstest::chi2_test(observed, expected);
+}
+
+}  // namespace
+
+TEST_CASE("layered: sample() matches pdf() (chi-square)", "[layered][sampling]") {
+    // 6 cases, N = 6·10⁴ samples each: coat over Lambert, over rough copper and a double coat,
+    // in direction cells (wide base lobes) or half-slope cells (scale = the coat's or the base's
+    // lobe width). Family-wise level 1 % with the Šidák correction; seeds fixed (deterministic).
+    const int n = 60000;
+    auto lambert = std::make_shared<const Lambert<>>(Rgb<double>(0.8, 0.5, 0.3));
+    auto copper = std::make_shared<const Beckmann<>>(
+        0.3, Fresnel<>::conductor(Rgb<double>(0.275, 1.116, 1.247), Rgb<double>(3.373, 2.596, 2.456)));
+    const CoatedLambert plastic(lambert, 0.1, 1.5);
+    const CoatedBeckmann coated_cu(copper, 0.05, 1.5, Rgb<double>(0.2, 0.4, 0.8), 0.5, true);
+    const DoubleCoat two(std::make_shared<const CoatedLambert>(lambert, 0.2, 1.3, Rgb<double>(0.5, 1.0, 2.0), 0.3), 0.08, 1.6);
+    struct Case {
+        std::string name;
+        std::function<lstest::Chi2Result(double&)> run;
+    };
+    const Vec3<double> i30 = lstest::spherical(0.52, 0.4), i60 = lstest::spherical(1.05, 2.0), i80 = lstest::spherical(1.4, 1.0);
+    std::vector<Case> cases{
+        {"coat 0.1 over Lambert, 30 deg, direction cells",
+         [&](double& t) { return layered_chi2(plastic, i30, lstest::DirectionBinning{}, n, 11, t); }},
+        {"coat 0.1 over Lambert, 80 deg, half-slope cells 0.1",
+         [&](double& t) { return layered_chi2(plastic, i80, lstest::HalfSlopeBinning{i80, 0.1, 0.1}, n, 12, t); }},
+        {"GGX coat 0.05 over copper, 30 deg, half-slope cells 0.05",
+         [&](double& t) { return layered_chi2(coated_cu, i30, lstest::HalfSlopeBinning{i30, 0.05, 0.05}, n, 13, t); }},
+        {"GGX coat 0.05 over copper, 60 deg, half-slope cells 0.4",
+         [&](double& t) { return layered_chi2(coated_cu, i60, lstest::HalfSlopeBinning{i60, 0.4, 0.4}, n, 14, t); }},
+        {"double coat, 30 deg, direction cells",
+         [&](double& t) { return layered_chi2(two, i30, lstest::DirectionBinning{}, n, 15, t); }},
+        {"double coat, 60 deg, half-slope cells 0.08",
+         [&](double& t) { return layered_chi2(two, i60, lstest::HalfSlopeBinning{i60, 0.08, 0.08}, n, 16, t); }},
+    };
+    const double level = lstest::sidak(0.01, static_cast<int>(cases.size()));
+    for (auto& c : cases) {
+        double tot = 0;
+        const lstest::Chi2Result r = c.run(tot);
+        INFO(c.name << ": chi2 = " << r.chi2 << ", dof = " << r.dof << ", p = " << r.p_value << ", integral of pdf = " << tot);
+        CHECK_FALSE(r.impossible);
+        CHECK(r.p_value > level);
+        CHECK(tot <= 1 + 1e-3);
+        CHECK(r.dof > 50);
     }
 }

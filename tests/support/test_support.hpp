@@ -10,6 +10,7 @@
 //  * HalfVectorQuadrature: integrals over reflected directions o = mirror(i, h), parametrised
 //    by the (stretched) slope of h, with the horizon of o as an exact panel boundary.
 //  * ref::: independent spherical-angle formulas for Beckmann/GGX D and Smith Λ.
+// The cells of the sampling χ² tests (DirectionBinning, HalfSlopeBinning) are in chi2_binning.hpp.
 // The helpers are tested in tests/bsdf/sampling_test.cpp ("support: …", "chi2 helper: …").
 //
 // No Catch2 dependency: everything here is plain C++ so that the helpers can be unit-tested.

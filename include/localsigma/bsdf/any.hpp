@@ -1,12 +1,14 @@
 // localsigma — a run-time choice among the built-in models (what material descriptions,
 // the probe tool and renderers hold). Every alternative supports all three σ methods.
 // Coats stack: Layered<T, AnyBsdf<T>> may have any AnyBsdf as its base. MERL tables are held by
-// shared_ptr, so copies are cheap.
+// shared_ptr, so copies are cheap. Ctd copies share the EPD's Λ table (and carry three 32-term
+// L(μ) series).
 #pragma once
 
 #include <utility>
 #include <variant>
 
+#include "ctd.hpp"
 #include "lambert.hpp"
 #include "layered.hpp"
 #include "merl.hpp"
@@ -22,7 +24,7 @@ public:
     /// Layered holds its base through a shared_ptr, so coats over any AnyBsdf (including other
     /// coats) are representable.
     using Variant = std::variant<Lambert<T>, Beckmann<T>, Ggx<T>, BeckmannNdf<T>, GgxNdf<T>, Mixture<T>,
-                                 Layered<T, AnyBsdf<T>>, MerlBsdf<T>>;
+                                 Layered<T, AnyBsdf<T>>, MerlBsdf<T>, Ctd<T>>;
 
     AnyBsdf() = default;
     template <class M>

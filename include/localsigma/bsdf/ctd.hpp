@@ -282,7 +282,9 @@ public:
         const J lam_o = dist_.lambda_table().lambda_jet(dist_.projected_roughness2(j.p.o));
         const J g = g2(lam_i, lam_o);
         const J ct = d * g / (J(4) * ci * co);
-        const bool diff_slice = j.slice == Slice::difference;
+        // cos θd is constant on the difference slice, but not on the incident slice nor on the
+        // refracted configuration a coat passes to its base (Layered sets cos_d_constant = false).
+        const bool diff_slice = j.cos_d_constant;
         const double cdv = value_of(dot(j.p.i, j.p.h));
         const J cd = diff_slice ? J(cdv) : dot(j.p.i, j.p.h);
         Rgb<J> fr;
@@ -546,7 +548,7 @@ private:
             check(in(p.diffuse[c], 0, 1), "diffuse albedo must be in [0, 1]");
         }
         if (p.fresnel.kind == Fresnel<T>::Kind::dielectric)
-            check(in(p.fresnel.eta.x, 1.0001, 4), "a dielectric CTD needs eta in (1, 4]");
+            check(in(p.fresnel.eta.x, 1.0001, 4), "a dielectric CTD needs eta in [1.0001, 4]");
         return p;
     }
 

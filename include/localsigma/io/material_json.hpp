@@ -11,6 +11,12 @@
 //    "fresnel":{...}, "masking":"height_correlated"|"separable"|"none"}
 //   {"type":"beckmann_ndf"|"ggx_ndf", "alpha":a | "alpha_x":ax,"alpha_y":ay}
 //   {"type":"mix", "lobes":[{"weight":w, "bsdf":{lambert|beckmann|ggx}}, ...]}
+//   {"type":"layered", "coat":{"alpha":a,"eta":η,"distribution":...}, "absorption":..,
+//    "thickness":d, "base":{any material}}
+//   {"type":"merl", "path":"file.binary", "lookup":..., "negative":...}
+//   {"type":"ctd", "preset":NAME, "beta":β, "p":p, "fresnel":{...}, "masking":...,
+//    "sigma_s_um":σs, "corr_length_um":b, "spectrum_c":c, "wavelengths_um":λ | [r,g,b],
+//    "diffuse":ρ | [r,g,b]}   (every key optional; explicit keys override the preset)
 //   fresnel: {"type":"none"} | {"type":"dielectric","eta":1.5} |
 //            {"type":"conductor","eta":[r,g,b],"k":[r,g,b]} | {"type":"conductor","preset":"gold"} |
 //            {"type":"schlick","f0":0.04 | [r,g,b]}
@@ -76,6 +82,27 @@ inline constexpr std::array<ConductorPreset, 5> kConductorPresets{{
 /// The preset called `name`, if any.
 inline std::optional<ConductorPreset> find_conductor_preset(std::string_view name) {
     for (const auto& p : kConductorPresets)
+        if (p.name == name) return p;
+    return std::nullopt;
+}
+
+/// A named CTD parameter set (bsdf/ctd.hpp, docs/ctd.md §8): {"type":"ctd","preset":NAME}.
+struct CtdPreset {
+    std::string_view name;
+    CtdParams<double> (*params)();
+};
+
+/// The CTD presets, in the order of docs/ctd.md §8.
+inline constexpr std::array<CtdPreset, 4> kCtdPresets{{
+    {"polished_aluminium", &ctd_presets::polished_aluminium<double>},
+    {"glossy_plastic", &ctd_presets::glossy_plastic<double>},
+    {"satin_gold", &ctd_presets::satin_gold<double>},
+    {"rough_ceramic", &ctd_presets::rough_ceramic<double>},
+}};
+
+/// The CTD preset called `name`, if any.
+inline std::optional<CtdPreset> find_ctd_preset(std::string_view name) {
+    for (const auto& p : kCtdPresets)
         if (p.name == name) return p;
     return std::nullopt;
 }
@@ -165,6 +192,14 @@ inline constexpr Range kKappaRange{0.0, 100.0, false, false};
 inline constexpr Range kWeightRange{0.0, kInf, false, true};
 inline constexpr Range kCoatEtaRange{1.0, 4.0, true, false};
 inline constexpr Range kAbsorptionRange{0.0, 1e6, false, false};
+// CTD ranges: those the Ctd constructor enforces (docs/ctd.md §7).
+inline constexpr Range kCtdBetaRange{1e-3, 2.0, false, false};
+inline constexpr Range kCtdShapeRange{0.2, 5.0, false, false};
+inline constexpr Range kCtdSigmaSRange{0.0, 0.05, false, false};
+inline constexpr Range kCtdCorrLengthRange{0.1, 1000.0, false, false};
+inline constexpr Range kCtdSpectrumCRange{1.01, 101.0, false, false};
+inline constexpr Range kCtdWavelengthRange{0.3, 1.0, false, false};
+inline constexpr Range kCtdDielectricEtaRange{1.0001, 4.0, false, false};
 /// Layered materials nest at most this deep (coat over coat over …).
 inline constexpr std::size_t kMaxCoats = 16;
 
@@ -357,7 +392,7 @@ inline Mixture<double> parse_mix(const json& v, const std::string& path) {
         const json* t = find(*b, "type");
         if (t && t->is_string()) {
             const std::string& s = t->get_ref<const std::string&>();
-            if (s == "mix" || s == "beckmann_ndf" || s == "ggx_ndf")
+            if (s == "mix" || s == "beckmann_ndf" || s == "ggx_ndf" || s == "layered" || s == "merl" || s == "ctd")
                 fail(key_path(bp, "type"), "type " + quote(s) + " is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
         }
         const std::string type = type_of(*b, bp, {"lambert", "beckmann", "ggx"}, "mixture lobe");
@@ -436,11 +471,59 @@ inline MerlBsdf<double> parse_merl(const json& v, const std::string& path) {
     }
 }
 
+/// {"type":"ctd","preset":NAME,"beta":β,"p":p,"fresnel":{...},"masking":M,"sigma_s_um":σs,
+///  "corr_length_um":b,"spectrum_c":c,"wavelengths_um":λ|[r,g,b],"diffuse":ρ|[r,g,b]}: every key
+/// optional; without a preset the CtdParams defaults apply, and keys given next to a preset
+/// override it. The ranges are those the Ctd constructor enforces, checked here first so that the
+/// error names the JSON path (a dielectric Fresnel needs η in [1.0001, 4] here).
+inline Ctd<double> parse_ctd(const json& v, const std::string& path) {
+    check_keys(v, path,
+               {"type", "name", "preset", "beta", "p", "fresnel", "masking", "sigma_s_um", "corr_length_um", "spectrum_c",
+                "wavelengths_um", "diffuse"});
+    check_name(v, path);
+    CtdParams<double> q;
+    if (const json* pr = find(v, "preset")) {
+        std::string names;
+        for (const auto& p : kCtdPresets) names += (names.empty() ? "" : ", ") + std::string(p.name);
+        const std::string pp = key_path(path, "preset");
+        const std::string name = string_of(*pr, pp, "a string (one of: " + names + ")");
+        const auto found = find_ctd_preset(name);
+        if (!found) fail(pp, "unknown CTD preset " + quote(name) + " (expected one of: " + names + ")");
+        q = found->params();
+    }
+    if (const json* b = find(v, "beta")) q.beta = number_in(*b, key_path(path, "beta"), kCtdBetaRange);
+    if (const json* p = find(v, "p")) q.p = number_in(*p, key_path(path, "p"), kCtdShapeRange);
+    if (const json* f = find(v, "fresnel")) {
+        const std::string fp = key_path(path, "fresnel");
+        q.fresnel = parse_fresnel(*f, fp);
+        if (q.fresnel.kind == Fresnel<double>::Kind::dielectric) {
+            const double eta = q.fresnel.eta.x;
+            if (!kCtdDielectricEtaRange.contains(eta))
+                fail(key_path(fp, "eta"), "expected a number in " + kCtdDielectricEtaRange.str() +
+                                              " (a CTD dielectric), got " + format_number(eta));
+        }
+    }
+    if (const json* m = find(v, "masking")) q.masking = parse_masking(*m, key_path(path, "masking"));
+    if (const json* s = find(v, "sigma_s_um")) q.sigma_s = number_in(*s, key_path(path, "sigma_s_um"), kCtdSigmaSRange);
+    if (const json* b = find(v, "corr_length_um"))
+        q.corr_b = number_in(*b, key_path(path, "corr_length_um"), kCtdCorrLengthRange);
+    if (const json* c = find(v, "spectrum_c")) q.corr_c = number_in(*c, key_path(path, "spectrum_c"), kCtdSpectrumCRange);
+    if (const json* w = find(v, "wavelengths_um"))
+        q.wavelength = rgb_in(*w, key_path(path, "wavelengths_um"), kCtdWavelengthRange);
+    if (const json* d = find(v, "diffuse")) q.diffuse = rgb_in(*d, key_path(path, "diffuse"), kUnitRange);
+    try {
+        return Ctd<double>(q);
+    } catch (const std::invalid_argument& e) {  // unreachable after the checks above; kept as a guard
+        fail(path, e.what());
+    }
+}
+
 inline AnyBsdf<double> parse_any(const json& j, const std::string& path, std::size_t depth) {
     if (depth > kMaxCoats) fail(path, "at most " + std::to_string(kMaxCoats) + " nested layers are supported");
     require_object(j, path);
     const std::string type =
-        type_of(j, path, {"lambert", "beckmann", "ggx", "beckmann_ndf", "ggx_ndf", "mix", "layered", "merl"}, "material");
+        type_of(j, path, {"lambert", "beckmann", "ggx", "beckmann_ndf", "ggx_ndf", "mix", "layered", "merl", "ctd"},
+                "material");
     if (type == "lambert") return parse_lambert(j, path);
     if (type == "beckmann") return parse_microfacet<BeckmannDistribution>(j, path);
     if (type == "ggx") return parse_microfacet<GgxDistribution>(j, path);
@@ -448,6 +531,7 @@ inline AnyBsdf<double> parse_any(const json& j, const std::string& path, std::si
     if (type == "ggx_ndf") return parse_ndf<GgxDistribution>(j, path);
     if (type == "layered") return parse_layered(j, path, depth);
     if (type == "merl") return parse_merl(j, path);
+    if (type == "ctd") return parse_ctd(j, path);
     return parse_mix(j, path);
 }
 

@@ -1,0 +1,121 @@
+// localsigma tests — cells of the outgoing hemisphere for the sampling-vs-pdf χ² tests
+// (tests/bsdf/sampling_test.cpp, tests/ctd/ctd_test.cpp, tests/layered/layered_test.cpp).
+//
+//  * DirectionBinning: (cos θo, φo) cells, for Lambert and wide lobes.
+//  * HalfSlopeBinning: cells in the stretched slope of the half vector h = normalize(i + o),
+//    radius r = |(m̃x/sx, m̃y/sy)| mapped to g = r/(1 + r) ∈ [0, 1) and the azimuth; this
+//    resolves lobes of any width at any incidence and still covers the whole hemisphere.
+//    Expected counts use dω_o = 4(o·h) dω_h, dω_h = cos³θh d²m̃, d²m̃ = sx sy r dr dφ,
+//    dr = dg/(1 − g)².
+// Both integrate a pdf over each cell by an nsub × nsub midpoint rule; half-slope cells cut by
+// the horizon of o are redone with 4× the sub-points (the cut makes the rule O(1/nsub)).
+// chi2_test and the Šidák level are in test_support.hpp.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+#include <vector>
+
+#include "test_support.hpp"
+
+namespace lstest {
+
+struct DirectionBinning {
+    int nz = 12, nphi = 20, nsub = 12;
+
+    int size() const { return nz * nphi; }
+    int index(const V3& o) const {
+        constexpr double kTwoPi = 2 * std::numbers::pi;
+        const int iz = std::clamp(static_cast<int>(o.z * nz), 0, nz - 1);
+        double phi = std::atan2(o.y, o.x);
+        if (phi < 0) phi += kTwoPi;
+        const int ip = std::clamp(static_cast<int>(phi / kTwoPi * nphi), 0, nphi - 1);
+        return iz * nphi + ip;
+    }
+    /// ∫_cell pdf dω with dω = dz dφ.
+    template <class Pdf>
+    std::vector<double> probabilities(Pdf&& pdf) const {
+        constexpr double kTwoPi = 2 * std::numbers::pi;
+        std::vector<double> p(static_cast<std::size_t>(size()), 0.0);
+        const double dz = 1.0 / nz, dp = kTwoPi / nphi;
+        for (int iz = 0; iz < nz; ++iz)
+            for (int ip = 0; ip < nphi; ++ip) {
+                double s = 0;
+                for (int a = 0; a < nsub; ++a)
+                    for (int b = 0; b < nsub; ++b) {
+                        const double z = (iz + (a + 0.5) / nsub) * dz;
+                        const double phi = (ip + (b + 0.5) / nsub) * dp;
+                        const double r = std::sqrt(std::max(0.0, 1 - z * z));
+                        s += pdf(V3(r * std::cos(phi), r * std::sin(phi), z));
+                    }
+                p[static_cast<std::size_t>(iz * nphi + ip)] = s * dz * dp / (nsub * nsub);
+            }
+        return p;
+    }
+};
+
+struct HalfSlopeBinning {
+    V3 i;
+    double sx = 0.1, sy = 0.1;
+    int nr = 12, nphi = 20, nsub = 12;
+
+    int size() const { return nr * nphi; }
+    int index(const V3& o) const {
+        constexpr double kTwoPi = 2 * std::numbers::pi;
+        const V3 h = unit(i + o);
+        const double p = -h.x / h.z / sx, q = -h.y / h.z / sy;
+        const double r = std::hypot(p, q);
+        const double g = r / (1 + r);
+        double phi = std::atan2(q, p);
+        if (phi < 0) phi += kTwoPi;
+        const int ir = std::clamp(static_cast<int>(g * nr), 0, nr - 1);
+        const int ip = std::clamp(static_cast<int>(phi / kTwoPi * nphi), 0, nphi - 1);
+        return ir * nphi + ip;
+    }
+    /// The half vector at cell coordinates (g, φ), the reflected o, and the factor dω_o/(dg dφ)
+    /// (0 where o is not in the upper hemisphere or i·h ≤ 0).
+    V3 half_vector(double g, double phi, double& jacobian, V3& o) const {
+        const double r = g / (1 - g), drdg = 1 / ((1 - g) * (1 - g));
+        const double mx = sx * r * std::cos(phi), my = sy * r * std::sin(phi);
+        const V3 h = unit(V3(-mx, -my, 1.0));
+        o = mirror(i, h);
+        const double ih = dot3(i, h);
+        jacobian = (ih > 0 && o.z > 0) ? 4 * ih * h.z * h.z * h.z * sx * sy * r * drdg : 0.0;
+        return h;
+    }
+    /// ∫_cell pdf dω_o by the midpoint rule (4× the sub-points on cells cut by the horizon).
+    template <class Pdf>
+    std::vector<double> probabilities(Pdf&& pdf) const {
+        constexpr double kTwoPi = 2 * std::numbers::pi;
+        std::vector<double> p(static_cast<std::size_t>(size()), 0.0);
+        const double dg = 1.0 / nr, dp = kTwoPi / nphi;
+        for (int ir = 0; ir < nr; ++ir)
+            for (int ip = 0; ip < nphi; ++ip) {
+                auto cell = [&](int n, bool& cut) {
+                    double s = 0;
+                    int inside = 0;
+                    for (int a = 0; a < n; ++a)
+                        for (int b = 0; b < n; ++b) {
+                            double jac;
+                            V3 o;
+                            half_vector((ir + (a + 0.5) / n) * dg, (ip + (b + 0.5) / n) * dp, jac, o);
+                            if (jac > 0) {
+                                s += pdf(o) * jac;
+                                ++inside;
+                            }
+                        }
+                    cut = inside > 0 && inside < n * n;
+                    return s * dg * dp / (n * n);
+                };
+                bool cut = false;
+                double v = cell(nsub, cut);
+                if (cut) v = cell(4 * nsub, cut);
+                p[static_cast<std::size_t>(ir * nphi + ip)] = v;
+            }
+        return p;
+    }
+};
+
+}  // namespace lstest
