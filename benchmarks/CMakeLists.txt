@@ -41,3 +41,15 @@ add_executable(localsigma-bench-merl merl_cost.cpp)
 target_link_libraries(localsigma-bench-merl PRIVATE
   localsigma::localsigma localsigma_project_warnings benchmark::benchmark)
 target_compile_features(localsigma-bench-merl PRIVATE cxx_std_20)
+
+# Example renderer throughput (issue #6; docs/renderer.md §8): pt paths/s and mlt mutations/s per
+# core per scene, local vs global sigma side by side. Needs the renderer (LOCALSIGMA_BUILD_EXAMPLES).
+if(TARGET lsr_render)
+  add_executable(localsigma-bench-renderer renderer_throughput.cpp)
+  target_link_libraries(localsigma-bench-renderer PRIVATE lsr_render localsigma_project_warnings benchmark::benchmark)
+  if(LOCALSIGMA_BUILD_TESTS)
+    add_test(NAME bench_renderer_smoke COMMAND localsigma-bench-renderer --benchmark_min_time=0.001)
+    set_tests_properties(bench_renderer_smoke PROPERTIES LABELS benchmarks TIMEOUT 300
+      PASS_REGULAR_EXPRESSION "local/global cost per mutation")
+  endif()
+endif()

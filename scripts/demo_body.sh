@@ -88,3 +88,16 @@ echo "At phi_d = 90 deg, i and o are mirror images across the plane the slices t
 echo "both slices have the same first derivative: they differ only at theta_h = 0, where the"
 echo "estimator uses second derivatives."
 echo "A single query: $PROBE --material '<json>' --query-angles 'theta_h,phi_h,theta_d,phi_d'"
+
+# ---- The example renderer: the ring scene, MLT with local-sigma half-vector perturbations ----
+RENDER="$BUILD/examples/renderer/localsigma-render"
+if [ -x "$RENDER" ]; then
+  OUT="$BUILD/demo_ring_mlt_local"
+  echo
+  echo "Rendering the 'ring' scene (docs/renderer.md): MLT, half-vector steps from local sigma,"
+  echo "256x256, 256 mutations per pixel:"
+  echo "  $RENDER --scene ring --integrator mlt --sigma local --mpp 256 --exposure 1 --out $OUT --stats $OUT.json"
+  "$RENDER" --scene ring --integrator mlt --sigma local --mpp 256 --exposure 1 --out "$OUT" --stats "$OUT.json"
+  awk -F'[:,]' '/"acceptance"|"mutations"|"seconds"|"local_sigma_p50"|"global_sigma"[^_]/ {gsub(/[ "]/, "", $1); gsub(/ /, "", $2); printf "  %-22s %s\n", $1, $2}' "$OUT.json"
+  echo "Images: $OUT.exr (linear), $OUT.png (sRGB, exposure +1); statistics: $OUT.json"
+fi

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # localsigma CI: install dependencies (if missing), then
 #   1. build/ci    RelWithDebInfo with asserts (-O2 -g, no NDEBUG), -Werror, all tests
-#   2. build/asan  ASan + UBSan (-O1 -g, asserts on), benchmarks off, all tests
+#   2. build/asan  ASan + UBSan (-O1 -g, asserts on), benchmarks off, all tests except
+#                  the label "statistical" (the renderer's convergence tests)
 #                  (no -Werror there: GCC's sanitizer instrumentation causes
 #                  false-positive warnings; build/ci is the warning gate)
 #   3. scripts/fuzz.sh, if it exists
@@ -51,7 +52,7 @@ run_ctest() {
   shift 2
   local log="$dir/ctest.log"
   env "$@" ctest --test-dir "$dir" --output-on-failure -j"$JOBS" \
-    --no-tests=error --timeout 900 2>&1 | tee "$log"
+    --no-tests=error --timeout 900 ${CTEST_EXTRA_ARGS:-} 2>&1 | tee "$log"
   local line total failed
   line=$(grep -E '[0-9]+% tests passed, [0-9]+ tests? failed out of [0-9]+' "$log" | tail -n1 || true)
   total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$line")
@@ -89,7 +90,10 @@ cmake -S . -B build/asan "${GEN_ARGS[@]}" \
 step="build build/asan"
 cmake --build build/asan -j"$JOBS"
 step="ctest build/asan"
-run_ctest asan build/asan \
+# The renderer's statistical convergence tests (label "statistical", ~80 s at -O2) run in
+# build/ci only: under the sanitizers they would take most of the CI budget; the renderer's
+# other tests (closed forms, CLI, determinism) run in both builds.
+CTEST_EXTRA_ARGS="-LE statistical" run_ctest asan build/asan \
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 

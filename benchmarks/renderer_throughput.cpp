@@ -1,0 +1,105 @@
+// localsigma example renderer — throughput per core: path-traced samples/s (pt) and mutations/s
+// (mlt with local and with global σ) on every built-in scene, one thread, and the cost ratio of a
+// local-σ mutation to a global-σ one printed side by side.
+//
+// Each benchmark iteration renders a 32×32 image (pt: 4 spp; mlt: 16 mutations per pixel after a
+// 2000-sample bootstrap, whose time is excluded with manual timing). Items = paths or mutations,
+// so Google Benchmark prints items_per_second = per-core throughput.
+//   localsigma-bench-renderer --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include "integrator.hpp"
+#include "scene.hpp"
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+
+namespace {
+
+const lsr::Scene& scene(const std::string& name) {
+    static std::map<std::string, std::unique_ptr<lsr::Scene>> cache;
+    auto& s = cache[name];
+    if (!s) {
+        s = std::make_unique<lsr::Scene>(lsr::load_scene(name));
+        s->camera.width = s->camera.height = 32;
+        s->camera.finalize();
+    }
+    return *s;
+}
+
+lsr::RenderOptions options() {
+    lsr::RenderOptions o;
+    o.threads = 1;
+    o.progress = false;
+    o.spp = 4;
+    o.mutations_per_pixel = 16;
+    o.bootstrap = 2000;
+    return o;
+}
+
+void pt(benchmark::State& st, std::string name) {
+    const lsr::Scene& s = scene(name);
+    lsr::RenderOptions o = options();
+    double items = 0;
+    for (auto _ : st) {
+        lsr::RenderStats rs;
+        o.seed += 1;
+        benchmark::DoNotOptimize(lsr::render_pt(s, o, rs));
+        items += rs.samples;
+    }
+    st.SetItemsProcessed(std::int64_t(items));
+}
+
+void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode) {
+    const lsr::Scene& s = scene(name);
+    lsr::RenderOptions o = options();
+    o.integrator = "mlt";
+    o.sigma = mode;
+    double items = 0;
+    for (auto _ : st) {
+        lsr::RenderStats rs;
+        o.seed += 1;
+        benchmark::DoNotOptimize(lsr::render_mlt(s, o, rs));
+        st.SetIterationTime(rs.seconds - rs.bootstrap_seconds);
+        items += rs.samples;
+    }
+    st.SetItemsProcessed(std::int64_t(items));
+}
+
+class Summary : public benchmark::ConsoleReporter {
+public:
+    void ReportRuns(const std::vector<Run>& runs) override {
+        benchmark::ConsoleReporter::ReportRuns(runs);
+        for (const auto& r : runs)
+            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median") {
+                const auto it = r.counters.find("items_per_second");
+                if (it != r.counters.end()) rate[r.run_name.function_name] = it->second;
+            }
+    }
+    std::map<std::string, double> rate;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const auto& names = lsr::builtin_scene_names();
+    for (const auto& n : names) {
+        benchmark::RegisterBenchmark(("pt/" + n).c_str(), pt, n)->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global)->UseManualTime()->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local)->UseManualTime()->Unit(benchmark::kMillisecond);
+    }
+    benchmark::Initialize(&argc, argv);
+    for (const auto& n : names) (void)scene(n);  // load (and bake MERL tables) before timing
+    Summary rep;
+    benchmark::RunSpecifiedBenchmarks(&rep);
+    std::printf("\nPer-core throughput (one thread), 32x32, built-in scenes:\n");
+    std::printf("  %-8s %14s %16s %16s %22s\n", "scene", "pt paths/s", "mlt global mut/s", "mlt local mut/s",
+                "local/global cost per mutation");
+    for (const auto& n : names) {
+        const double p = rep.rate["pt/" + n], g = rep.rate["mlt_global/" + n], l = rep.rate["mlt_local/" + n];
+        std::printf("  %-8s %14.0f %16.0f %16.0f %22.3f\n", n.c_str(), p, g, l, l > 0 ? g / l : 0.0);
+    }
+    return 0;
+}

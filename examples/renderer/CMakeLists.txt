@@ -1,0 +1,90 @@
+# Example renderer (examples/renderer; docs/renderer.md). Included from
+# examples/CMakeLists.txt. The lead adds the renderer targets (scene, geometry,
+# pt, mlt, render_main) below the image-layer block.
+
+# ===========================================================================
+# BEGIN image layer: lsr_image + localsigma-imgcompare (docs/renderer_images.md)
+#   lsr_image              static library: Image, EXR/PNG I/O, tone map,
+#                          CIELAB ΔE / RMSE / relMSE comparison, Progress
+#   localsigma-imgcompare  compare two EXRs; convert EXR -> PNG
+#   test_renderer_image    Catch2 unit tests (LOCALSIGMA_BUILD_TESTS)
+#   imgcompare_cli_*       command-line tests (imgcompare_cli_test.sh)
+# Needs OpenEXR 3 (Debian: libopenexr-dev) and libpng (libpng-dev).
+# ===========================================================================
+find_package(OpenEXR 3 CONFIG REQUIRED)
+find_package(PNG REQUIRED)
+
+add_library(lsr_image STATIC image.cpp)
+target_include_directories(lsr_image PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(lsr_image PUBLIC cxx_std_20)
+target_link_libraries(lsr_image
+  PRIVATE OpenEXR::OpenEXR PNG::PNG localsigma_project_warnings)
+
+add_executable(localsigma-imgcompare imgcompare_main.cpp)
+target_link_libraries(localsigma-imgcompare PRIVATE lsr_image localsigma_project_warnings)
+
+if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
+  find_package(Catch2 REQUIRED)
+  include(Catch)
+  add_executable(test_renderer_image tests/image_test.cpp)
+  # The test writes EXRs without R/G/B and reads PNGs back itself.
+  target_link_libraries(test_renderer_image PRIVATE
+    lsr_image OpenEXR::OpenEXR PNG::PNG localsigma_project_warnings localsigma_catch_main)
+  target_compile_definitions(test_renderer_image PRIVATE
+    LSR_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+  catch_discover_tests(test_renderer_image
+    TEST_PREFIX "test_renderer_image:"
+    PROPERTIES LABELS "renderer")
+
+  find_program(LOCALSIGMA_IMGCOMPARE_BASH bash)
+  if(LOCALSIGMA_IMGCOMPARE_BASH)
+    foreach(case IN ITEMS help identical_zero known_values json_keys bad_file bad_args size_mismatch to_png delta_e_png)
+      add_test(NAME imgcompare_cli_${case}
+        COMMAND ${LOCALSIGMA_IMGCOMPARE_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/imgcompare_cli_test.sh
+                $<TARGET_FILE:localsigma-imgcompare> ${case})
+      set_tests_properties(imgcompare_cli_${case} PROPERTIES LABELS "renderer;examples" TIMEOUT 60)
+    endforeach()
+  else()
+    message(WARNING "bash not found: the localsigma-imgcompare command-line tests are not registered")
+  endif()
+endif()
+# ===========================================================================
+# END image layer
+# ===========================================================================
+
+# ===========================================================================
+# Renderer: lsr_render (scene, geometry, integrators) + localsigma-render
+# ===========================================================================
+find_package(Threads REQUIRED)
+add_library(lsr_render STATIC scene.cpp integrator.cpp)
+target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lsr_render
+  PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
+  PRIVATE localsigma_project_warnings)
+
+add_executable(localsigma-render render_main.cpp)
+target_link_libraries(localsigma-render PRIVATE lsr_render localsigma_project_warnings)
+
+if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
+  foreach(_t IN ITEMS unbiased scene)
+    add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
+    target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
+    target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  endforeach()
+  catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
+  # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
+  # them in the optimised build only (-LE statistical in the sanitizer build).
+  # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
+  catch_discover_tests(test_renderer_unbiased TEST_PREFIX "test_renderer_unbiased:"
+    PROPERTIES LABELS statistical TIMEOUT 900)
+
+  find_program(LOCALSIGMA_RENDER_BASH bash)
+  if(LOCALSIGMA_RENDER_BASH)
+    foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene)
+      add_test(NAME render_cli_${case}
+        COMMAND ${LOCALSIGMA_RENDER_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh
+                $<TARGET_FILE:localsigma-render> $<TARGET_FILE:localsigma-imgcompare> ${case})
+      set_tests_properties(render_cli_${case} PROPERTIES LABELS "renderer;examples" TIMEOUT 120)
+    endforeach()
+  endif()
+endif()

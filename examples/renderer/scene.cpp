@@ -1,0 +1,514 @@
+// localsigma example renderer — scene parsing and the built-in scenes (docs/renderer.md §2).
+#include "scene.hpp"
+
+#include <localsigma/io/material_json.hpp>
+#include <localsigma/io/merl_bake.hpp>
+#include <localsigma/sigma/global.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace lsr {
+
+namespace ls = localsigma;
+using json = nlohmann::json;
+
+double luminance(const Rgb& c) { return ls::kLuminanceR * c.x + ls::kLuminanceG * c.y + ls::kLuminanceB * c.z; }
+
+std::optional<ls::BsdfSample> Material::sample(const V3& i, double u1, double u2, double u3) const {
+    if (!sampler) return bsdf.sample(i, u1, u2, u3);
+    auto s = sampler->sample(i, u1, u2, u3);
+    if (!s || !(s->pdf > 0)) return std::nullopt;
+    s->weight = bsdf.eval(i, s->o) * (s->o.z / s->pdf);
+    return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Camera
+// ---------------------------------------------------------------------------------------------
+void Camera::finalize() {
+    tan_half = std::tan(fov_y_deg * std::numbers::pi / 360.0);
+    focal_px = height / (2.0 * tan_half);
+}
+V3 Camera::direction(double x, double y) const {
+    const V3 d = forward * focal_px + right * (x - 0.5 * width) + up * (0.5 * height - y);
+    return glm::normalize(d);
+}
+bool Camera::film_point(const V3& d, double& x, double& y) const {
+    const double c = glm::dot(d, forward);
+    if (!(c > 0)) return false;
+    const double s = focal_px / c;
+    x = 0.5 * width + glm::dot(d, right) * s;
+    y = 0.5 * height - glm::dot(d, up) * s;
+    return true;
+}
+double Camera::film_per_solid_angle(const V3& d) const {
+    const double c = glm::dot(d, forward);
+    return focal_px * focal_px / (c * c * c);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Queries
+// ---------------------------------------------------------------------------------------------
+std::optional<Scene::Hit> Scene::intersect(const Ray& r, double tmax) const {
+    std::optional<Hit> best;
+    double t_best = tmax;
+    for (std::size_t k = 0; k < shapes.size(); ++k) {
+        if (auto h = lsr::intersect(shapes[k].geometry, r, epsilon, t_best)) {
+            t_best = h->t;
+            best = Hit{h->t, r.o + r.d * h->t, h->n, int(k)};
+        }
+    }
+    return best;
+}
+
+bool Scene::visible(const V3& a, const V3& b) const {
+    const V3 d = b - a;
+    const double len = glm::length(d);
+    if (!(len > 2 * epsilon)) return false;
+    const Ray r{a, d / len};
+    for (const auto& s : shapes)
+        if (lsr::intersect(s.geometry, r, epsilon, len - epsilon)) return false;
+    return true;
+}
+
+std::optional<Scene::LightSample> Scene::sample_light(double u_pick, double u1, double u2) const {
+    if (lights.empty()) return std::nullopt;
+    const auto it = std::upper_bound(light_cdf.begin(), light_cdf.end(), u_pick);
+    const std::size_t k = std::min<std::size_t>(std::size_t(it - light_cdf.begin()), lights.size() - 1);
+    const int shape = lights[k];
+    const AreaSample a = sample_area(shapes[std::size_t(shape)].geometry, u1, u2);
+    return LightSample{shape, a.p, a.n, light_pdf_area(shape)};
+}
+
+double Scene::light_pdf_area(int shape) const {
+    if (shape < 0 || std::size_t(shape) >= shapes.size()) return 0;
+    return light_pick[std::size_t(shape)] / area(shapes[std::size_t(shape)].geometry);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parsing
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+[[noreturn]] void fail(const std::string& path, const std::string& msg) { throw SceneError(path + ": " + msg); }
+
+std::string describe(const json& v) {
+    std::string s = v.dump();
+    if (s.size() > 40) s = s.substr(0, 37) + "...";
+    return s;
+}
+
+const json& object_at(const json& v, const std::string& path) {
+    if (!v.is_object()) fail(path, "expected an object, got " + describe(v));
+    return v;
+}
+
+void check_keys(const json& obj, const std::string& path, std::initializer_list<const char*> allowed) {
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+        bool ok = false;
+        for (const char* a : allowed) ok = ok || it.key() == a;
+        if (!ok) {
+            std::string list;
+            for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+            fail(path + "." + it.key(), "unknown key (allowed here: " + list + ")");
+        }
+    }
+}
+
+const json& required(const json& obj, const std::string& path, const char* key) {
+    const auto it = obj.find(key);
+    if (it == obj.end()) fail(path, std::string("missing key \"") + key + "\"");
+    return *it;
+}
+
+double number(const json& v, const std::string& path, double lo, double hi, bool open_lo = false) {
+    if (!v.is_number()) fail(path, "expected a number, got " + describe(v));
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || x < lo || x > hi || (open_lo && x == lo)) {
+        std::ostringstream s;
+        s << "expected a number in " << (open_lo ? "(" : "[") << lo << ", " << hi << "], got " << describe(v);
+        fail(path, s.str());
+    }
+    return x;
+}
+
+int integer(const json& v, const std::string& path, int lo, int hi) {
+    if (!v.is_number_integer()) fail(path, "expected an integer, got " + describe(v));
+    const auto x = v.get<long long>();
+    if (x < lo || x > hi) fail(path, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
+    return int(x);
+}
+
+constexpr double kCoordMax = 1e6;
+
+V3 vec3(const json& v, const std::string& path, double lo = -kCoordMax, double hi = kCoordMax) {
+    if (!v.is_array() || v.size() != 3) fail(path, "expected an array of 3 numbers, got " + describe(v));
+    return {number(v[0], path + "[0]", lo, hi), number(v[1], path + "[1]", lo, hi), number(v[2], path + "[2]", lo, hi)};
+}
+
+V3 unit(const json& v, const std::string& path) {
+    const V3 d = vec3(v, path);
+    const double l = glm::length(d);
+    if (!(l > 1e-12)) fail(path, "expected a non-zero vector");
+    return d / l;
+}
+
+std::string string_at(const json& v, const std::string& path) {
+    if (!v.is_string()) fail(path, "expected a string, got " + describe(v));
+    return v.get<std::string>();
+}
+
+/// Rewrites relative "path" values of merl descriptions (anywhere in the tree) against base.
+void resolve_merl_paths(json& j, const std::filesystem::path& base) {
+    if (j.is_object()) {
+        const auto t = j.find("type");
+        if (t != j.end() && t->is_string() && *t == "merl") {
+            const auto p = j.find("path");
+            if (p != j.end() && p->is_string()) {
+                const std::filesystem::path f(p->get<std::string>());
+                if (f.is_relative()) *p = (base / f).lexically_normal().string();
+            }
+        }
+        for (auto& [k, v] : j.items()) resolve_merl_paths(v, base);
+    } else if (j.is_array()) {
+        for (auto& v : j) resolve_merl_paths(v, base);
+    }
+}
+
+ls::AnyBsdf<double> parse_bsdf(const json& v, const std::string& path, const std::filesystem::path& base) {
+    json copy = v;
+    resolve_merl_paths(copy, base);
+    try {
+        return ls::parse_material(copy, path);
+    } catch (const ls::MaterialError& e) {
+        throw SceneError(e.what());
+    }
+}
+
+Material parse_material_entry(const std::string& name, const json& v, const std::string& path,
+                              const std::filesystem::path& base) {
+    object_at(v, path);
+    Material m;
+    m.name = name;
+    const json* desc = nullptr;
+    bool bake = false;
+    std::optional<double> given_sigma;
+    std::optional<VertexKind> kind;
+    if (v.contains("type")) {
+        desc = &v;
+    } else {
+        check_keys(v, path, {"bsdf", "bake_merl", "vertex", "global_sigma"});
+        const bool has_bsdf = v.contains("bsdf"), has_bake = v.contains("bake_merl");
+        if (has_bsdf == has_bake) fail(path, "expected exactly one of \"bsdf\" or \"bake_merl\" (or a material description with \"type\")");
+        desc = has_bsdf ? &v["bsdf"] : &v["bake_merl"];
+        bake = has_bake;
+        if (v.contains("vertex")) {
+            const std::string k = string_at(v["vertex"], path + ".vertex");
+            if (k == "glossy") kind = VertexKind::glossy;
+            else if (k == "diffuse") kind = VertexKind::diffuse;
+            else fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
+        }
+        if (v.contains("global_sigma")) given_sigma = number(v["global_sigma"], path + ".global_sigma", 1e-5, 100);
+    }
+    const std::string desc_path = desc == &v ? path : path + (bake ? ".bake_merl" : ".bsdf");
+    ls::AnyBsdf<double> source = parse_bsdf(*desc, desc_path, base);
+    if (bake) {
+        try {
+            m.bsdf = ls::MerlBsdf<double>(ls::bake_merl<double>(source));
+        } catch (const std::exception& e) {
+            fail(desc_path, std::string("cannot bake a MERL table: ") + e.what());
+        }
+        m.sampler = source;
+    } else {
+        m.bsdf = source;
+    }
+    const bool lambert = std::holds_alternative<ls::Lambert<double>>(m.bsdf.variant());
+    m.kind = kind.value_or(lambert ? VertexKind::diffuse : VertexKind::glossy);
+    if (given_sigma) {
+        m.global_sigma = *given_sigma;
+        m.global_sigma_source = "scene";
+    } else {
+        const auto g = ls::global_sigma(m.bsdf);
+        m.global_sigma = g.sigma;
+        m.global_sigma_source = "fit";
+    }
+    return m;
+}
+
+Shape parse_shape(const json& v, const std::string& path, const std::map<std::string, int>& materials) {
+    object_at(v, path);
+    const std::string type = string_at(required(v, path, "type"), path + ".type");
+    Shape s;
+    const std::initializer_list<const char*> common = {"type", "name", "material", "emission"};
+    auto keys = [&](std::initializer_list<const char*> extra) {
+        std::vector<const char*> all(common);
+        all.insert(all.end(), extra.begin(), extra.end());
+        for (auto it = v.begin(); it != v.end(); ++it)
+            if (std::none_of(all.begin(), all.end(), [&](const char* a) { return it.key() == a; })) {
+                std::string list;
+                for (const char* a : all) list += (list.empty() ? "" : ", ") + std::string(a);
+                fail(path + "." + it.key(), "unknown key for a " + type + " (allowed: " + list + ")");
+            }
+    };
+    if (type == "sphere") {
+        keys({"center", "radius"});
+        s.geometry = Sphere{vec3(required(v, path, "center"), path + ".center"),
+                            number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true)};
+    } else if (type == "quad") {
+        keys({"origin", "edge_u", "edge_v"});
+        Quad q{vec3(required(v, path, "origin"), path + ".origin"), vec3(required(v, path, "edge_u"), path + ".edge_u"),
+               vec3(required(v, path, "edge_v"), path + ".edge_v")};
+        if (!(area(q) > 1e-12)) fail(path, "degenerate quad (edge_u × edge_v = 0)");
+        s.geometry = q;
+    } else if (type == "disk") {
+        keys({"center", "normal", "radius"});
+        s.geometry = Disk{vec3(required(v, path, "center"), path + ".center"), unit(required(v, path, "normal"), path + ".normal"),
+                          number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true)};
+    } else if (type == "cylinder") {
+        keys({"base", "axis", "radius", "height"});
+        s.geometry = Cylinder{vec3(required(v, path, "base"), path + ".base"), unit(required(v, path, "axis"), path + ".axis"),
+                              number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true),
+                              number(required(v, path, "height"), path + ".height", 0, kCoordMax, true)};
+    } else {
+        fail(path + ".type", "unknown shape type " + describe(v["type"]) + " (expected sphere, quad, disk or cylinder)");
+    }
+    if (v.contains("name")) s.name = string_at(v["name"], path + ".name");
+    const bool has_m = v.contains("material"), has_e = v.contains("emission");
+    if (has_m == has_e) fail(path, "a shape has exactly one of \"material\" (a surface) or \"emission\" (a light)");
+    if (has_m) {
+        const std::string mn = string_at(v["material"], path + ".material");
+        const auto it = materials.find(mn);
+        if (it == materials.end()) fail(path + ".material", "no material named \"" + mn + "\" in \"materials\"");
+        s.material = it->second;
+    } else {
+        if (type == "cylinder") fail(path + ".emission", "cylinder bands cannot be lights (use sphere, quad or disk)");
+        const json& e = v["emission"];
+        s.emission = e.is_number() ? Rgb(number(e, path + ".emission", 0, 1e9)) : vec3(e, path + ".emission", 0, 1e9);
+        if (!(luminance(s.emission) > 0)) fail(path + ".emission", "a light needs a positive emission");
+    }
+    return s;
+}
+
+}  // namespace
+
+Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
+    const std::string root = "scene";
+    object_at(j, root);
+    check_keys(j, root, {"name", "camera", "materials", "shapes", "max_depth"});
+    Scene sc;
+    if (j.contains("name")) sc.name = string_at(j["name"], root + ".name");
+    // camera
+    {
+        const std::string p = root + ".camera";
+        const json& c = object_at(required(j, root, "camera"), p);
+        check_keys(c, p, {"position", "look_at", "up", "fov_y_deg", "width", "height"});
+        Camera& cam = sc.camera;
+        cam.position = vec3(required(c, p, "position"), p + ".position");
+        const V3 target = vec3(required(c, p, "look_at"), p + ".look_at");
+        const V3 up = c.contains("up") ? unit(c["up"], p + ".up") : V3(0, 1, 0);
+        if (!(glm::length(target - cam.position) > 1e-9)) fail(p + ".look_at", "look_at equals position");
+        cam.forward = glm::normalize(target - cam.position);
+        const V3 r = glm::cross(cam.forward, up);
+        if (!(glm::length(r) > 1e-9)) fail(p + ".up", "up is parallel to the viewing direction");
+        cam.right = glm::normalize(r);
+        cam.up = glm::cross(cam.right, cam.forward);
+        if (c.contains("fov_y_deg")) cam.fov_y_deg = number(c["fov_y_deg"], p + ".fov_y_deg", 1, 170);
+        if (c.contains("width")) cam.width = integer(c["width"], p + ".width", 1, 16384);
+        if (c.contains("height")) cam.height = integer(c["height"], p + ".height", 1, 16384);
+        cam.finalize();
+    }
+    if (j.contains("max_depth")) sc.max_depth = integer(j["max_depth"], root + ".max_depth", 1, 64);
+    // materials
+    std::map<std::string, int> index;
+    {
+        const std::string p = root + ".materials";
+        const json& ms = object_at(required(j, root, "materials"), p);
+        if (ms.size() > 256) fail(p, "at most 256 materials");
+        for (auto it = ms.begin(); it != ms.end(); ++it) {
+            index[it.key()] = int(sc.materials.size());
+            sc.materials.push_back(parse_material_entry(it.key(), it.value(), p + "." + it.key(), base_dir));
+        }
+    }
+    // shapes
+    {
+        const std::string p = root + ".shapes";
+        const json& ss = required(j, root, "shapes");
+        if (!ss.is_array() || ss.empty()) fail(p, "expected a non-empty array of shapes");
+        if (ss.size() > 100000) fail(p, "at most 100000 shapes");
+        for (std::size_t k = 0; k < ss.size(); ++k) sc.shapes.push_back(parse_shape(ss[k], p + "[" + std::to_string(k) + "]", index));
+    }
+    // lights and scale
+    double power = 0, extent = 0;
+    sc.light_pick.assign(sc.shapes.size(), 0.0);
+    for (std::size_t k = 0; k < sc.shapes.size(); ++k) {
+        const Shape& s = sc.shapes[k];
+        std::visit([&](const auto& g) {
+            using G = std::decay_t<decltype(g)>;
+            if constexpr (std::is_same_v<G, Sphere>) extent = std::max(extent, glm::length(g.center) + g.radius);
+            else if constexpr (std::is_same_v<G, Quad>) extent = std::max(extent, glm::length(g.origin) + glm::length(g.edge_u) + glm::length(g.edge_v));
+            else if constexpr (std::is_same_v<G, Disk>) extent = std::max(extent, glm::length(g.center) + g.radius);
+            else extent = std::max(extent, glm::length(g.base) + g.height + g.radius);
+        }, s.geometry);
+        if (!s.is_light()) continue;
+        sc.lights.push_back(int(k));
+        const double pw = std::numbers::pi * area(s.geometry) * luminance(s.emission);
+        power += pw;
+        sc.light_cdf.push_back(power);
+        sc.light_pick[k] = pw;
+    }
+    if (sc.lights.empty()) fail(root + ".shapes", "the scene has no light (a shape with \"emission\")");
+    for (double& c : sc.light_cdf) c /= power;
+    for (double& q : sc.light_pick) q /= power;
+    sc.epsilon = 1e-7 * std::max(1.0, extent);
+    return sc;
+}
+
+Scene load_scene_file(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw SceneError(file.string() + ": cannot open the scene file");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (ss.str().size() > (64u << 20)) throw SceneError(file.string() + ": scene file larger than 64 MiB");
+    json j;
+    try {
+        j = json::parse(ss.str());
+    } catch (const json::exception& e) {
+        throw SceneError(file.string() + ": not valid JSON: " + e.what());
+    }
+    try {
+        return parse_scene(j, file.parent_path());
+    } catch (const SceneError& e) {
+        throw SceneError(file.string() + ": " + e.what());
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Built-in scenes. The same text is in examples/scenes/<name>.json (a test checks they agree).
+// Units: metres, y up. Materials: docs/renderer.md §3 explains each choice.
+// ---------------------------------------------------------------------------------------------
+namespace {
+
+// A metal ring (open cylinder band) on a diffuse floor before a diffuse back wall, lit by a
+// small, low disk light from the left: the inside of the ring focuses a glossy caustic onto the
+// floor. The ring's material is a MERL
+// table baked from a two-lobe gold (sharp 0.6 · α 0.02 + hazy 0.4 · α 0.3).
+const char* kRing = R"json({
+  "name": "ring",
+  "camera": {"position": [0, 2.3, 2.4], "look_at": [0, 0.05, 0.1], "up": [0, 1, 0],
+             "fov_y_deg": 34, "width": 256, "height": 256},
+  "max_depth": 6,
+  "materials": {
+    "floor": {"type": "lambert", "reflectance": 0.6},
+    "ring": {"bake_merl": {"type": "mix", "lobes": [
+               {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.02, "fresnel": {"type": "conductor", "preset": "gold"}}},
+               {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.3, "fresnel": {"type": "conductor", "preset": "gold"}}}]},
+             "vertex": "glossy"}
+  },
+  "shapes": [
+    {"name": "floor", "type": "quad", "origin": [-2.5, 0, 2.5], "edge_u": [5, 0, 0], "edge_v": [0, 0, -5], "material": "floor"},
+    {"name": "ring", "type": "cylinder", "base": [0, 0, 0], "axis": [0, 1, 0], "radius": 0.6, "height": 0.35, "material": "ring"},
+    {"name": "light", "type": "disk", "center": [-2.0, 0.9, -1.0], "normal": [2.0, -0.9, 1.0], "radius": 0.2, "emission": 40},
+    {"name": "back", "type": "quad", "origin": [-2.5, 0, -2.5], "edge_u": [5, 0, 0], "edge_v": [0, 2.5, 0], "material": "floor"}
+  ]
+})json";
+
+// The null control: the same ring, one Beckmann lobe (α 0.03, no Fresnel, no masking —
+// the slope-measure σ of f·cos⁴θh is then α up to the 1/(4 cos θi cos θo) factor).
+const char* kNull = R"json({
+  "name": "null",
+  "camera": {"position": [0, 2.3, 2.4], "look_at": [0, 0.05, 0.1], "up": [0, 1, 0],
+             "fov_y_deg": 34, "width": 256, "height": 256},
+  "max_depth": 6,
+  "materials": {
+    "floor": {"type": "lambert", "reflectance": 0.6},
+    "ring": {"bsdf": {"type": "beckmann", "alpha": 0.03, "fresnel": {"type": "schlick", "f0": 0.9}, "masking": "none"},
+             "vertex": "glossy", "global_sigma": 0.03}
+  },
+  "shapes": [
+    {"name": "floor", "type": "quad", "origin": [-2.5, 0, 2.5], "edge_u": [5, 0, 0], "edge_v": [0, 0, -5], "material": "floor"},
+    {"name": "ring", "type": "cylinder", "base": [0, 0, 0], "axis": [0, 1, 0], "radius": 0.6, "height": 0.35, "material": "ring"},
+    {"name": "light", "type": "disk", "center": [-2.0, 0.9, -1.0], "normal": [2.0, -0.9, 1.0], "radius": 0.2, "emission": 40},
+    {"name": "back", "type": "quad", "origin": [-2.5, 0, -2.5], "edge_u": [5, 0, 0], "edge_v": [0, 2.5, 0], "material": "floor"}
+  ]
+})json";
+
+// Multilayer coated plastic: three coated spheres in a diffuse box under a ceiling light.
+const char* kCoated = R"json({
+  "name": "coated",
+  "camera": {"position": [0, 1.0, 3.4], "look_at": [0, 0.55, 0], "up": [0, 1, 0],
+             "fov_y_deg": 40, "width": 256, "height": 256},
+  "max_depth": 6,
+  "materials": {
+    "wall": {"type": "lambert", "reflectance": [0.55, 0.55, 0.5]},
+    "red_wall": {"type": "lambert", "reflectance": [0.6, 0.15, 0.1]},
+    "green_wall": {"type": "lambert", "reflectance": [0.15, 0.5, 0.15]},
+    "coated_red": {"type": "layered", "coat": {"alpha": 0.03, "eta": 1.5},
+                   "base": {"type": "lambert", "reflectance": [0.7, 0.1, 0.08]}},
+    "two_coats": {"type": "layered", "coat": {"alpha": 0.02, "eta": 1.5},
+                  "base": {"type": "layered", "coat": {"alpha": 0.15, "eta": 1.4},
+                           "base": {"type": "lambert", "reflectance": [0.1, 0.25, 0.7]}}},
+    "coated_copper": {"type": "layered", "coat": {"alpha": 0.04, "eta": 1.5},
+                      "base": {"type": "beckmann", "alpha": 0.2, "fresnel": {"type": "conductor", "preset": "copper"}}}
+  },
+  "shapes": [
+    {"name": "floor", "type": "quad", "origin": [-1.5, 0, 1.5], "edge_u": [3, 0, 0], "edge_v": [0, 0, -3], "material": "wall"},
+    {"name": "ceiling", "type": "quad", "origin": [-1.5, 2, -1.5], "edge_u": [3, 0, 0], "edge_v": [0, 0, 3], "material": "wall"},
+    {"name": "back", "type": "quad", "origin": [-1.5, 0, -1.5], "edge_u": [3, 0, 0], "edge_v": [0, 2, 0], "material": "wall"},
+    {"name": "left", "type": "quad", "origin": [-1.5, 0, 1.5], "edge_u": [0, 0, -3], "edge_v": [0, 2, 0], "material": "red_wall"},
+    {"name": "right", "type": "quad", "origin": [1.5, 0, -1.5], "edge_u": [0, 0, 3], "edge_v": [0, 2, 0], "material": "green_wall"},
+    {"name": "sphere_red", "type": "sphere", "center": [-0.85, 0.4, -0.2], "radius": 0.4, "material": "coated_red"},
+    {"name": "sphere_blue", "type": "sphere", "center": [0.05, 0.45, -0.6], "radius": 0.45, "material": "two_coats"},
+    {"name": "sphere_copper", "type": "sphere", "center": [0.85, 0.35, 0.15], "radius": 0.35, "material": "coated_copper"},
+    {"name": "light", "type": "quad", "origin": [-0.35, 1.995, -0.35], "edge_u": [0.7, 0, 0], "edge_v": [0, 0, 0.7], "emission": 12}
+  ]
+})json";
+
+// A CTD object with glossy interreflection: a satin-gold CTD sphere on a polished-aluminium CTD
+// floor, in front of a diffuse wall, lit by a small quad light.
+const char* kCtd = R"json({
+  "name": "ctd",
+  "camera": {"position": [0, 0.9, 3.0], "look_at": [0, 0.45, 0], "up": [0, 1, 0],
+             "fov_y_deg": 38, "width": 256, "height": 256},
+  "max_depth": 6,
+  "materials": {
+    "wall": {"type": "lambert", "reflectance": 0.5},
+    "satin_gold": {"type": "ctd", "preset": "satin_gold"},
+    "aluminium": {"type": "ctd", "preset": "polished_aluminium"}
+  },
+  "shapes": [
+    {"name": "floor", "type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "aluminium"},
+    {"name": "back", "type": "quad", "origin": [-2, 0, -1.2], "edge_u": [4, 0, 0], "edge_v": [0, 2.5, 0], "material": "wall"},
+    {"name": "sphere", "type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "satin_gold"},
+    {"name": "small_sphere", "type": "sphere", "center": [0.8, 0.22, 0.5], "radius": 0.22, "material": "satin_gold"},
+    {"name": "light", "type": "quad", "origin": [-0.3, 2.2, 1.2], "edge_u": [0.6, 0, 0], "edge_v": [0, -0.3, 0.4], "emission": 20}
+  ]
+})json";
+
+}  // namespace
+
+const std::vector<std::string>& builtin_scene_names() {
+    static const std::vector<std::string> names{"ring", "coated", "ctd", "null"};
+    return names;
+}
+
+std::string builtin_scene_json(const std::string& name) {
+    if (name == "ring") return kRing;
+    if (name == "coated") return kCoated;
+    if (name == "ctd") return kCtd;
+    if (name == "null") return kNull;
+    throw SceneError("unknown built-in scene \"" + name + "\" (ring, coated, ctd, null)");
+}
+
+Scene load_scene(const std::string& name_or_path) {
+    const auto& names = builtin_scene_names();
+    if (std::find(names.begin(), names.end(), name_or_path) != names.end()) {
+        return parse_scene(json::parse(builtin_scene_json(name_or_path)), std::filesystem::current_path());
+    }
+    return load_scene_file(name_or_path);
+}
+
+}  // namespace lsr

@@ -1,0 +1,118 @@
+// localsigma example renderer — scenes: camera, shapes, area lights, materials (docs/renderer.md §2).
+//
+// Materials use the probe tool's JSON material descriptions (include/localsigma/io/material_json.hpp)
+// and are held as localsigma::AnyBsdf<double>. A scene material may wrap a description with
+// renderer settings: the vertex class for the HSLT perturbation (glossy: perturbed; diffuse: the
+// perturbation ends and reconnects there), the global σ used by `--sigma global`, and
+// "bake_merl", which bakes a description into a MERL table at load (the table is evaluated;
+// the source description only serves as the sampling proposal).
+#pragma once
+
+#include "geometry.hpp"
+
+#include <localsigma/bsdf/any.hpp>
+#include <localsigma/core/vector.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace lsr {
+
+using Rgb = glm::dvec3;
+
+/// A scene description error; what() starts with the JSON path of the offending value.
+class SceneError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+enum class VertexKind { glossy, diffuse };
+
+struct Material {
+    std::string name;
+    localsigma::AnyBsdf<double> bsdf;                     ///< evaluated (no cosine; local frame, z = normal)
+    std::optional<localsigma::AnyBsdf<double>> sampler;   ///< sampling proposal if not bsdf itself
+    VertexKind kind = VertexKind::glossy;
+    double global_sigma = 1;                              ///< σ of `--sigma global`
+    std::string global_sigma_source = "fit";              ///< "fit" (localsigma::global_sigma) or "scene"
+
+    Rgb eval(const V3& i, const V3& o) const { return bsdf.eval(i, o); }
+    /// Solid-angle pdf of sample().
+    double pdf(const V3& i, const V3& o) const { return sampler ? sampler->pdf(i, o) : bsdf.pdf(i, o); }
+    /// Samples o; the weight is f·cos θo/pdf of *this* material (eval of the table, pdf of the proposal).
+    std::optional<localsigma::BsdfSample> sample(const V3& i, double u1, double u2, double u3) const;
+};
+
+struct Shape {
+    std::string name;
+    Geometry geometry;
+    int material = -1;  ///< index into Scene::materials; -1 for a light
+    Rgb emission{0};    ///< radiance leaving the outside (lights only)
+    bool is_light() const { return material < 0; }
+};
+
+/// Pinhole camera. Film coordinates (x, y) ∈ [0, W) × [0, H) pixels, y down.
+struct Camera {
+    V3 position{0}, forward{0, 0, -1}, right{1, 0, 0}, up{0, 1, 0};
+    double fov_y_deg = 40;
+    int width = 256, height = 256;
+    double tan_half = 0;   ///< tan(fov_y/2)
+    double focal_px = 0;   ///< film distance in pixels: H/(2 tan(fov_y/2))
+
+    void finalize();
+    /// Unit direction through film point (x, y).
+    V3 direction(double x, double y) const;
+    /// Film point of a direction (false if behind the camera).
+    bool film_point(const V3& d, double& x, double& y) const;
+    /// dA_film/dω at direction d: focal_px²/cos³θ (pixels per steradian).
+    double film_per_solid_angle(const V3& d) const;
+};
+
+struct Scene {
+    std::string name;
+    Camera camera;
+    std::vector<Material> materials;
+    std::vector<Shape> shapes;
+    std::vector<int> lights;          ///< indices of light shapes
+    std::vector<double> light_cdf;    ///< selection ∝ power (π·area·luminance(emission))
+    std::vector<double> light_pick;   ///< selection probability per shape (0 for non-lights)
+    int max_depth = 8;                ///< max number of scattering vertices
+    double epsilon = 1e-6;            ///< ray offset, scaled to the scene's extent
+
+    struct Hit {
+        double t;
+        V3 p, n;    ///< point, geometric normal (outside)
+        int shape;
+    };
+    std::optional<Hit> intersect(const Ray& r, double tmax = 1e300) const;
+    bool visible(const V3& a, const V3& b) const;
+
+    /// Picks a light ∝ power and a point on it uniformly by area.
+    struct LightSample {
+        int shape;
+        V3 p, n;
+        double pdf_area;  ///< P(light)·1/area
+    };
+    std::optional<LightSample> sample_light(double u_pick, double u1, double u2) const;
+    double light_pdf_area(int shape) const;
+};
+
+/// Parses a scene. MERL paths in materials are resolved against base_dir. Throws SceneError.
+Scene parse_scene(const nlohmann::json& j, const std::filesystem::path& base_dir);
+Scene load_scene_file(const std::filesystem::path& file);
+
+/// Built-in scenes: "ring", "coated", "ctd", "null" (the null control: single Beckmann lobe).
+const std::vector<std::string>& builtin_scene_names();
+/// The built-in scene's JSON text (examples/scenes/<name>.json holds the same).
+std::string builtin_scene_json(const std::string& name);
+/// A built-in name or a path to a .json file.
+Scene load_scene(const std::string& name_or_path);
+
+double luminance(const Rgb& c);
+
+}  // namespace lsr

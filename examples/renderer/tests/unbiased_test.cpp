@@ -1,0 +1,254 @@
+// The MLT integrator converges to the path-traced reference, with local and with global σ, on a
+// small version of every built-in scene; and the test detects a wrong proposal ratio.
+//
+// Statistic: the image is cut into B blocks; for each block the mean luminance over R runs with
+// fixed, distinct seeds gives a mean and a standard error per integrator. With
+// Welch's t_b = (m_mlt − m_pt)/√(se_mlt² + se_pt²) mapped to the χ²₁ value of the same tail
+// probability, Σ_b is χ²_B under "same expectation" (normal approximation of the run means,
+// estimated variances accounted for; R = 16 runs per integrator). A scene passes when the χ² p-value
+// is above 1e-3 (the stated significance). MLT's image sum equals the bootstrap normalisation
+// b by construction, so it is the *distribution over blocks* that tests the chain. The seeds are
+// fixed, so the outcome is deterministic.
+#include "integrator.hpp"
+#include "scene.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+namespace {
+
+// χ² survival function via the regularised upper incomplete gamma (series / continued fraction,
+// Numerical Recipes §6.2), written out here so that the test does not depend on the renderer.
+double gamma_q(double a, double x) {
+    if (x <= 0) return 1;
+    const double gln = std::lgamma(a);
+    if (x < a + 1) {
+        double sum = 1 / a, del = sum, ap = a;
+        for (int n = 0; n < 1000; ++n) {
+            ap += 1;
+            del *= x / ap;
+            sum += del;
+            if (std::abs(del) < std::abs(sum) * 1e-15) break;
+        }
+        return 1 - sum * std::exp(-x + a * std::log(x) - gln);
+    }
+    double b = x + 1 - a, c = 1e300, d = 1 / b, h = d;
+    for (int i = 1; i < 1000; ++i) {
+        const double an = -i * (i - a);
+        b += 2;
+        d = an * d + b;
+        if (std::abs(d) < 1e-300) d = 1e-300;
+        c = b + an / c;
+        if (std::abs(c) < 1e-300) c = 1e-300;
+        d = 1 / d;
+        const double del = d * c;
+        h *= del;
+        if (std::abs(del - 1) < 1e-15) break;
+    }
+    return std::exp(-x + a * std::log(x) - gln) * h;
+}
+
+// Regularised incomplete beta I_x(a, b) by Lentz's continued fraction (Numerical Recipes §6.4).
+double beta_cf(double a, double b, double x) {
+    const double tiny = 1e-300;
+    double c = 1, d = 1 - (a + b) * x / (a + 1);
+    if (std::abs(d) < tiny) d = tiny;
+    d = 1 / d;
+    double h = d;
+    for (int m = 1; m < 1000; ++m) {
+        const double m2 = 2.0 * m;
+        double aa = m * (b - m) * x / ((a - 1 + m2) * (a + m2));
+        d = 1 + aa * d; if (std::abs(d) < tiny) d = tiny;
+        c = 1 + aa / c; if (std::abs(c) < tiny) c = tiny;
+        d = 1 / d; h *= d * c;
+        aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + 1 + m2));
+        d = 1 + aa * d; if (std::abs(d) < tiny) d = tiny;
+        c = 1 + aa / c; if (std::abs(c) < tiny) c = tiny;
+        d = 1 / d;
+        const double del = d * c;
+        h *= del;
+        if (std::abs(del - 1) < 1e-15) break;
+    }
+    return h;
+}
+double incomplete_beta(double a, double b, double x) {
+    if (x <= 0) return 0;
+    if (x >= 1) return 1;
+    const double lbt = std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x);
+    if (x < (a + 1) / (a + b + 2)) return std::exp(lbt) * beta_cf(a, b, x) / a;
+    return 1 - std::exp(lbt) * beta_cf(b, a, 1 - x) / b;
+}
+/// Two-sided p-value of Student's t with ν degrees of freedom: I_{ν/(ν+t²)}(ν/2, 1/2).
+double student_two_sided(double t, double nu) { return incomplete_beta(0.5 * nu, 0.5, nu / (nu + t * t)); }
+/// The χ²₁ value with the same upper tail as a two-sided p: (Φ⁻¹(1 − p/2))², by bisection on erfc.
+double chi2_1_of_p(double p) {
+    if (!(p > 0)) return 1e6;
+    double lo = 0, hi = 40;
+    for (int k = 0; k < 200; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+    }
+    const double z = 0.5 * (lo + hi);
+    return z * z;
+}
+
+constexpr int kRuns = 16;
+constexpr int kSize = 16;   // image side
+constexpr int kBlock = 4;   // block side → (16/4)² = 16 blocks
+
+struct BlockMeans {
+    std::vector<double> mean, se;
+    lsr::Image average;
+};
+
+BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t seed0) {
+    const int nb = (kSize / kBlock) * (kSize / kBlock);
+    std::vector<double> sum(std::size_t(nb), 0.0), sum2(std::size_t(nb), 0.0);
+    BlockMeans r;
+    r.average = lsr::Image(kSize, kSize);
+    for (int k = 0; k < kRuns; ++k) {
+        opt.seed = seed0 + std::uint64_t(k);
+        lsr::RenderStats st;
+        const lsr::Image img = opt.integrator == "pt" ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
+        std::vector<double> blk(std::size_t(nb), 0.0);
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) {
+                const auto p = img.at(x, y);
+                blk[std::size_t((y / kBlock) * (kSize / kBlock) + x / kBlock)] += lsr::luminance({p[0], p[1], p[2]});
+                for (int c = 0; c < 3; ++c) r.average.at(x, y, c) += p[std::size_t(c)] / float(kRuns);
+            }
+        for (int b = 0; b < nb; ++b) {
+            sum[std::size_t(b)] += blk[std::size_t(b)];
+            sum2[std::size_t(b)] += blk[std::size_t(b)] * blk[std::size_t(b)];
+        }
+    }
+    for (int b = 0; b < nb; ++b) {
+        const double m = sum[std::size_t(b)] / kRuns;
+        const double var = std::max(0.0, (sum2[std::size_t(b)] / kRuns - m * m) * kRuns / (kRuns - 1));
+        r.mean.push_back(m);
+        r.se.push_back(std::sqrt(var / kRuns));
+    }
+    return r;
+}
+
+struct Verdict {
+    double chi2 = 0, p = 1;
+    int dof = 0;
+    double relmse = 0, mean_delta_e = 0;
+};
+
+Verdict compare(const BlockMeans& a, const BlockMeans& ref) {
+    Verdict v;
+    // Blocks with under 0.1 % of the mean block luminance are left out: MLT spends its samples
+    // ∝ luminance, so such a block gets too few chain visits per run for the normal approximation
+    // of its run mean (its run-to-run distribution is a rare-spike one).
+    double mean_block = 0;
+    for (double m : ref.mean) mean_block += m / double(ref.mean.size());
+    for (std::size_t b = 0; b < a.mean.size(); ++b) {
+        if (ref.mean[b] < 1e-3 * mean_block && a.mean[b] < 1e-3 * mean_block) continue;
+        const double s2 = a.se[b] * a.se[b] + ref.se[b] * ref.se[b];
+        if (std::getenv("LSR_TEST_VERBOSE")) std::printf("  block %2zu: %.5g ± %.2g  vs ref %.5g ± %.2g\n", b, a.mean[b], a.se[b], ref.mean[b], ref.se[b]);
+        if (!(s2 > 0)) {
+            // both constant: they must agree exactly (e.g. black blocks)
+            if (std::abs(a.mean[b] - ref.mean[b]) > 1e-12 * std::max(1.0, std::abs(ref.mean[b]))) v.chi2 += 1e6;
+            continue;
+        }
+        // Welch's t with the Welch–Satterthwaite degrees of freedom, mapped to the χ²₁ value of
+        // the same tail probability (the run variances are estimates: plain z² would be
+        // anti-conservative with R = 16 runs).
+        const double t = (a.mean[b] - ref.mean[b]) / std::sqrt(s2);
+        const double va = a.se[b] * a.se[b], vr = ref.se[b] * ref.se[b];
+        const double nu = (va + vr) * (va + vr) / (va * va / (kRuns - 1) + vr * vr / (kRuns - 1));
+        v.chi2 += chi2_1_of_p(student_two_sided(t, nu));
+        ++v.dof;
+    }
+    v.p = v.dof > 0 ? gamma_q(0.5 * v.dof, 0.5 * v.chi2) : (v.chi2 > 0 ? 0.0 : 1.0);
+    const auto e = lsr::compare(a.average, ref.average, lsr::CompareOptions{});
+    v.relmse = e.relmse;
+    v.mean_delta_e = e.mean_delta_e;
+    return v;
+}
+
+lsr::Scene small_scene(const std::string& name) {
+    lsr::Scene s = lsr::load_scene(name);
+    s.camera.width = s.camera.height = kSize;
+    s.camera.finalize();
+    s.max_depth = 4;
+    return s;
+}
+
+lsr::RenderOptions base_options() {
+    lsr::RenderOptions o;
+    o.threads = 2;
+    o.progress = false;
+    o.spp = 512;
+    o.mutations_per_pixel = 512;
+    o.bootstrap = 20000;
+    return o;
+}
+
+void report(const char* what, const Verdict& v) {
+    std::printf("%-34s chi2 %8.2f dof %2d  p %.3g   (averages: relMSE %.3g, mean dE %.3f)\n", what, v.chi2, v.dof, v.p,
+                v.relmse, v.mean_delta_e);
+}
+
+}  // namespace
+
+TEST_CASE("mlt with local and global sigma converges to the pt reference", "[renderer][statistical]") {
+    const char* only = std::getenv("LSR_TEST_SCENE");
+    const std::uint64_t seed_shift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
+    for (const std::string name : {"ring", "coated", "ctd", "null"}) {
+        if (only && name != only) continue;
+        for (const bool indirect : {false, true}) {
+            DYNAMIC_SECTION(name << (indirect ? " indirect-only" : " full")) {
+                const lsr::Scene scene = small_scene(name);
+                lsr::RenderOptions o = base_options();
+                o.indirect_only = indirect;
+                o.integrator = "pt";
+                const BlockMeans ref = run(scene, o, 1000 + seed_shift);
+                o.integrator = "mlt";
+                for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
+                    o.sigma = mode;
+                    const Verdict v = compare(run(scene, o, 2000 + seed_shift), ref);
+                    report((name + (indirect ? " indirect" : " full") + (mode == lsr::SigmaSource::local ? " local" : " global")).c_str(), v);
+                    CHECK(v.p > 1e-3);
+                }
+            }
+        }
+    }
+}
+
+TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statistical]") {
+    // With a state-dependent step the ratio T(y→x)/T(x→y) ≠ 1; leaving it out changes the
+    // stationary distribution. A scene where local σ varies strongly within one path class:
+    // camera → glossy two-lobe floor (σ from 0.05 to 0.4) → disk light (max_depth 1). Same
+    // protocol, default settings: the chain with the ratio passes, the chain without it fails.
+    // (Measured when written: p = 0.59 with the ratio, p = 2e-34 without.)
+    const std::string text = R"({"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "fov_y_deg": 50, "width": 16, "height": 16},
+      "max_depth": 1,
+      "materials": {"floor": {"bsdf": {"type": "mix", "lobes": [
+          {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.05}},
+          {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.4}}]}, "vertex": "glossy"}},
+      "shapes": [{"type": "quad", "origin": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6], "material": "floor"},
+                 {"type": "disk", "center": [0, 2.2, -2.6], "normal": [0, -0.5, 1], "radius": 0.5, "emission": 5}]})";
+    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
+    lsr::RenderOptions o = base_options();
+    o.integrator = "pt";
+    const BlockMeans ref = run(scene, o, 1000);
+    o.integrator = "mlt";
+    o.sigma = lsr::SigmaSource::local;
+    const Verdict with_ratio = compare(run(scene, o, 2000), ref);
+    report("glossy floor, local, with the ratio", with_ratio);
+    CHECK(with_ratio.p > 1e-3);
+    o.drop_proposal_ratio = true;
+    const Verdict without = compare(run(scene, o, 2000), ref);
+    report("glossy floor, local, ratio dropped", without);
+    CHECK(without.p < 1e-3);
+}
