@@ -106,6 +106,7 @@ constexpr int kBlock = 4;   // block side → (16/4)² = 16 blocks
 struct BlockMeans {
     std::vector<double> mean, se;
     lsr::Image average;
+    std::vector<double> pixel_var_of_mean;  ///< per pixel and channel: run variance / R
 };
 
 BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t seed0) {
@@ -113,6 +114,7 @@ BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t se
     std::vector<double> sum(std::size_t(nb), 0.0), sum2(std::size_t(nb), 0.0);
     BlockMeans r;
     r.average = lsr::Image(kSize, kSize);
+    std::vector<double> ps(3 * kSize * kSize, 0.0), ps2(3 * kSize * kSize, 0.0);
     for (int k = 0; k < kRuns; ++k) {
         opt.seed = seed0 + std::uint64_t(k);
         lsr::RenderStats st;
@@ -122,12 +124,21 @@ BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t se
             for (int x = 0; x < kSize; ++x) {
                 const auto p = img.at(x, y);
                 blk[std::size_t((y / kBlock) * (kSize / kBlock) + x / kBlock)] += lsr::luminance({p[0], p[1], p[2]});
-                for (int c = 0; c < 3; ++c) r.average.at(x, y, c) += p[std::size_t(c)] / float(kRuns);
+                for (int c = 0; c < 3; ++c) {
+                    r.average.at(x, y, c) += p[std::size_t(c)] / float(kRuns);
+                    const std::size_t q = std::size_t(3 * (y * kSize + x) + c);
+                    ps[q] += p[std::size_t(c)];
+                    ps2[q] += double(p[std::size_t(c)]) * p[std::size_t(c)];
+                }
             }
         for (int b = 0; b < nb; ++b) {
             sum[std::size_t(b)] += blk[std::size_t(b)];
             sum2[std::size_t(b)] += blk[std::size_t(b)] * blk[std::size_t(b)];
         }
+    }
+    for (std::size_t q = 0; q < ps.size(); ++q) {
+        const double m = ps[q] / kRuns;
+        r.pixel_var_of_mean.push_back(std::max(0.0, (ps2[q] / kRuns - m * m) * kRuns / (kRuns - 1)) / kRuns);
     }
     for (int b = 0; b < nb; ++b) {
         const double m = sum[std::size_t(b)] / kRuns;
@@ -142,6 +153,7 @@ struct Verdict {
     double chi2 = 0, p = 1;
     int dof = 0;
     double relmse = 0, mean_delta_e = 0;
+    double relmse_noise = 0;  ///< relMSE the two averages would have from their noise alone
 };
 
 Verdict compare(const BlockMeans& a, const BlockMeans& ref) {
@@ -170,8 +182,16 @@ Verdict compare(const BlockMeans& a, const BlockMeans& ref) {
         ++v.dof;
     }
     v.p = v.dof > 0 ? gamma_q(0.5 * v.dof, 0.5 * v.chi2) : (v.chi2 > 0 ? 0.0 : 1.0);
-    const auto e = lsr::compare(a.average, ref.average, lsr::CompareOptions{});
+    const lsr::CompareOptions co{};
+    const auto e = lsr::compare(a.average, ref.average, co);
     v.relmse = e.relmse;
+    // Unbiased estimates: E[(ā − r̄)²] = Var(ā) + Var(r̄) per pixel and channel, so the relMSE
+    // of the averages has the noise-only expectation mean[(Var ā + Var r̄)/(r̄² + ε)].
+    for (std::size_t q = 0; q < a.pixel_var_of_mean.size(); ++q) {
+        const double r = ref.average.rgb[q];
+        v.relmse_noise += (a.pixel_var_of_mean[q] + ref.pixel_var_of_mean[q]) / (r * r + co.relmse_epsilon);
+    }
+    v.relmse_noise /= double(a.pixel_var_of_mean.size());
     v.mean_delta_e = e.mean_delta_e;
     return v;
 }
@@ -195,8 +215,8 @@ lsr::RenderOptions base_options() {
 }
 
 void report(const char* what, const Verdict& v) {
-    std::printf("%-34s chi2 %8.2f dof %2d  p %.3g   (averages: relMSE %.3g, mean dE %.3f)\n", what, v.chi2, v.dof, v.p,
-                v.relmse, v.mean_delta_e);
+    std::printf("%-36s chi2 %7.2f dof %2d  p %-9.3g relMSE %.3g = %.2f x noise-only %.3g, mean dE %.3f\n", what, v.chi2,
+                v.dof, v.p, v.relmse, v.relmse / v.relmse_noise, v.relmse_noise, v.mean_delta_e);
 }
 
 }  // namespace
@@ -219,6 +239,11 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                     const Verdict v = compare(run(scene, o, 2000 + seed_shift), ref);
                     report((name + (indirect ? " indirect" : " full") + (mode == lsr::SigmaSource::local ? " local" : " global")).c_str(), v);
                     CHECK(v.p > 1e-3);
+                    // The averages' relMSE must be explained by their noise: ≤ 2 × the noise-only
+                    // expectation. Measured when written: 0.84–1.51 over these 16 configurations
+                    // (caustic pixels make both the relMSE and its variance estimate heavy-tailed);
+                    // the chain without the proposal ratio gives 3.4 (next test case).
+                    CHECK(v.relmse <= 2 * v.relmse_noise);
                 }
             }
         }
@@ -247,8 +272,10 @@ TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statist
     const Verdict with_ratio = compare(run(scene, o, 2000), ref);
     report("glossy floor, local, with the ratio", with_ratio);
     CHECK(with_ratio.p > 1e-3);
+    CHECK(with_ratio.relmse <= 2 * with_ratio.relmse_noise);
     o.drop_proposal_ratio = true;
     const Verdict without = compare(run(scene, o, 2000), ref);
     report("glossy floor, local, ratio dropped", without);
     CHECK(without.p < 1e-3);
+    CHECK(without.relmse > 2 * without.relmse_noise);
 }
