@@ -186,10 +186,11 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
         const Frame fr = facing_frame(hit->n, wi);
         const V3 i = fr.to_local(wi);
         if (!(i.z > 0)) break;
-        // next-event estimation: the path of length j + 1 ending on a light point
+        // next-event estimation: the path of length j + 1 ending on a light point (the three
+        // numbers are drawn either way, so the stream layout does not depend on --indirect-only)
+        const double ul0 = rng.uniform(), ul1 = rng.uniform(), ul2 = rng.uniform();
         if (j + 1 >= dr.k_min) {
-            const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-            if (auto ls_ = s.sample_light(u0, u1, u2)) {
+            if (const auto ls_ = s.sample_light(ul0, ul1, ul2)) {
                 const V3 d = ls_->p - hit->p;
                 const double d2 = glm::dot(d, d);
                 const V3 wo = d / std::sqrt(d2);
@@ -203,11 +204,7 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
                                   power_heuristic(p_light, p_bsdf);
                     if (finite3(c)) L += c;
                 }
-            } else {
-                (void)0;
             }
-        } else {
-            rng.uniform(), rng.uniform(), rng.uniform();  // keep the stream layout fixed
         }
         // BSDF sampling
         const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
