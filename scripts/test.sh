@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # localsigma CI: install dependencies (if missing), then
-#   1. build/ci    RelWithDebInfo with asserts (-O2 -g, no NDEBUG), -Werror, all tests
-#   2. build/asan  ASan + UBSan (-O1 -g, asserts on), benchmarks off, all tests except
+#   1. build/ci    RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
+#                  -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
+#   2. build/asan  ASan + UBSan (-O1 -g1: line tables for reports, asserts on), benchmarks off,
+#                  all tests except
 #                  the label "statistical" (the renderer's convergence tests)
 #                  (no -Werror there: GCC's sanitizer instrumentation causes
 #                  false-positive warnings; build/ci is the warning gate)
@@ -69,9 +71,10 @@ step="configure build/ci"
 prepare_build_dir build/ci
 cmake -S . -B build/ci "${GEN_ARGS[@]}" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2" \
   -DLOCALSIGMA_WARNINGS_AS_ERRORS=ON \
-  -DLOCALSIGMA_SANITIZE=OFF
+  -DLOCALSIGMA_SANITIZE=OFF \
+  -DLOCALSIGMA_BUILD_DOC_TOOLS=OFF
 step="build build/ci"
 cmake --build build/ci -j"$JOBS"
 step="ctest build/ci"
@@ -82,7 +85,7 @@ step="configure build/asan"
 prepare_build_dir build/asan
 cmake -S . -B build/asan "${GEN_ARGS[@]}" \
   -DCMAKE_BUILD_TYPE=Debug \
-  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" \
   -DLOCALSIGMA_WARNINGS_AS_ERRORS=OFF \
   -DLOCALSIGMA_SANITIZE=ON \
   -DLOCALSIGMA_BUILD_BENCHMARKS=OFF \
