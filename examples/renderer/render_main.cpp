@@ -36,8 +36,9 @@ Scene
   --write-scene FILE      write the scene's JSON text (built-in scenes) to FILE and exit
 Integrator
   --integrator pt|mlt     path tracer with NEE + MIS (reference) or MLT [pt]
-  --spp N                 pt: samples per pixel [16]
-  --mpp N                 mlt: mutations per pixel, all chains together [64]
+  --spp N                 pt: samples per pixel [16; unlimited when only --time is given]
+  --mpp N                 mlt: mutations per pixel, all chains together [64; unlimited when only
+                          --time is given]
   --time SECONDS          stop after this wall time (including set-up); 0 = no limit [0]
   --threads N             worker threads; mlt runs one chain per thread [hardware threads]
   --seed N                random seed; results are deterministic per seed and thread count
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
     std::string scene_name = "ring", out = "render", stats_file, write_scene;
     double exposure = 0;
     int width = 0, height = 0;
+    bool count_given = false;  // --spp or --mpp on the command line
     try {
         for (int a = 1; a < argc; ++a) {
             const std::string f = argv[a];
@@ -117,8 +119,8 @@ int main(int argc, char** argv) {
             else if (f == "--indirect-only") opt.indirect_only = true;
             else if (f == "--write-scene") write_scene = value();
             else if (f == "--integrator") opt.integrator = choice({"pt", "mlt"});
-            else if (f == "--spp") opt.spp = parse_number(f, value(), 1, 1e9);
-            else if (f == "--mpp") opt.mutations_per_pixel = parse_number(f, value(), 1e-6, 1e9);
+            else if (f == "--spp") opt.spp = parse_number(f, value(), 1, 1e9), count_given = true;
+            else if (f == "--mpp") opt.mutations_per_pixel = parse_number(f, value(), 1e-6, 1e9), count_given = true;
             else if (f == "--time") opt.time_budget = parse_number(f, value(), 0, 1e7);
             else if (f == "--threads") opt.threads = int(parse_number(f, value(), 1, 1024));
             else if (f == "--seed") opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
@@ -146,6 +148,8 @@ int main(int argc, char** argv) {
             else throw UsageError("unknown option \"" + f + "\" (see --help)");
         }
         if (opt.step.s_min > opt.step.s_max) throw UsageError("--s-min must not exceed --s-max");
+        // --time without --spp/--mpp: the time budget alone ends the run
+        if (opt.time_budget > 0 && !count_given) opt.spp = opt.mutations_per_pixel = 1e9;
     } catch (const UsageError& e) {
         std::cerr << "localsigma-render: " << e.what() << "\n";
         return 2;
