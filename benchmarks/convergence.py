@@ -1,0 +1,530 @@
+#!/usr/bin/env python3
+"""Convergence experiment: MLT with local σ vs global σ half-vector steps (issue #7).
+
+A driver, not a unit test. Per scene and light setting (full / indirect-only) it renders a
+path-traced reference once (cached under OUT/ref with a JSON of its parameters and command),
+then runs `localsigma-render --integrator mlt --sigma global|local` interleaved (G L, L G, ...)
+over a series of wall-time budgets and seeds, compares each image with the reference
+(`localsigma-imgcompare --json`) and with the other seed's image of the same cell (the
+reference-free error), and writes
+
+  OUT/runs.csv        one row per render
+  OUT/sigma.csv       per run and material: global σ and the local σ quantiles actually used
+  OUT/speedup.csv     speed-up at matched error, per scene/light/variant, with the seed spread
+  OUT/summary.md      the same tables as Markdown (pasted into docs/results.md)
+  OUT/*.png           plots and equal-time image pairs
+
+Everything is computed from the CSV written by this run (or, with --analyse-only, a CSV of an
+earlier run); no number is typed in by hand.
+
+Speed-up at matched error: per mode the error E(t) is fitted by a straight line in log–log
+(least squares over the time budgets, t = measured wall seconds of the run); the matched error
+E* is the geometric mean of all errors of both modes in the cell, inside both ranges; the
+speed-up is t_global(E*) / t_local(E*). Done per seed (ΔE, relMSE vs the reference) or per seed
+pair (reference-free relMSE(a, b)/2), giving the spread; the central value uses the seed-mean
+curves.
+"""
+import argparse
+import csv
+import hashlib
+import json
+import math
+import os
+import shlex
+import statistics
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+# Ablations: extra rows, the same protocol (and the same reference) for both modes.
+# Name -> extra renderer flags, or a dict with "flags" and "scene" (built-in label -> scene file
+# that replaces it; scenes without an entry are skipped for that ablation).
+SCENES_DIR = os.path.join(ROOT, "examples", "scenes")
+ABLATIONS = {
+    "slice_difference": ["--slice", "difference"],
+    "measure_bsdf": ["--measure", "bsdf"],
+    "step_scale_0.5": ["--step-scale", "0.5"],
+    "step_scale_2": ["--step-scale", "2"],
+    "s_max_0.1": ["--s-max", "0.1"],
+    # the global baseline with hindsight: global σ = the median local σ of the material
+    # (same geometry and BSDFs; only the scene's "global_sigma" differs)
+    "global_median": {"flags": [], "scene": {
+        "ring": os.path.join(SCENES_DIR, "experiment_ring_median.json"),
+        "ctd": os.path.join(SCENES_DIR, "experiment_ctd_median.json"),
+        "coated": os.path.join(SCENES_DIR, "experiment_coated_median.json"),
+        "coated_big": os.path.join(SCENES_DIR, "experiment_coated_big_median.json")}},
+    # investigation knobs (not in the default list): MLT parameters, identical for both modes
+    "large_step_0.1": ["--large-step", "0.1"],
+    "pixel_step_0.003": ["--pixel-step", "0.003"],
+}
+DEFAULT_ABLATIONS = ["slice_difference", "measure_bsdf", "step_scale_0.5", "step_scale_2", "s_max_0.1",
+                     "global_median"]
+
+PRESETS = {
+    # quick: must finish in < 10 minutes on 2 cores (scripts/experiment.sh --quick)
+    "quick": dict(res=96, budgets=[0.75, 1.5, 3.0], seeds=[1, 2], ref_spp=768,
+                  ablation_scenes=["ctd"], ablation_lights=["full"], ablations_everywhere=["global_median"]),
+    # full: the longer run
+    "full": dict(res=128, budgets=[2.0, 4.0, 8.0, 16.0], seeds=[1, 2, 3], ref_spp=8192,
+                 ablation_scenes=["ring", "coated", "ctd"], ablation_lights=["full"], ablations_everywhere=[]),
+}
+
+
+def log(msg):
+    print(f"[convergence {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def run(cmd, capture=True):
+    r = subprocess.run(cmd, stdout=subprocess.PIPE if capture else None, stderr=subprocess.PIPE, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"command failed ({r.returncode}): {shlex.join(cmd)}\n{r.stderr}")
+    return r.stdout
+
+
+def scene_spec(entry):
+    """'name' (built-in) or 'label=path/to/scene.json' -> (label, --scene argument, content hash)."""
+    if "=" in entry:
+        label, path = entry.split("=", 1)
+        path = os.path.abspath(path)
+        with open(path, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()[:16]
+        return label, path, digest
+    return entry, entry, "builtin"
+
+
+class Experiment:
+    def __init__(self, a):
+        self.a = a
+        self.out = os.path.abspath(a.out)
+        os.makedirs(os.path.join(self.out, "ref"), exist_ok=True)
+        os.makedirs(os.path.join(self.out, "runs"), exist_ok=True)
+        self.renders = 0
+
+    # -- helpers -------------------------------------------------------------------------------
+    def base_cmd(self, scene_arg, light):
+        c = [self.a.render, "--scene", scene_arg, "--width", str(self.a.res), "--height", str(self.a.res),
+             "--threads", str(self.a.threads), "--no-progress"]
+        if light == "indirect":
+            c.append("--indirect-only")
+        return c
+
+    def compare(self, test, ref):
+        return json.loads(run([self.a.imgcompare, test, ref, "--json"]))
+
+    def reference(self, label, scene_arg, digest, light):
+        stem = os.path.join(self.out, "ref", f"{label}_{light}")
+        cmd = self.base_cmd(scene_arg, light) + ["--integrator", "pt", "--spp", str(self.a.ref_spp),
+                                                  "--seed", "9001", "--out", stem, "--stats", stem + ".stats.json"]
+        params = {"scene": label, "scene_arg": scene_arg, "scene_hash": digest, "light": light,
+                  "width": self.a.res, "height": self.a.res, "spp": self.a.ref_spp, "seed": 9001}
+        meta = stem + ".json"
+        if os.path.exists(meta) and os.path.exists(stem + ".exr"):
+            with open(meta) as f:
+                old = json.load(f)
+            if old.get("params") == params:
+                log(f"reference {label}/{light}: cached ({old['spp']} spp, {old['seconds']:.1f} s)")
+                return stem + ".exr"
+        log(f"reference {label}/{light}: rendering {self.a.ref_spp} spp")
+        t0 = time.time()
+        run(cmd)
+        with open(stem + ".stats.json") as f:
+            st = json.load(f)
+        with open(meta, "w") as f:
+            json.dump({"params": params, "spp": self.a.ref_spp, "paths": st["paths"], "seconds": time.time() - t0,
+                       "command": shlex.join(cmd)}, f, indent=2)
+        return stem + ".exr"
+
+    def mlt(self, label, scene_arg, light, variant, flags, mode, seed, budget):
+        stem = os.path.join(self.out, "runs", f"{label}_{light}_{variant}_{mode}_s{seed}_t{budget:g}")
+        cmd = self.base_cmd(scene_arg, light) + ["--integrator", "mlt", "--sigma", mode, "--time", f"{budget:g}",
+                                                  "--mpp", "1e9", "--seed", str(seed), "--out", stem,
+                                                  "--stats", stem + ".json"] + flags
+        run(cmd)
+        self.renders += 1
+        with open(stem + ".json") as f:
+            st = json.load(f)
+        return stem, st, shlex.join(cmd)
+
+    # -- the protocol --------------------------------------------------------------------------
+    def cells(self):
+        scenes = [scene_spec(s) for s in self.a.scenes]
+        for light in self.a.lights:
+            for label, scene_arg, digest in scenes:
+                yield light, label, scene_arg, digest, "baseline", []
+        for light in self.a.ablation_lights:
+            for label, scene_arg, digest in scenes:
+                names = self.a.ablations if label in self.a.ablation_scenes else []
+                names = names + [n for n in self.a.ablations_everywhere if n not in names]
+                for name in names:
+                    ab = ABLATIONS[name]
+                    if isinstance(ab, dict):
+                        if label not in ab["scene"]:
+                            continue
+                        yield light, label, ab["scene"][label], digest, name, ab["flags"]
+                    else:
+                        yield light, label, scene_arg, digest, name, ab
+
+    def run_all(self):
+        rows, sigma_rows = [], []
+        refs = {}
+        cells = list(self.cells())
+        for light, label, _, _, _, _ in cells:
+            if (label, light) not in refs:
+                # the reference is always the cell's base scene (ablation scene files change only σ)
+                _, base_arg, base_digest = next(sc for sc in map(scene_spec, self.a.scenes) if sc[0] == label)
+                refs[(label, light)] = self.reference(label, base_arg, base_digest, light)
+        for light, label, scene_arg, digest, variant, flags in cells:
+            ref = refs[(label, light)]
+            log(f"cell {label}/{light}/{variant}")
+            for budget in self.a.budgets:
+                images = {}
+                for k, seed in enumerate(self.a.seeds):
+                    # interleave: G L for even seed index, L G for odd, so drift hits both modes
+                    order = ["global", "local"] if k % 2 == 0 else ["local", "global"]
+                    for mode in order:
+                        stem, st, cmd = self.mlt(label, scene_arg, light, variant, flags, mode, seed, budget)
+                        cmp = self.compare(stem + ".exr", ref)
+                        mut_s = st["mutations"] / max(1e-9, st["seconds"] - st["bootstrap_seconds"])
+                        row = dict(scene=label, light=light, mode=mode, variant=variant, seed=seed,
+                                   time_budget=budget, seconds=st["seconds"], bootstrap_seconds=st["bootstrap_seconds"],
+                                   mutations=int(st["mutations"]), acceptance=st["acceptance"],
+                                   small_acceptance=st["small_acceptance"],
+                                   small_invalid_fraction=st["small_invalid"] / max(1, st["small_steps"]),
+                                   perturbed_vertices_per_small_step=st["perturbed_vertices_per_small_step"],
+                                   mean_delta_e=cmp["mean_delta_e"], relmse=cmp["relmse"],
+                                   seed_relmse=float("nan"), ref_free_error=float("nan"),
+                                   mutations_per_second=mut_s, extra_flags=" ".join(flags), image=stem + ".exr")
+                        rows.append(row)
+                        images[(mode, seed)] = (stem + ".exr", row)
+                        for m in st.get("materials", []):
+                            if m["vertex"] != "glossy":
+                                continue
+                            sigma_rows.append(dict(scene=label, light=light, variant=variant, mode=mode, seed=seed,
+                                                   time_budget=budget, material=m["name"],
+                                                   global_sigma=m["global_sigma"],
+                                                   global_sigma_source=m["global_sigma_source"],
+                                                   local_sigma_count=m.get("local_sigma_count", 0),
+                                                   local_sigma_p10=m.get("local_sigma_p10", float("nan")),
+                                                   local_sigma_p50=m.get("local_sigma_p50", float("nan")),
+                                                   local_sigma_p90=m.get("local_sigma_p90", float("nan"))))
+                # reference-free error: relMSE between seed s and the next seed (cyclic), symmetrised
+                n = len(self.a.seeds)
+                if n >= 2:
+                    for mode in ("global", "local"):
+                        for k, seed in enumerate(self.a.seeds):
+                            other = self.a.seeds[(k + 1) % n]
+                            ia, row = images[(mode, seed)]
+                            ib, _ = images[(mode, other)]
+                            x = 0.5 * (self.compare(ia, ib)["relmse"] + self.compare(ib, ia)["relmse"])
+                            row["seed_relmse"] = x
+                            row["ref_free_error"] = x / 2
+            self.write_csv("runs.csv", rows)
+            self.write_csv("sigma.csv", sigma_rows)
+        return rows
+
+    def write_csv(self, name, rows):
+        if not rows:
+            return
+        with open(os.path.join(self.out, name), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+            w.writeheader()
+            w.writerows(rows)
+
+
+# ---------------------------------------------------------------------------------------------
+# Analysis (from the CSV only)
+# ---------------------------------------------------------------------------------------------
+def read_csv(path):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k in ("time_budget", "seconds", "acceptance", "small_acceptance", "mean_delta_e", "relmse", "seed_relmse",
+                  "ref_free_error", "mutations_per_second", "perturbed_vertices_per_small_step",
+                  "small_invalid_fraction", "bootstrap_seconds"):
+            if k in r:
+                r[k] = float(r[k])
+        r["seed"] = int(r["seed"])
+        r["mutations"] = int(float(r["mutations"]))
+    return rows
+
+
+def fit_loglog(ts, es):
+    """Least-squares line log e = c + k log t; returns (c, k) or None."""
+    pts = [(math.log(t), math.log(e)) for t, e in zip(ts, es) if t > 0 and e > 0 and math.isfinite(e)]
+    if len(pts) < 2:
+        return None
+    mx = sum(p[0] for p in pts) / len(pts)
+    my = sum(p[1] for p in pts) / len(pts)
+    sxx = sum((p[0] - mx) ** 2 for p in pts)
+    if sxx <= 0:
+        return None
+    k = sum((p[0] - mx) * (p[1] - my) for p in pts) / sxx
+    return my - k * mx, k
+
+
+def speedup_from_curves(tg, eg, tl, el):
+    """t_global(E*)/t_local(E*) on log–log fitted curves; E* = geometric mean of all errors."""
+    fg, fl = fit_loglog(tg, eg), fit_loglog(tl, el)
+    # a curve that does not fall (slope > -0.1: noise floor of the reference, or noise) has no
+    # usable inverse; such cells are reported as "–"
+    if not fg or not fl or fg[1] > -0.1 or fl[1] > -0.1:
+        return float("nan")
+    allv = [e for e in eg + el if e > 0 and math.isfinite(e)]
+    le = sum(math.log(e) for e in allv) / len(allv)
+    # keep E* within both observed ranges
+    lo = max(min(math.log(e) for e in eg), min(math.log(e) for e in el))
+    hi = min(max(math.log(e) for e in eg), max(math.log(e) for e in el))
+    if lo <= hi:
+        le = min(max(le, lo), hi)
+    ltg = (le - fg[0]) / fg[1]
+    ltl = (le - fl[0]) / fl[1]
+    return math.exp(ltg - ltl)
+
+
+def gmean(xs):
+    xs = [x for x in xs if x > 0 and math.isfinite(x)]
+    return math.exp(sum(math.log(x) for x in xs) / len(xs)) if xs else float("nan")
+
+
+def analyse(rows, out):
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["scene"], r["light"], r["variant"]), []).append(r)
+    table = []
+    for (scene, light, variant), rs in groups.items():
+        seeds = sorted({r["seed"] for r in rs})
+        res = dict(scene=scene, light=light, variant=variant)
+        for metric in ("mean_delta_e", "relmse", "ref_free_error"):
+            per_seed = []
+            for s in seeds:
+                g = sorted([r for r in rs if r["mode"] == "global" and r["seed"] == s], key=lambda r: r["seconds"])
+                l = sorted([r for r in rs if r["mode"] == "local" and r["seed"] == s], key=lambda r: r["seconds"])
+                per_seed.append(speedup_from_curves([r["seconds"] for r in g], [r[metric] for r in g],
+                                                    [r["seconds"] for r in l], [r[metric] for r in l]))
+                if metric == "ref_free_error" and len(seeds) == 2:
+                    break  # with two seeds both rows hold the same pair value
+            # central value: curves of the seed-mean per budget
+            def mean_curve(mode):
+                bs = sorted({r["time_budget"] for r in rs})
+                t, e = [], []
+                for b in bs:
+                    sel = [r for r in rs if r["mode"] == mode and r["time_budget"] == b]
+                    t.append(gmean([r["seconds"] for r in sel]))
+                    e.append(gmean([r[metric] for r in sel]))
+                return t, e
+            tg, eg = mean_curve("global")
+            tl, el = mean_curve("local")
+            res[metric] = speedup_from_curves(tg, eg, tl, el)
+            fin = [x for x in per_seed if math.isfinite(x)]
+            res[metric + "_min"] = min(fin) if fin else float("nan")
+            res[metric + "_max"] = max(fin) if fin else float("nan")
+        mg = [r["mutations_per_second"] for r in rs if r["mode"] == "global"]
+        ml = [r["mutations_per_second"] for r in rs if r["mode"] == "local"]
+        res["cost_per_mutation_ratio"] = gmean(mg) / gmean(ml)  # local cost / global cost
+        for mode in ("global", "local"):
+            sel = [r for r in rs if r["mode"] == mode]
+            res[f"acceptance_{mode}"] = statistics.mean(r["acceptance"] for r in sel)
+            res[f"small_acceptance_{mode}"] = statistics.mean(r["small_acceptance"] for r in sel)
+        res["glossy_vertices_per_small_step"] = statistics.mean(r["perturbed_vertices_per_small_step"] for r in rs)
+        table.append(res)
+    with open(os.path.join(out, "speedup.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(table[0].keys()))
+        w.writeheader()
+        w.writerows(table)
+    return table
+
+
+def fmt(x, d=2):
+    return "–" if not math.isfinite(x) else f"{x:.{d}f}"
+
+
+def summary_md(table, sigma_path, out, scenes_order):
+    lines = []
+    lines.append("| scene | light | variant | speed-up ΔE (seed range) | speed-up relMSE vs ref (range) | "
+                 "speed-up ref-free relMSE (pair range) | cost/mutation local÷global | acceptance G → L | "
+                 "small-step acc. G → L | glossy vertices / small step |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
+    order = {s: i for i, s in enumerate(scenes_order)}
+    table = sorted(table, key=lambda r: (r["variant"] != "baseline", r["variant"], r["light"], order.get(r["scene"], 99)))
+    for r in table:
+        def cell(m):
+            return f"{fmt(r[m])} ({fmt(r[m + '_min'])}–{fmt(r[m + '_max'])})"
+        lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | {cell('mean_delta_e')} | {cell('relmse')} | "
+                     f"{cell('ref_free_error')} | {fmt(r['cost_per_mutation_ratio'])} | "
+                     f"{fmt(100 * r['acceptance_global'], 0)} % → {fmt(100 * r['acceptance_local'], 0)} % | "
+                     f"{fmt(100 * r['small_acceptance_global'], 0)} % → {fmt(100 * r['small_acceptance_local'], 0)} % | "
+                     f"{fmt(r['glossy_vertices_per_small_step'])} |")
+    # averages over the three test scenes (not the null control), baseline rows
+    lines.append("")
+    for light in sorted({r["light"] for r in table}):
+        base = [r for r in table if r["variant"] == "baseline" and r["light"] == light and r["scene"] != "null"]
+        if not base:
+            continue
+        for m, name in (("mean_delta_e", "ΔE vs reference"), ("ref_free_error", "reference-free relMSE")):
+            vals = [r[m] for r in base]
+            am = statistics.mean([v for v in vals if math.isfinite(v)]) if any(math.isfinite(v) for v in vals) else float("nan")
+            lines.append(f"- {light} light, {name}: mean speed-up over {', '.join(r['scene'] for r in base)} = "
+                         f"{fmt(am)} (geometric mean {fmt(gmean(vals))}; max {fmt(max(vals))})")
+    # σ table
+    rows = []
+    with open(sigma_path) as f:
+        rows = list(csv.DictReader(f))
+    agg = {}
+    for r in rows:
+        if r["mode"] != "local" or r["variant"] != "baseline" or int(r["local_sigma_count"]) == 0:
+            continue
+        agg.setdefault((r["scene"], r["light"], r["material"]), []).append(r)
+    lines.append("")
+    lines.append("| scene | light | material | global σ (source) | local σ p10 | p50 | p90 | samples |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    for (scene, light, mat), rs in sorted(agg.items(), key=lambda kv: (kv[0][1], order.get(kv[0][0], 99), kv[0][2])):
+        tot = sum(int(r["local_sigma_count"]) for r in rs)
+        # count-weighted medians of the per-run quantiles
+        def wq(k):
+            pts = sorted((float(r[k]), int(r["local_sigma_count"])) for r in rs)
+            acc = 0
+            for v, c in pts:
+                acc += c
+                if acc >= tot / 2:
+                    return v
+            return pts[-1][0]
+        lines.append(f"| {scene} | {light} | {mat} | {float(rs[0]['global_sigma']):.3g} ({rs[0]['global_sigma_source']}) | "
+                     f"{wq('local_sigma_p10'):.3g} | {wq('local_sigma_p50'):.3g} | {wq('local_sigma_p90'):.3g} | {tot} |")
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write(text)
+    return text
+
+
+def small_png(fname):
+    """Re-save a PNG with a 256-colour palette (keeps the committed figures small), if PIL exists."""
+    try:
+        from PIL import Image
+    except ImportError:
+        return
+    Image.open(fname).convert("RGB").quantize(colors=256).save(fname, optimize=True)
+
+
+def plots(rows, out, a, scenes_order):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+
+    lights = [l for l in ("full", "indirect") if any(r["light"] == l for r in rows)]
+    scenes = [s for s in scenes_order if any(r["scene"] == s for r in rows)]
+    for metric, ylabel, fname in (("mean_delta_e", "mean CIE76 ΔE vs reference", "convergence_delta_e.png"),
+                                  ("ref_free_error", "relMSE(seed a, seed b) / 2", "convergence_ref_free.png")):
+        fig, axes = plt.subplots(len(lights), len(scenes), figsize=(3.0 * len(scenes), 2.6 * len(lights)),
+                                 squeeze=False, dpi=80)
+        for i, light in enumerate(lights):
+            for j, scene in enumerate(scenes):
+                ax = axes[i][j]
+                for mode, colour in (("global", "tab:red"), ("local", "tab:blue")):
+                    sel = [r for r in rows if r["scene"] == scene and r["light"] == light and r["mode"] == mode
+                           and r["variant"] == "baseline"]
+                    ax.loglog([r["seconds"] for r in sel], [r[metric] for r in sel], ".", color=colour, alpha=0.5)
+                    bs = sorted({r["time_budget"] for r in sel})
+                    t = [gmean([r["seconds"] for r in sel if r["time_budget"] == b]) for b in bs]
+                    e = [gmean([r[metric] for r in sel if r["time_budget"] == b]) for b in bs]
+                    ax.loglog(t, e, "-", color=colour, label=f"{mode} σ")
+                ax.set_title(f"{scene}, {light}", fontsize=9)
+                ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+                ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+                ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+                ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+                ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+                ax.set_xticks(sorted({r["time_budget"] for r in rows}))
+                ax.tick_params(labelsize=6, which="both")
+                if i == len(lights) - 1:
+                    ax.set_xlabel("seconds", fontsize=8)
+                if j == 0:
+                    ax.set_ylabel(ylabel, fontsize=8)
+                if i == 0 and j == 0:
+                    ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, fname))
+        plt.close(fig)
+
+    # equal-time pairs (Figure 1 analogue): largest budget, first seed, baseline, full light (and indirect)
+    import matplotlib.image as mpimg
+    tmax = max(r["time_budget"] for r in rows)
+    seed = min(r["seed"] for r in rows)
+    for light in lights:
+        fig, axes = plt.subplots(len(scenes), 4, figsize=(6.4, 1.75 * len(scenes)), squeeze=False, dpi=64)
+        for j, scene in enumerate(scenes):
+            ref = os.path.join(a.out, "ref", f"{scene}_{light}.exr")
+            for k, mode in enumerate(("global", "local")):
+                sel = [r for r in rows if r["scene"] == scene and r["light"] == light and r["mode"] == mode
+                       and r["variant"] == "baseline" and r["time_budget"] == tmax and r["seed"] == seed]
+                if not sel:
+                    continue
+                img = sel[0]["image"]
+                png, dpng = img[:-4] + ".view.png", img[:-4] + ".de.png"
+                run([a.imgcompare, "--to-png", img, png])
+                run([a.imgcompare, img, ref, "--delta-e-png", dpng, "--delta-e-max", "20"])
+                axes[j][k].imshow(mpimg.imread(png), interpolation="nearest")
+                axes[j][k].set_title(f"{scene} {mode} σ, {sel[0]['seconds']:.1f} s", fontsize=8)
+                axes[j][2 + k].imshow(mpimg.imread(dpng), interpolation="nearest")
+                axes[j][2 + k].set_title(f"ΔE {mode}: {sel[0]['mean_delta_e']:.2f}", fontsize=8)
+            for ax in axes[j]:
+                ax.set_xticks([])
+                ax.set_yticks([])
+        fig.tight_layout()
+        fname = os.path.join(out, f"equal_time_{light}.png")
+        fig.savefig(fname)
+        plt.close(fig)
+        small_png(fname)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="the < 10 minute preset (default: full)")
+    p.add_argument("--out", default=os.path.join(ROOT, "build", "experiment-out"))
+    p.add_argument("--build", default=os.path.join(ROOT, "build", "experiment"), help="build dir with the binaries")
+    p.add_argument("--render", help="localsigma-render binary [BUILD/examples/renderer/localsigma-render]")
+    p.add_argument("--imgcompare", help="localsigma-imgcompare binary")
+    p.add_argument("--threads", type=int, default=2, help="threads per render; one render at a time [2]")
+    p.add_argument("--scenes", nargs="+", default=["ring", "coated", "ctd", "null"],
+                   help="built-in names or label=scene.json")
+    p.add_argument("--lights", nargs="+", default=["full", "indirect"], choices=["full", "indirect"])
+    p.add_argument("--res", type=int)
+    p.add_argument("--budgets", type=float, nargs="+", help="time budgets (s)")
+    p.add_argument("--seeds", type=int, nargs="+")
+    p.add_argument("--ref-spp", type=int)
+    p.add_argument("--ablations", nargs="*", default=DEFAULT_ABLATIONS, choices=list(ABLATIONS))
+    p.add_argument("--ablation-scenes", nargs="*")
+    p.add_argument("--ablation-lights", nargs="*", choices=["full", "indirect"])
+    p.add_argument("--ablations-everywhere", nargs="*", choices=list(ABLATIONS),
+                   help="ablations run on every scene (in the ablation lights), not only --ablation-scenes")
+    p.add_argument("--analyse-only", action="store_true", help="only analyse OUT/runs.csv")
+    a = p.parse_args()
+    preset = PRESETS["quick" if a.quick else "full"]
+    for k, v in preset.items():
+        if getattr(a, k) is None:
+            setattr(a, k, v)
+    a.render = a.render or os.path.join(a.build, "examples", "renderer", "localsigma-render")
+    a.imgcompare = a.imgcompare or os.path.join(a.build, "examples", "renderer", "localsigma-imgcompare")
+    a.out = os.path.abspath(a.out)
+    os.makedirs(a.out, exist_ok=True)
+    scenes_order = [scene_spec(s)[0] for s in a.scenes]
+    t0 = time.time()
+    if not a.analyse_only:
+        with open(os.path.join(a.out, "config.json"), "w") as f:
+            json.dump({k: v for k, v in vars(a).items()}, f, indent=2)
+        ex = Experiment(a)
+        ex.run_all()
+        log(f"{ex.renders} MLT renders in {time.time() - t0:.0f} s")
+    rows = read_csv(os.path.join(a.out, "runs.csv"))
+    table = analyse(rows, a.out)
+    text = summary_md(table, os.path.join(a.out, "sigma.csv"), a.out, scenes_order)
+    plots(rows, a.out, a, scenes_order)
+    print(text)
+    log(f"done in {time.time() - t0:.0f} s; results in {a.out}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
