@@ -80,10 +80,11 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
 
   find_program(LOCALSIGMA_RENDER_BASH bash)
   if(LOCALSIGMA_RENDER_BASH)
-    foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene)
+    foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene merl_scene)
       add_test(NAME render_cli_${case}
         COMMAND ${LOCALSIGMA_RENDER_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh
-                $<TARGET_FILE:localsigma-render> $<TARGET_FILE:localsigma-imgcompare> ${case})
+                $<TARGET_FILE:localsigma-render> $<TARGET_FILE:localsigma-imgcompare> ${case}
+                $<TARGET_FILE:localsigma-merl-bake>)
       set_tests_properties(render_cli_${case} PROPERTIES LABELS "renderer;examples" TIMEOUT 120)
     endforeach()
   endif()

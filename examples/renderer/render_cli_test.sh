@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Command-line tests of localsigma-render: render_cli_test.sh RENDER IMGCOMPARE CASE
+# Command-line tests of localsigma-render: render_cli_test.sh RENDER IMGCOMPARE CASE [MERL_BAKE]
 set -uo pipefail
 R=$1
 C=$2
 CASE=$3
+BAKE=${4:-}
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 fail() { echo "FAIL ($CASE): $*"; exit 1; }
@@ -65,6 +66,24 @@ interrupt)
 write_scene)
   "$R" --scene ring --write-scene "$T/ring.json" || fail "--write-scene failed"
   "$R" --scene "$T/ring.json" --width 8 --height 8 --spp 1 --out "$T/w" --no-progress 2>/dev/null || fail "written scene does not render" ;;
+merl_scene)
+  # A user MERL file referenced by a path relative to the scene file; a missing one is a scene error.
+  [ -x "$BAKE" ] || fail "needs localsigma-merl-bake as 4th argument"
+  mkdir -p "$T/s"
+  "$BAKE" --material '{"type":"beckmann","alpha":0.1}' --out "$T/s/b.binary" >/dev/null || fail "bake failed"
+  cat > "$T/s/scene.json" <<'JSON'
+{"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "width": 12, "height": 12},
+ "materials": {"m": {"type": "merl", "path": "b.binary"}},
+ "shapes": [{"type": "quad", "origin": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6], "material": "m"},
+            {"type": "disk", "center": [0, 2.2, -2.6], "normal": [0, -0.5, 1], "radius": 0.5, "emission": 5}]}
+JSON
+  (cd "$T" && "$R" --scene s/scene.json --integrator mlt --mpp 4 --bootstrap 2000 --out m --no-progress 2>/dev/null) ||
+    fail "scene with a relative MERL path does not render"
+  [ -s "$T/m.exr" ] || fail "no image"
+  sed -i 's/b.binary/missing.binary/' "$T/s/scene.json"
+  (cd "$T" && "$R" --scene s/scene.json --out m2 --no-progress 2>"$T/err"); rc=$?
+  [ "$rc" -eq 2 ] || fail "missing MERL file exited $rc"
+  grep -q "scene.materials.m.path" "$T/err" || fail "no JSON path: $(cat "$T/err")" ;;
 *)
   fail "unknown case" ;;
 esac
