@@ -27,16 +27,7 @@ constexpr double kPi = std::numbers::pi;
 
 double rel(double a, double b) { return lstest::rel_diff(a, b); }
 
-template <class F>
-void gl16_panel(double a, double b, F&& f) {
-    static const lstest::GaussLegendre g = lstest::gauss_legendre(16);
-    const double half = 0.5 * (b - a), mid = 0.5 * (a + b);
-    for (std::size_t k = 0; k < g.x.size(); ++k) f(mid + half * g.x[k], half * g.w[k]);
-}
-template <class F>
-void gl16_panels(double a, double b, int n, F&& f) {
-    for (int k = 0; k < n; ++k) gl16_panel(a + (b - a) * k / n, a + (b - a) * (k + 1) / n, f);
-}
+using lstest::gl16_panels;
 
 struct NamedCtd {
     std::string name;
@@ -415,30 +406,11 @@ namespace {
 
 template <class M>
 lstest::Chi2Result chi2_case(const M& m, const V3& i, double s, int n, std::uint64_t seed, double& total_pdf) {
-    // cells in the scaled slope of h (isotropic scale s): tests/support/chi2_binning.hpp
-    const lstest::HalfSlopeBinning bins{i, s, s};
-    std::vector<double> observed(static_cast<std::size_t>(bins.size() + 1), 0.0);
-    lstest::Rng rng(seed);
+    // cells in the scaled slope of h (isotropic scale s); the reported pdf must be pdf(i, o)
     double worst_pdf = 0;
-    for (int k = 0; k < n; ++k) {
-        const auto smp = m.sample(i, rng.uniform(), rng.uniform(), rng.uniform());
-        if (!smp) {
-            observed.back() += 1;
-            continue;
-        }
-        // the reported pdf is pdf(i, o) (checked on every 16th sample)
-        if (k % 16 == 0) worst_pdf = std::max(worst_pdf, rel(smp->pdf, double(m.pdf(i, smp->o))));
-        observed[static_cast<std::size_t>(bins.index(smp->o))] += 1;
-    }
+    const lstest::Chi2Result r = lstest::sampling_chi2(m, i, lstest::HalfSlopeBinning{i, s, s}, n, seed, total_pdf, worst_pdf);
     CHECK(worst_pdf <= 1e-12);
-    std::vector<double> expected = bins.probabilities([&](const V3& o) { return double(m.pdf(i, o)); });
-    total_pdf = 0;
-    for (double& e : expected) {
-        total_pdf += e;
-        e *= n;
-    }
-    expected.push_back(std::max(0.0, 1 - total_pdf) * n);
-    return lstest::chi2_test(observed, expected);
+    return r;
 }
 
 }  // namespace

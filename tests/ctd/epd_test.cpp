@@ -22,13 +22,7 @@ constexpr double kPi = std::numbers::pi;
 
 double rel(double a, double b) { return lstest::rel_diff(a, b); }
 
-/// One 16-point Gauss–Legendre panel on [a, b] (nodes computed once).
-template <class F>
-void gl16_panel(double a, double b, F&& f) {
-    static const lstest::GaussLegendre g = lstest::gauss_legendre(16);
-    const double half = 0.5 * (b - a), mid = 0.5 * (a + b);
-    for (std::size_t k = 0; k < g.x.size(); ++k) f(mid + half * g.x[k], half * g.w[k]);
-}
+using lstest::gl16_panel;
 
 /// ∫_{r_lo}^{r_hi} f(r) dr over panels in η = ln(r/β), 16 Gauss–Legendre nodes each: width 0.5,
 /// narrowed to 0.5/p beyond r = β/2 where exp(−(r/β)^{2p}) falls off (resolves the EPD at every p).

@@ -193,33 +193,15 @@ TEST_CASE("layered: white furnace, energy never created", "[layered][furnace]") 
 
 namespace {
 
-/// Pearson's χ² of N samples of m.sample(i, ·) against ∫_cell pdf dω (tests/support/chi2_binning.hpp),
-/// plus one cell for the samples sample() rejects (total internal reflection on the way out),
-/// expected N·(1 − ∫pdf). Also checks that sample() reports pdf(i, o).
+/// The χ² of tests/support/chi2_binning.hpp (one extra cell for the samples sample() rejects:
+/// total internal reflection on the way out); also checks that sample() reports pdf(i, o).
 template <class M, class Binning>
 lstest::Chi2Result layered_chi2(const M& m, const Vec3<double>& i, const Binning& bins, int n, std::uint64_t seed,
                                 double& total_pdf) {
-    std::vector<double> observed(static_cast<std::size_t>(bins.size() + 1), 0.0);
-    lstest::Rng rng(seed);
     double worst_pdf = 0;
-    for (int k = 0; k < n; ++k) {
-        const auto smp = m.sample(i, rng.uniform(), rng.uniform(), rng.uniform());
-        if (!smp) {
-            observed.back() += 1;
-            continue;
-        }
-        if (k % 16 == 0) worst_pdf = std::max(worst_pdf, lstest::rel_diff(smp->pdf, m.pdf(i, smp->o)));
-        observed[static_cast<std::size_t>(bins.index(smp->o))] += 1;
-    }
+    const lstest::Chi2Result r = lstest::sampling_chi2(m, i, bins, n, seed, total_pdf, worst_pdf);
     CHECK(worst_pdf <= 1e-12);
-    std::vector<double> expected = bins.probabilities([&](const Vec3<double>& o) { return m.pdf(i, o); });
-    total_pdf = 0;
-    for (double& e : expected) {
-        total_pdf += e;
-        e *= n;
-    }
-    expected.push_back(std::max(0.0, 1 - total_pdf) * n);
-    return lstest::chi2_test(observed, expected);
+    return r;
 }
 
 }  // namespace

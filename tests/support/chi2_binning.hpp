@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <numbers>
 #include <vector>
 
@@ -117,5 +118,34 @@ struct HalfSlopeBinning {
         return p;
     }
 };
+
+/// Pearson's χ² of n samples of m.sample(i, ·) against ∫_cell pdf dω over `bins`, plus one
+/// cell for the samples sample() rejects, expected n·(1 − ∫pdf). `total_pdf` receives ∫pdf over
+/// the hemisphere; `worst_pdf` the largest relative difference between the pdf sample() reports
+/// and pdf(i, o) (checked on every 16th sample).
+template <class M, class Binning>
+Chi2Result sampling_chi2(const M& m, const V3& i, const Binning& bins, int n, std::uint64_t seed, double& total_pdf,
+                         double& worst_pdf) {
+    std::vector<double> observed(static_cast<std::size_t>(bins.size() + 1), 0.0);
+    Rng rng(seed);
+    worst_pdf = 0;
+    for (int k = 0; k < n; ++k) {
+        const auto smp = m.sample(i, rng.uniform(), rng.uniform(), rng.uniform());
+        if (!smp) {
+            observed.back() += 1;
+            continue;
+        }
+        if (k % 16 == 0) worst_pdf = std::max(worst_pdf, rel_diff(smp->pdf, double(m.pdf(i, smp->o))));
+        observed[static_cast<std::size_t>(bins.index(smp->o))] += 1;
+    }
+    std::vector<double> expected = bins.probabilities([&](const V3& o) { return double(m.pdf(i, o)); });
+    total_pdf = 0;
+    for (double& e : expected) {
+        total_pdf += e;
+        e *= n;
+    }
+    expected.push_back(std::max(0.0, 1 - total_pdf) * n);
+    return chi2_test(observed, expected);
+}
 
 }  // namespace lstest

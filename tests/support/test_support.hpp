@@ -156,6 +156,19 @@ inline std::vector<std::pair<double, double>> composite_rule(double a, double b,
     return r;
 }
 
+/// One 16-point Gauss–Legendre panel on [a, b]: f(node, weight) for each node (nodes computed once).
+template <class F>
+void gl16_panel(double a, double b, F&& f) {
+    static const GaussLegendre g = gauss_legendre(16);
+    const double half = 0.5 * (b - a), mid = 0.5 * (a + b);
+    for (std::size_t k = 0; k < g.x.size(); ++k) f(mid + half * g.x[k], half * g.w[k]);
+}
+/// n equal 16-point panels on [a, b].
+template <class F>
+void gl16_panels(double a, double b, int n, F&& f) {
+    for (int k = 0; k < n; ++k) gl16_panel(a + (b - a) * k / n, a + (b - a) * (k + 1) / n, f);
+}
+
 template <class F>
 double integrate(F&& f, double a, double b, int panels = 16, int order = 8) {
     double s = 0;

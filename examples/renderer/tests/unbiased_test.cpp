@@ -14,6 +14,8 @@
 
 #include <catch2/catch.hpp>
 
+#include "test_support.hpp"  // tests/support: χ² survival function
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -23,37 +25,6 @@
 #include <vector>
 
 namespace {
-
-// χ² survival function via the regularised upper incomplete gamma (series / continued fraction,
-// Numerical Recipes §6.2), written out here so that the test does not depend on the renderer.
-double gamma_q(double a, double x) {
-    if (x <= 0) return 1;
-    const double gln = std::lgamma(a);
-    if (x < a + 1) {
-        double sum = 1 / a, del = sum, ap = a;
-        for (int n = 0; n < 1000; ++n) {
-            ap += 1;
-            del *= x / ap;
-            sum += del;
-            if (std::abs(del) < std::abs(sum) * 1e-15) break;
-        }
-        return 1 - sum * std::exp(-x + a * std::log(x) - gln);
-    }
-    double b = x + 1 - a, c = 1e300, d = 1 / b, h = d;
-    for (int i = 1; i < 1000; ++i) {
-        const double an = -i * (i - a);
-        b += 2;
-        d = an * d + b;
-        if (std::abs(d) < 1e-300) d = 1e-300;
-        c = b + an / c;
-        if (std::abs(c) < 1e-300) c = 1e-300;
-        d = 1 / d;
-        const double del = d * c;
-        h *= del;
-        if (std::abs(del - 1) < 1e-15) break;
-    }
-    return std::exp(-x + a * std::log(x) - gln) * h;
-}
 
 // Regularised incomplete beta I_x(a, b) by Lentz's continued fraction (Numerical Recipes §6.4).
 double beta_cf(double a, double b, double x) {
@@ -181,7 +152,7 @@ Verdict compare(const BlockMeans& a, const BlockMeans& ref) {
         v.chi2 += chi2_1_of_p(student_two_sided(t, nu));
         ++v.dof;
     }
-    v.p = v.dof > 0 ? gamma_q(0.5 * v.dof, 0.5 * v.chi2) : (v.chi2 > 0 ? 0.0 : 1.0);
+    v.p = v.dof > 0 ? lstest::chi2_sf(v.chi2, v.dof) : (v.chi2 > 0 ? 0.0 : 1.0);
     const lsr::CompareOptions co{};
     const auto e = lsr::compare(a.average, ref.average, co);
     v.relmse = e.relmse;
