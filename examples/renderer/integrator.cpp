@@ -152,6 +152,15 @@ DepthRange depth_range(const Scene& s, const RenderOptions& opt) {
 
 bool stop_requested(const RenderOptions& opt) { return opt.interrupt && opt.interrupt->load(std::memory_order_relaxed); }
 
+/// Runs f(t) for t = 0 … n − 1 on n threads (t = 0 on the calling thread) and joins them.
+template <class F>
+void run_threads(int n, F&& f) {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < n; ++t) pool.emplace_back([&f, t] { f(t); });
+    f(0);
+    for (auto& th : pool) th.join();
+}
+
 double power_heuristic(double a, double b) {
     const double a2 = a * a, b2 = b * b;
     return a2 + b2 > 0 ? a2 / (a2 + b2) : 0;
@@ -270,10 +279,7 @@ Image render_pt(const Scene& scene, const RenderOptions& opt, RenderStats& stats
                 progress.update(double(done.load()));
             }
         };
-        std::vector<std::thread> pool;
-        for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-        worker();
-        for (auto& th : pool) th.join();
+        run_threads(threads, [&](int) { worker(); });
     }
     progress.finish();
     Image img(W, H);
@@ -417,14 +423,15 @@ struct ChainResult {
 /// The small step (docs/renderer.md §5.2): film-point perturbation, half-vector perturbation at
 /// the glossy vertices 1 … b−1 with the incoming direction kept, retrace, deterministic
 /// reconnection of x_b to the unchanged x_{b+1}. Returns false if the proposal is invalid.
-bool small_step(const MltContext& c, const State& x, State& y, Rng& rng, double& log_ratio) {
+bool small_step(const MltContext& c, const State& x, State& y, Rng& rng, double& log_ratio,
+                std::vector<ls::Vec2<double>>& g) {
     const Scene& s = c.s;
     const auto g0 = hs::standard_normal2(rng.uniform(), rng.uniform());
     y.path.x = x.path.x + c.pixel_sigma * g0.x;
     y.path.y = x.path.y + c.pixel_sigma * g0.y;
     y.path.v = x.path.v;
     // the vertices' random numbers are drawn up front: the stream does not depend on failures
-    std::vector<ls::Vec2<double>> g(std::size_t(std::max(0, x.b - 1)));
+    g.resize(std::size_t(std::max(0, x.b - 1)));  // the chain's scratch buffer: no allocation per step
     for (auto& gj : g) gj = hs::standard_normal2(rng.uniform(), rng.uniform());
     if (!(y.path.x >= 0 && y.path.x < s.camera.width && y.path.y >= 0 && y.path.y < s.camera.height)) return false;
     Ray r{s.camera.position, s.camera.direction(y.path.x, y.path.y)};
@@ -508,10 +515,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             }
         };
-        std::vector<std::thread> pool;
-        for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-        worker();
-        for (auto& th : pool) th.join();
+        run_threads(threads, [&](int) { worker(); });
     }
     std::vector<double> cdf(nb);
     std::partial_sum(weights.begin(), weights.end(), cdf.begin());
@@ -551,6 +555,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(threads) +
                                     (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(threads) ? 1 : 0);
         State y;
+        std::vector<ls::Vec2<double>> normals;  // small_step's Gaussian draws, reused
         for (std::uint64_t n = 0; n < quota; ++n) {
             if ((n & 255) == 0) {
                 if (stop_requested(opt) || (opt.time_budget > 0 && seconds_since(t0) > opt.time_budget)) break;
@@ -576,7 +581,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 res.stats.perturbed_vertices += std::uint64_t(x.b - 1);
                 if (opt.sigma == SigmaSource::local) record_sigma(scene, x, res.stats);
                 double lr = 0;
-                valid = small_step(ctx, x, y, rng, lr);
+                valid = small_step(ctx, x, y, rng, lr, normals);
                 if (valid) a = hs::acceptance(lr);
                 else ++res.stats.small_invalid;
             }
@@ -592,10 +597,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if ((n & 255) == 255) done += 256;
         }
     };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(chain, t);
-    chain(0);
-    for (auto& th : pool) th.join();
+    run_threads(threads, chain);
     progress.finish();
 
     std::vector<double> acc(3 * npix, 0.0);
