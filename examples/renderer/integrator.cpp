@@ -376,6 +376,12 @@ struct State {
     std::vector<double> s;       ///< step at those vertices
     std::vector<double> sigma;   ///< σ at those vertices
     double log_jacobian = 0;     ///< Σ ln |∂x_{j+1}/∂h_j| over the glossy vertices
+    // light-side chain (the caustic move, docs/renderer.md §5.7): x_c is the last diffuse vertex,
+    // x_{c+1} … x_{k−1} are glossy; entry q belongs to vertex k−1−q (the order of the move).
+    int c = 0;                   ///< 0: the path has no light-side chain
+    std::vector<V3> hl;          ///< slope of the half vector, held direction towards the light
+    std::vector<double> sl, sigmal;
+    double log_jacobian_light = 0;  ///< Σ ln |∂x_{j−1}/∂h_j|, the last factor in film measure if c = 1
 };
 
 int first_break(const Scene& s, const Path& p) {
@@ -386,7 +392,68 @@ int first_break(const Scene& s, const Path& p) {
     return p.k();
 }
 
-/// Fills b, h, s, σ and the Jacobian of a state whose path and f are set; false if invalid.
+/// The last diffuse vertex c if x_{c+1} … x_{k−1} are glossy and there is at least one; else 0.
+int last_break(const Scene& s, const Path& p) {
+    for (int j = p.k() - 1; j >= 1; --j) {
+        const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
+        if (!m) return 0;
+        if (m->kind == VertexKind::diffuse) return j < p.k() - 1 ? j : 0;
+    }
+    return 0;
+}
+
+double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
+    return c.opt.sigma == SigmaSource::global ? m.global_sigma
+                                              : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+}
+
+/// The light-side chain of a state (c, hl, sl, σ, Jacobian). A chain whose geometry is degenerate
+/// is dropped (c = 0): the move is then not offered, and the selection ratio accounts for it.
+void annotate_light(const MltContext& c, State& st) {
+    const Scene& s = c.s;
+    const Path& p = st.path;
+    st.hl.clear();
+    st.sl.clear();
+    st.sigmal.clear();
+    st.log_jacobian_light = 0;
+    st.c = c.opt.caustic_prob > 0 ? last_break(s, p) : 0;
+    if (st.c == 0) return;
+    const int k = p.k();
+    for (int j = k - 1; j > st.c; --j) {
+        const Vertex& x = p.v[std::size_t(j - 1)];
+        const Vertex& xp = p.v[std::size_t(j - 2)];  // x_{j−1}, traced to by the move
+        const V3 held = unit_or_zero(p.v[std::size_t(j)].p - x.p);
+        const V3 d = xp.p - x.p;
+        const double d2 = glm::dot(d, d);
+        const V3 wo = d2 > 0 ? d / std::sqrt(d2) : V3(0);
+        const Frame fr = facing_frame(x.n, held);
+        const V3 i = fr.to_local(held), o = fr.to_local(wo);
+        const Material& m = *material_of(s, x.shape);
+        const auto hslope = hs::half_vector_slope(i, o, hs::VertexType{});
+        double jac = hs::jacobian_solid_angle(i, o, hs::VertexType{}) * d2 / std::abs(glm::dot(xp.n, wo));
+        if (j - 1 == 1) {  // x1 is fixed by the film point: the density is in du
+            const V3 e = s.camera.position - xp.p;
+            const double e2 = glm::dot(e, e);
+            jac *= s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
+        }
+        const double sigma = hslope ? vertex_sigma(c, m, i, o) : 0;
+        const double step = hs::step_from_sigma(sigma, c.step).s;
+        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(step > 0) || !(i.z > 0 && o.z > 0)) {
+            st.c = 0;
+            st.hl.clear();
+            st.sl.clear();
+            st.sigmal.clear();
+            st.log_jacobian_light = 0;
+            return;
+        }
+        st.hl.push_back(V3(hslope->x, hslope->y, 0));
+        st.sl.push_back(step);
+        st.sigmal.push_back(sigma);
+        st.log_jacobian_light += std::log(jac);
+    }
+}
+
+/// Fills b, h, s, σ and the Jacobians of a state whose path and f are set; false if invalid.
 bool annotate(const MltContext& c, State& st) {
     const Scene& s = c.s;
     st.b = first_break(s, st.path);
@@ -400,9 +467,7 @@ bool annotate(const MltContext& c, State& st) {
         const VertexLocal L = vertex_local(s, st.path, j);
         const auto hslope = hs::half_vector_slope(L.i, L.o, hs::VertexType{});
         if (!hslope) return false;
-        const double sigma = c.opt.sigma == SigmaSource::global
-                                 ? m.global_sigma
-                                 : ls::local_sigma(m.bsdf, L.i, L.o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+        const double sigma = vertex_sigma(c, m, L.i, L.o);
         const double step = hs::step_from_sigma(sigma, c.step).s;
         const double jac = hs::jacobian_solid_angle(L.i, L.o, hs::VertexType{}) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
         if (!(jac > 0) || !std::isfinite(jac) || !(step > 0)) return false;
@@ -411,8 +476,12 @@ bool annotate(const MltContext& c, State& st) {
         st.sigma.push_back(sigma);
         st.log_jacobian += std::log(jac);
     }
+    annotate_light(c, st);
     return true;
 }
+
+/// Probability that a small step from st is the eye-side move.
+double eye_move_prob(const MltContext& c, const State& st) { return st.c > 0 ? 1.0 - c.opt.caustic_prob : 1.0; }
 
 struct ChainResult {
     std::vector<double> acc;
@@ -458,6 +527,56 @@ bool small_step(const MltContext& c, const State& x, State& y, Rng& rng, double&
             const ls::Vec2<double> hx(x.h[j].x, x.h[j].y), hy(y.h[j].x, y.h[j].y);
             log_ratio += hs::log_proposal_ratio(hx, hy, x.s[j], y.s[j]);
         }
+        // the move's selection probability at y (reverse) over that at x (forward)
+        log_ratio += std::log(eye_move_prob(c, y)) - std::log(eye_move_prob(c, x));
+    }
+    return true;
+}
+
+/// The caustic move (docs/renderer.md §5.7), the light-side mirror of the small step: x_k and
+/// x_{k−1} stay, the half vector at each glossy vertex x_{k−1} … x_{c+1} is perturbed with the
+/// direction towards the light held, the path is retraced to x_c, and x_c is reconnected to the
+/// unchanged x_{c−1} (c > 1) or to the camera, which moves the film point (c = 1).
+bool caustic_step(const MltContext& c, const State& x, State& y, Rng& rng, double& log_ratio,
+                  std::vector<ls::Vec2<double>>& g) {
+    const Scene& s = c.s;
+    const int k = x.path.k();
+    g.resize(x.hl.size());
+    for (auto& gj : g) gj = hs::standard_normal2(rng.uniform(), rng.uniform());
+    y.path = x.path;
+    V3 held = unit_or_zero(x.path.v[std::size_t(k - 1)].p - x.path.v[std::size_t(k - 2)].p);
+    for (std::size_t q = 0; q < x.hl.size(); ++q) {
+        const int j = k - 1 - int(q);
+        const Vertex& xv = y.path.v[std::size_t(j - 1)];
+        const Frame fr = facing_frame(xv.n, held);
+        const V3 i = fr.to_local(held);
+        const auto hp = ls::Vec2<double>(x.hl[q].x, x.hl[q].y) + g[q] * x.sl[q];
+        const auto inv = hs::outgoing_from_slope(i, hp, hs::VertexType{});
+        if (inv.failure != hs::InverseFailure::none || !(inv.o.z > 0)) return false;
+        const V3 dir = fr.to_world(inv.o);
+        const auto hit = s.intersect(Ray{xv.p, dir});
+        if (!hit || hit->shape != x.path.v[std::size_t(j - 2)].shape) return false;
+        y.path.v[std::size_t(j - 2)] = {hit->p, hit->n, hit->shape};
+        held = -dir;
+    }
+    const V3 xc = y.path.v[std::size_t(x.c - 1)].p;
+    if (x.c == 1) {
+        const V3 e = xc - s.camera.position;
+        if (!s.camera.film_point(unit_or_zero(e), y.path.x, y.path.y)) return false;
+        if (!(y.path.x >= 0 && y.path.x < s.camera.width && y.path.y >= 0 && y.path.y < s.camera.height)) return false;
+        if (!s.visible(s.camera.position, xc)) return false;
+    } else if (!s.visible(y.path.v[std::size_t(x.c - 2)].p, xc)) {
+        return false;
+    }
+    y.f = path_contribution(s, y.path, y.rgb);
+    if (!(y.f > 0)) return false;
+    if (!annotate(c, y) || y.b != x.b || y.c != x.c) return false;
+    log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian_light - x.log_jacobian_light;
+    if (!c.opt.drop_proposal_ratio) {
+        for (std::size_t q = 0; q < x.hl.size(); ++q) {
+            const ls::Vec2<double> hx(x.hl[q].x, x.hl[q].y), hy(y.hl[q].x, y.hl[q].y);
+            log_ratio += hs::log_proposal_ratio(hx, hy, x.sl[q], y.sl[q]);
+        }
     }
     return true;
 }
@@ -473,15 +592,19 @@ void splat(const Scene& s, std::vector<double>& acc, const State& st, double w) 
     acc[3 * q + 2] += st.rgb.z * k;
 }
 
-void record_sigma(const Scene& s, const State& st, RenderStats& rs) {
-    for (int j = 1; j < st.b; ++j) {
+void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats& rs) {
+    const auto record = [&](int j, double sigma) {
         const int mat = s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material;
         SigmaStats& ss = rs.sigma[std::size_t(mat)];
-        const double lg = std::log10(std::max(st.sigma[std::size_t(j - 1)], 1e-5));
+        const double lg = std::log10(std::max(sigma, 1e-5));
         const auto bin = std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
         ++ss.log_hist[bin];
         ++ss.count;
-    }
+    };
+    if (light_side)
+        for (std::size_t q = 0; q < st.sigmal.size(); ++q) record(st.path.k() - 1 - int(q), st.sigmal[q]);
+    else
+        for (int j = 1; j < st.b; ++j) record(j, st.sigma[std::size_t(j - 1)]);
 }
 
 }  // namespace
@@ -563,7 +686,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             }
             const bool large = rng.uniform() < opt.large_step_prob;
             double a = 0;
-            bool valid = false;
+            bool valid = false, caustic = false;
             if (large) {
                 ++res.stats.large_steps;
                 y.path = independent_path(ctx, rng);
@@ -578,10 +701,13 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             } else {
                 ++res.stats.small_steps;
-                res.stats.perturbed_vertices += std::uint64_t(x.b - 1);
-                if (opt.sigma == SigmaSource::local) record_sigma(scene, x, res.stats);
+                // the move is chosen by a number drawn on every small step (a stable stream)
+                caustic = rng.uniform() >= eye_move_prob(ctx, x);
+                if (caustic) ++res.stats.caustic_steps;
+                res.stats.perturbed_vertices += caustic ? std::uint64_t(x.hl.size()) : std::uint64_t(x.b - 1);
+                if (opt.sigma == SigmaSource::local) record_sigma(scene, x, caustic, res.stats);
                 double lr = 0;
-                valid = small_step(ctx, x, y, rng, lr, normals);
+                valid = caustic ? caustic_step(ctx, x, y, rng, lr, normals) : small_step(ctx, x, y, rng, lr, normals);
                 if (valid) a = hs::acceptance(lr);
                 else ++res.stats.small_invalid;
             }
@@ -592,6 +718,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 if (!large) y.pdf_ind = independent_pdf(ctx, y.path);
                 std::swap(x, y);
                 ++(large ? res.stats.large_accepted : res.stats.small_accepted);
+                if (caustic) ++res.stats.caustic_accepted;
             }
             ++res.steps;
             if ((n & 255) == 255) done += 256;
@@ -611,6 +738,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         stats.small_steps += r.stats.small_steps;
         stats.small_accepted += r.stats.small_accepted;
         stats.small_invalid += r.stats.small_invalid;
+        stats.caustic_steps += r.stats.caustic_steps;
+        stats.caustic_accepted += r.stats.caustic_accepted;
         stats.perturbed_vertices += r.stats.perturbed_vertices;
         if (stats.sigma.empty()) stats.sigma = r.stats.sigma;
         else

@@ -61,6 +61,7 @@ struct RenderOptions {
     double large_step_prob = 0.3;
     std::size_t bootstrap = 100000;       ///< independent samples for the normalisation and seeds
     double pixel_step = 0.01;             ///< std. deviation of the film-point step, × max(W, H)
+    double caustic_prob = 0.5;            ///< P(caustic move | small step, the path has a light-side chain)
     localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
     localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
     localsigma::Method sigma_method = localsigma::Method::analytic;
@@ -83,6 +84,7 @@ struct RenderStats {
     double samples = 0;                  ///< pt: path samples; mlt: mutations
     std::uint64_t large_steps = 0, large_accepted = 0;
     std::uint64_t small_steps = 0, small_accepted = 0, small_invalid = 0;
+    std::uint64_t caustic_steps = 0, caustic_accepted = 0;  ///< the small steps that were caustic moves
     std::uint64_t perturbed_vertices = 0;  ///< Σ over small steps of glossy vertices perturbed
     double normalisation = 0;            ///< mlt: b = E[L(f)/p] from the bootstrap
     double bootstrap_seconds = 0;

@@ -49,6 +49,8 @@ MLT (--integrator mlt)
   --large-step P          probability of an independent (large) step [0.3]
   --bootstrap N           independent samples for the normalisation and chain seeds [100000]
   --pixel-step F          film-point step: std. deviation F·max(W, H) pixels [0.01]
+  --caustic-prob P        probability that a small step is the light-side (caustic) move
+                          when the path ends in diffuse–glossy…–light; 0 = eye side only [0.5]
   --step-scale C          multiplier of the half-vector step s = C·√(2/π)·σ [1]
   --s-min S, --s-max S    clamps of the step [1e-8, 1.7]
   --slice incident|difference   σ slice [incident]
@@ -128,6 +130,7 @@ int main(int argc, char** argv) {
             else if (f == "--large-step") opt.large_step_prob = parse_number(f, value(), 0, 1);
             else if (f == "--bootstrap") opt.bootstrap = std::size_t(parse_number(f, value(), 1, 1e9));
             else if (f == "--pixel-step") opt.pixel_step = parse_number(f, value(), 1e-6, 1);
+            else if (f == "--caustic-prob") opt.caustic_prob = parse_number(f, value(), 0, 1);
             else if (f == "--step-scale") opt.step.scale = parse_number(f, value(), 1e-6, 1e6);
             else if (f == "--s-min") opt.step.s_min = parse_number(f, value(), 1e-12, 10);
             else if (f == "--s-max") opt.step.s_max = parse_number(f, value(), 1e-12, 10);
@@ -208,6 +211,9 @@ int main(int argc, char** argv) {
             js["small_steps"] = stats.small_steps;
             js["small_accepted"] = stats.small_accepted;
             js["small_invalid"] = stats.small_invalid;
+            js["caustic_steps"] = stats.caustic_steps;
+            js["caustic_accepted"] = stats.caustic_accepted;
+            js["caustic_acceptance"] = double(stats.caustic_accepted) / std::max<double>(1, double(stats.caustic_steps));
             const double acc = double(stats.large_accepted + stats.small_accepted) / std::max(1.0, stats.samples);
             js["acceptance"] = acc;
             js["small_acceptance"] = double(stats.small_accepted) / std::max<double>(1, double(stats.small_steps));

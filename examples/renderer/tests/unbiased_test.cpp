@@ -70,7 +70,7 @@ double chi2_1_of_p(double p) {
     return z * z;
 }
 
-constexpr int kRuns = 16;
+const int kRuns = std::getenv("LSR_TEST_RUNS") ? std::atoi(std::getenv("LSR_TEST_RUNS")) : 16;
 constexpr int kSize = 16;   // image side
 constexpr int kBlock = 4;   // block side → (16/4)² = 16 blocks
 
@@ -182,6 +182,8 @@ lsr::RenderOptions base_options() {
     o.spp = 512;
     o.mutations_per_pixel = 512;
     o.bootstrap = 20000;
+    if (const char* cp = std::getenv("LSR_TEST_CAUSTIC_PROB")) o.caustic_prob = std::stod(cp);
+    if (const char* m = std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = std::stod(m);
     return o;
 }
 
@@ -202,6 +204,12 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                 const lsr::Scene scene = small_scene(name);
                 lsr::RenderOptions o = base_options();
                 o.indirect_only = indirect;
+                // The null scene's chrome (α 0.03) caustic is lit through a 0.2-radius light: at
+                // 512 mutations per pixel its dim blocks are visited in a few excursions per run,
+                // and the run means are too skewed for the normal approximation (over 64 runs,
+                // p = 3e-4 … 0.016 with the caustic move and 9e-4 … 0.045 without it; at 4096,
+                // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
+                if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
                 o.integrator = "pt";
                 const BlockMeans ref = run(scene, o, 1000 + seed_shift);
                 o.integrator = "mlt";
@@ -249,4 +257,50 @@ TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statist
     report("glossy floor, local, ratio dropped", without);
     CHECK(without.p < 1e-3);
     CHECK(without.relmse > 2 * without.relmse_noise);
+}
+
+TEST_CASE("the caustic move converges to the pt reference and its ratio is tested", "[renderer][statistical]") {
+    // Camera → diffuse floor → glossy two-lobe reflector → disk light, indirect light only with
+    // max_depth 2: the camera does not see the reflector, so every path is a caustic path
+    // (diffuse x1, glossy x2) and with caustic_prob = 1 every small step is the light-side move of
+    // docs/renderer.md §5.7 (film point moved through the camera connection). Same protocol and
+    // significance as above. Local σ at the reflector ranges over the two lobes, so the chain
+    // without T(y→x)/T(x→y) must fail.
+    const std::string text = R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
+      "max_depth": 2,
+      "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
+                    "reflector": {"bsdf": {"type": "mix", "lobes": [
+                        {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.06}},
+                        {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.3}}]}, "vertex": "glossy"}},
+      "shapes": [{"type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "floor"},
+                 {"type": "quad", "origin": [-1.5, 0, -1.2], "edge_u": [3, 0, 0], "edge_v": [0, 1.2, 0], "material": "reflector"},
+                 {"type": "disk", "center": [0, 2.6, 2.4], "normal": [0, -0.6, -1], "radius": 0.4, "emission": 8}]})";
+    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
+    lsr::RenderOptions o = base_options();
+    o.indirect_only = true;
+    o.caustic_prob = 1;
+    o.mutations_per_pixel = 2048;
+    o.integrator = "pt";
+    const std::uint64_t seed_shift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
+    const BlockMeans ref = run(scene, o, 1000 + seed_shift);
+    o.integrator = "mlt";
+    for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
+        o.sigma = mode;
+        lsr::RenderStats st;
+        o.seed = 1;
+        lsr::render_mlt(scene, o, st);
+        // every small step is a caustic move
+        CHECK(st.caustic_steps == st.small_steps);
+        std::printf("caustic moves: %.0f %% invalid, %.0f %% accepted\n", 100.0 * double(st.small_invalid) / double(st.small_steps),
+                    100.0 * double(st.caustic_accepted) / double(st.small_steps));
+        const Verdict v = compare(run(scene, o, 2000 + seed_shift), ref);
+        report(mode == lsr::SigmaSource::local ? "caustic move, local" : "caustic move, global", v);
+        CHECK(v.p > 1e-3);
+        CHECK(v.relmse <= 2 * v.relmse_noise);
+    }
+    o.sigma = lsr::SigmaSource::local;
+    o.drop_proposal_ratio = true;
+    const Verdict without = compare(run(scene, o, 2000 + seed_shift), ref);
+    report("caustic move, local, ratio dropped", without);
+    CHECK(without.p < 1e-3);
 }
