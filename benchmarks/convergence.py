@@ -59,6 +59,8 @@ ABLATIONS = {
     # investigation knobs (not in the default list): MLT parameters, identical for both modes
     "large_step_0.1": ["--large-step", "0.1"],
     "pixel_step_0.003": ["--pixel-step", "0.003"],
+    # without the light-side caustic move (docs/renderer.md §5.7): the eye-side small step only
+    "caustic_off": ["--caustic-prob", "0"],
 }
 DEFAULT_ABLATIONS = ["slice_difference", "measure_bsdf", "step_scale_0.5", "step_scale_2", "s_max_0.1",
                      "global_median"]

@@ -373,8 +373,8 @@ struct State {
     double pdf_ind = 0;   ///< independent-sampler density (large-step acceptance)
     int b = 0;            ///< first non-glossy vertex (diffuse or the light), 1-based
     std::vector<V3> h;    ///< slope of the half vector at glossy vertices 1 … b−1 (xy used)
-    std::vector<double> s;       ///< step at those vertices
-    std::vector<double> sigma;   ///< σ at those vertices
+    std::vector<double> s;       ///< step at those vertices (valid once sigma_eye is set)
+    std::vector<double> sigma;   ///< σ at those vertices (valid once sigma_eye is set)
     double log_jacobian = 0;     ///< Σ ln |∂x_{j+1}/∂h_j| over the glossy vertices
     // light-side chain (the caustic move, docs/renderer.md §5.7): x_c is the last diffuse vertex,
     // x_{c+1} … x_{k−1} are glossy; entry q belongs to vertex k−1−q (the order of the move).
@@ -382,6 +382,10 @@ struct State {
     std::vector<V3> hl;          ///< slope of the half vector, held direction towards the light
     std::vector<double> sl, sigmal;
     double log_jacobian_light = 0;  ///< Σ ln |∂x_{j−1}/∂h_j|, the last factor in film measure if c = 1
+    // σ is a deterministic function of the path, so it is evaluated only when a move needs it
+    // (the forward step of the chain being perturbed, the reverse step at the proposal); the
+    // chain is bit-identical to evaluating it for every state, at a fraction of the σ cost.
+    bool sigma_eye = false, sigma_light = false;
 };
 
 int first_break(const Scene& s, const Path& p) {
@@ -407,28 +411,34 @@ double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V
                                               : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
 }
 
-/// The light-side chain of a state (c, hl, sl, σ, Jacobian). A chain whose geometry is degenerate
+/// Local directions at vertex j for the caustic move: i is held (towards x_{j+1}), o points to
+/// x_{j−1}, both in the frame facing i; wo is o in world space.
+void light_side_local(const Path& p, int j, V3& i, V3& o, V3& wo) {
+    const Vertex& x = p.v[std::size_t(j - 1)];
+    const V3 held = unit_or_zero(p.v[std::size_t(j)].p - x.p);
+    wo = unit_or_zero(p.v[std::size_t(j - 2)].p - x.p);
+    const Frame fr = facing_frame(x.n, held);
+    i = fr.to_local(held);
+    o = fr.to_local(wo);
+}
+
+/// The light-side chain of a state (c, hl, Jacobian; σ and steps come from ensure_sigma). A chain whose geometry is degenerate
 /// is dropped (c = 0): the move is then not offered, and the selection ratio accounts for it.
 void annotate_light(const MltContext& c, State& st) {
     const Scene& s = c.s;
     const Path& p = st.path;
     st.hl.clear();
-    st.sl.clear();
-    st.sigmal.clear();
     st.log_jacobian_light = 0;
+    st.sigma_light = false;
     st.c = c.opt.caustic_prob > 0 ? last_break(s, p) : 0;
     if (st.c == 0) return;
     const int k = p.k();
     for (int j = k - 1; j > st.c; --j) {
         const Vertex& x = p.v[std::size_t(j - 1)];
         const Vertex& xp = p.v[std::size_t(j - 2)];  // x_{j−1}, traced to by the move
-        const V3 held = unit_or_zero(p.v[std::size_t(j)].p - x.p);
-        const V3 d = xp.p - x.p;
-        const double d2 = glm::dot(d, d);
-        const V3 wo = d2 > 0 ? d / std::sqrt(d2) : V3(0);
-        const Frame fr = facing_frame(x.n, held);
-        const V3 i = fr.to_local(held), o = fr.to_local(wo);
-        const Material& m = *material_of(s, x.shape);
+        V3 i, o, wo;
+        light_side_local(p, j, i, o, wo);
+        const double d2 = glm::dot(xp.p - x.p, xp.p - x.p);
         const auto hslope = hs::half_vector_slope(i, o, hs::VertexType{});
         double jac = hs::jacobian_solid_angle(i, o, hs::VertexType{}) * d2 / std::abs(glm::dot(xp.n, wo));
         if (j - 1 == 1) {  // x1 is fixed by the film point: the density is in du
@@ -436,19 +446,13 @@ void annotate_light(const MltContext& c, State& st) {
             const double e2 = glm::dot(e, e);
             jac *= s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
         }
-        const double sigma = hslope ? vertex_sigma(c, m, i, o) : 0;
-        const double step = hs::step_from_sigma(sigma, c.step).s;
-        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(step > 0) || !(i.z > 0 && o.z > 0)) {
+        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(i.z > 0 && o.z > 0)) {
             st.c = 0;
             st.hl.clear();
-            st.sl.clear();
-            st.sigmal.clear();
             st.log_jacobian_light = 0;
             return;
         }
         st.hl.push_back(V3(hslope->x, hslope->y, 0));
-        st.sl.push_back(step);
-        st.sigmal.push_back(sigma);
         st.log_jacobian_light += std::log(jac);
     }
 }
@@ -458,26 +462,47 @@ bool annotate(const MltContext& c, State& st) {
     const Scene& s = c.s;
     st.b = first_break(s, st.path);
     st.h.clear();
-    st.s.clear();
-    st.sigma.clear();
     st.log_jacobian = 0;
+    st.sigma_eye = false;
     for (int j = 1; j < st.b; ++j) {
         const Vertex& xn = st.path.v[std::size_t(j)];
-        const Material& m = *material_of(s, st.path.v[std::size_t(j - 1)].shape);
         const VertexLocal L = vertex_local(s, st.path, j);
         const auto hslope = hs::half_vector_slope(L.i, L.o, hs::VertexType{});
         if (!hslope) return false;
-        const double sigma = vertex_sigma(c, m, L.i, L.o);
-        const double step = hs::step_from_sigma(sigma, c.step).s;
         const double jac = hs::jacobian_solid_angle(L.i, L.o, hs::VertexType{}) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
-        if (!(jac > 0) || !std::isfinite(jac) || !(step > 0)) return false;
+        if (!(jac > 0) || !std::isfinite(jac)) return false;
         st.h.push_back(V3(hslope->x, hslope->y, 0));
-        st.s.push_back(step);
-        st.sigma.push_back(sigma);
         st.log_jacobian += std::log(jac);
     }
     annotate_light(c, st);
     return true;
+}
+
+/// σ and the step (step_from_sigma clamps it to [s_min, s_max], so it is always > 0) at the
+/// vertices of one chain of an annotated state: the eye side (light_side = false) or the light side.
+void ensure_sigma(const MltContext& c, State& st, bool light_side) {
+    bool& ready = light_side ? st.sigma_light : st.sigma_eye;
+    if (ready) return;
+    ready = true;
+    std::vector<double>& sig = light_side ? st.sigmal : st.sigma;
+    std::vector<double>& step = light_side ? st.sl : st.s;
+    sig.clear();
+    step.clear();
+    const int n = light_side ? int(st.hl.size()) : st.b - 1;
+    for (int q = 0; q < n; ++q) {
+        const int j = light_side ? st.path.k() - 1 - q : q + 1;
+        const Material& m = *material_of(c.s, st.path.v[std::size_t(j - 1)].shape);
+        V3 i, o, wo;
+        if (light_side) {
+            light_side_local(st.path, j, i, o, wo);
+        } else {
+            const VertexLocal L = vertex_local(c.s, st.path, j);
+            i = L.i;
+            o = L.o;
+        }
+        sig.push_back(vertex_sigma(c, m, i, o));
+        step.push_back(hs::step_from_sigma(sig.back(), c.step).s);
+    }
 }
 
 /// Probability that a small step from st is the eye-side move.
@@ -521,6 +546,7 @@ bool small_step(const MltContext& c, const State& x, State& y, Rng& rng, double&
     y.f = path_contribution(s, y.path, y.rgb);
     if (!(y.f > 0)) return false;
     if (!annotate(c, y) || y.b != x.b) return false;
+    ensure_sigma(c, y, false);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian - x.log_jacobian;
     if (!c.opt.drop_proposal_ratio) {
         for (std::size_t j = 0; j < x.h.size(); ++j) {
@@ -571,6 +597,7 @@ bool caustic_step(const MltContext& c, const State& x, State& y, Rng& rng, doubl
     y.f = path_contribution(s, y.path, y.rgb);
     if (!(y.f > 0)) return false;
     if (!annotate(c, y) || y.b != x.b || y.c != x.c) return false;
+    ensure_sigma(c, y, true);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian_light - x.log_jacobian_light;
     if (!c.opt.drop_proposal_ratio) {
         for (std::size_t q = 0; q < x.hl.size(); ++q) {
@@ -705,6 +732,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 caustic = rng.uniform() >= eye_move_prob(ctx, x);
                 if (caustic) ++res.stats.caustic_steps;
                 res.stats.perturbed_vertices += caustic ? std::uint64_t(x.hl.size()) : std::uint64_t(x.b - 1);
+                ensure_sigma(ctx, x, caustic);  // the forward step
                 if (opt.sigma == SigmaSource::local) record_sigma(scene, x, caustic, res.stats);
                 double lr = 0;
                 valid = caustic ? caustic_step(ctx, x, y, rng, lr, normals) : small_step(ctx, x, y, rng, lr, normals);
