@@ -505,6 +505,16 @@ void ensure_sigma(const MltContext& c, State& st, bool light_side) {
     }
 }
 
+/// Σ_j ln[q(h_j(x) | h_j(y); s_j(y)) / q(h_j(y) | h_j(x); s_j(x))] over one perturbed chain
+/// (hslt::log_proposal_ratio: the reverse density uses the step at the proposal).
+double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy, const std::vector<double>& sx,
+                            const std::vector<double>& sy) {
+    double r = 0;
+    for (std::size_t j = 0; j < hx.size(); ++j)
+        r += hs::log_proposal_ratio(ls::Vec2<double>(hx[j].x, hx[j].y), ls::Vec2<double>(hy[j].x, hy[j].y), sx[j], sy[j]);
+    return r;
+}
+
 /// Probability that a small step from st is the eye-side move.
 double eye_move_prob(const MltContext& c, const State& st) { return st.c > 0 ? 1.0 - c.opt.caustic_prob : 1.0; }
 
@@ -549,10 +559,7 @@ bool small_step(const MltContext& c, const State& x, State& y, Rng& rng, double&
     ensure_sigma(c, y, false);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian - x.log_jacobian;
     if (!c.opt.drop_proposal_ratio) {
-        for (std::size_t j = 0; j < x.h.size(); ++j) {
-            const ls::Vec2<double> hx(x.h[j].x, x.h[j].y), hy(y.h[j].x, y.h[j].y);
-            log_ratio += hs::log_proposal_ratio(hx, hy, x.s[j], y.s[j]);
-        }
+        log_ratio += chain_proposal_ratio(x.h, y.h, x.s, y.s);
         // the move's selection probability at y (reverse) over that at x (forward)
         log_ratio += std::log(eye_move_prob(c, y)) - std::log(eye_move_prob(c, x));
     }
@@ -599,12 +606,7 @@ bool caustic_step(const MltContext& c, const State& x, State& y, Rng& rng, doubl
     if (!annotate(c, y) || y.b != x.b || y.c != x.c) return false;
     ensure_sigma(c, y, true);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian_light - x.log_jacobian_light;
-    if (!c.opt.drop_proposal_ratio) {
-        for (std::size_t q = 0; q < x.hl.size(); ++q) {
-            const ls::Vec2<double> hx(x.hl[q].x, x.hl[q].y), hy(y.hl[q].x, y.hl[q].y);
-            log_ratio += hs::log_proposal_ratio(hx, hy, x.sl[q], y.sl[q]);
-        }
-    }
+    if (!c.opt.drop_proposal_ratio) log_ratio += chain_proposal_ratio(x.hl, y.hl, x.sl, y.sl);
     return true;
 }
 
