@@ -422,8 +422,9 @@ void light_side_local(const Path& p, int j, V3& i, V3& o, V3& wo) {
     o = fr.to_local(wo);
 }
 
-/// The light-side chain of a state (c, hl, Jacobian; σ and steps come from ensure_sigma). A chain whose geometry is degenerate
-/// is dropped (c = 0): the move is then not offered, and the selection ratio accounts for it.
+/// The light-side chain of a state: c, hl and the Jacobian (σ and the steps come from
+/// ensure_sigma). A chain whose geometry is degenerate is dropped (c = 0): the move is then not
+/// offered, and the selection ratio accounts for it.
 void annotate_light(const MltContext& c, State& st) {
     const Scene& s = c.s;
     const Path& p = st.path;
@@ -457,7 +458,8 @@ void annotate_light(const MltContext& c, State& st) {
     }
 }
 
-/// Fills b, h, s, σ and the Jacobians of a state whose path and f are set; false if invalid.
+/// Fills b, h and the Jacobians of both chains of a state whose path and f are set (σ and the
+/// steps come from ensure_sigma, when a move needs them); false if invalid.
 bool annotate(const MltContext& c, State& st) {
     const Scene& s = c.s;
     st.b = first_break(s, st.path);

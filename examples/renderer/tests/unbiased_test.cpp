@@ -18,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -70,7 +71,9 @@ double chi2_1_of_p(double p) {
     return z * z;
 }
 
-const int kRuns = std::getenv("LSR_TEST_RUNS") ? std::atoi(std::getenv("LSR_TEST_RUNS")) : 16;
+const int kRuns = std::getenv("LSR_TEST_RUNS") ? std::max(2, std::atoi(std::getenv("LSR_TEST_RUNS"))) : 16;
+/// Added to every fixed seed (LSR_TEST_SEED_SHIFT; 0 in CTest): reruns a test on other seeds.
+const std::uint64_t kSeedShift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
 constexpr int kSize = 16;   // image side
 constexpr int kBlock = 4;   // block side → (16/4)² = 16 blocks
 
@@ -78,6 +81,7 @@ struct BlockMeans {
     std::vector<double> mean, se;
     lsr::Image average;
     std::vector<double> pixel_var_of_mean;  ///< per pixel and channel: run variance / R
+    lsr::RenderStats first_stats;           ///< statistics of the first run
 };
 
 BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t seed0) {
@@ -90,6 +94,7 @@ BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t se
         opt.seed = seed0 + std::uint64_t(k);
         lsr::RenderStats st;
         const lsr::Image img = opt.integrator == "pt" ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
+        if (k == 0) r.first_stats = st;
         std::vector<double> blk(std::size_t(nb), 0.0);
         for (int y = 0; y < kSize; ++y)
             for (int x = 0; x < kSize; ++x) {
@@ -196,7 +201,6 @@ void report(const char* what, const Verdict& v) {
 
 TEST_CASE("mlt with local and global sigma converges to the pt reference", "[renderer][statistical]") {
     const char* only = std::getenv("LSR_TEST_SCENE");
-    const std::uint64_t seed_shift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
     for (const std::string name : {"ring", "coated", "ctd", "null"}) {
         if (only && name != only) continue;
         for (const bool indirect : {false, true}) {
@@ -211,11 +215,11 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                 // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
                 if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
                 o.integrator = "pt";
-                const BlockMeans ref = run(scene, o, 1000 + seed_shift);
+                const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
                 o.integrator = "mlt";
                 for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
                     o.sigma = mode;
-                    const Verdict v = compare(run(scene, o, 2000 + seed_shift), ref);
+                    const Verdict v = compare(run(scene, o, 2000 + kSeedShift), ref);
                     report((name + (indirect ? " indirect" : " full") + (mode == lsr::SigmaSource::local ? " local" : " global")).c_str(), v);
                     CHECK(v.p > 1e-3);
                     // The averages' relMSE must be explained by their noise: ≤ 2 × the noise-only
@@ -281,26 +285,24 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
     o.caustic_prob = 1;
     o.mutations_per_pixel = 2048;
     o.integrator = "pt";
-    const std::uint64_t seed_shift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
-    const BlockMeans ref = run(scene, o, 1000 + seed_shift);
+    const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
     o.integrator = "mlt";
     for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
         o.sigma = mode;
-        lsr::RenderStats st;
-        o.seed = 1;
-        lsr::render_mlt(scene, o, st);
+        const BlockMeans m = run(scene, o, 2000 + kSeedShift);
         // every small step is a caustic move
+        const lsr::RenderStats& st = m.first_stats;
         CHECK(st.caustic_steps == st.small_steps);
         std::printf("caustic moves: %.0f %% invalid, %.0f %% accepted\n", 100.0 * double(st.small_invalid) / double(st.small_steps),
                     100.0 * double(st.caustic_accepted) / double(st.small_steps));
-        const Verdict v = compare(run(scene, o, 2000 + seed_shift), ref);
+        const Verdict v = compare(m, ref);
         report(mode == lsr::SigmaSource::local ? "caustic move, local" : "caustic move, global", v);
         CHECK(v.p > 1e-3);
         CHECK(v.relmse <= 2 * v.relmse_noise);
     }
     o.sigma = lsr::SigmaSource::local;
     o.drop_proposal_ratio = true;
-    const Verdict without = compare(run(scene, o, 2000 + seed_shift), ref);
+    const Verdict without = compare(run(scene, o, 2000 + kSeedShift), ref);
     report("caustic move, local, ratio dropped", without);
     CHECK(without.p < 1e-3);
 }
