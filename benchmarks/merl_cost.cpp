@@ -18,7 +18,9 @@ using namespace localsigma;
 
 namespace {
 
-struct Config { Vec3<double> i, o; };
+struct Config {
+    Vec3<double> i, o;
+};
 
 const std::vector<Config>& configs() {
     static const std::vector<Config> c = [] {
@@ -67,7 +69,8 @@ public:
     void ReportRuns(const std::vector<Run>& runs) override {
         benchmark::ConsoleReporter::ReportRuns(runs);
         for (const auto& r : runs)
-            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median") ns[r.run_name.function_name] = r.GetAdjustedCPUTime();
+            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median")
+                ns[r.run_name.function_name] = r.GetAdjustedCPUTime();
     }
     std::map<std::string, double> ns;
 };

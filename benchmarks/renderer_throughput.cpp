@@ -87,8 +87,12 @@ int main(int argc, char** argv) {
     const auto& names = lsr::builtin_scene_names();
     for (const auto& n : names) {
         benchmark::RegisterBenchmark(("pt/" + n).c_str(), pt, n)->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global)->UseManualTime()->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local)->UseManualTime()->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
     }
     benchmark::Initialize(&argc, argv);
     for (const auto& n : names) (void)scene(n);  // load (and bake MERL tables) before timing

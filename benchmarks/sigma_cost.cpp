@@ -2,7 +2,7 @@
 //
 // For each model (Lambert, Beckmann with conductor Fresnel and height-correlated masking, GGX
 // with dielectric Fresnel, the bare Beckmann NDF, a Lambert + Beckmann mixture and the same
-// Beckmann behind AnyBsdf; issue #3: the CTD preset glossy_plastic — EPD, diffraction and
+// Beckmann behind AnyBsdf; the CTD preset glossy_plastic — EPD, diffraction and
 // plastic diffuse — and a rough dielectric coat over the copper Beckmann) this measures the CPU
 // time of one `eval(i, o)` in double and of one
 // `local_sigma` with each method (analytic, dual, finite_difference) on the default
@@ -94,7 +94,7 @@ struct Models {
     ls::Mixture<double> mixture{{{0.4, ls::Lobe<double>(ls::Lambert<double>(ls::Rgb<double>(0.6, 0.5, 0.4)))},
                                  {0.6, ls::Lobe<double>(ls::Beckmann<double>(0.3, copper()))}}};
     ls::AnyBsdf<double> any_beckmann{ls::Beckmann<double>(0.3, copper(), ls::Masking::height_correlated)};
-    // issue #3 (docs/ctd.md, docs/layered.md)
+    // CTD and Layered (docs/ctd.md, docs/layered.md)
     /// CTD preset glossy_plastic: EPD β = 0.08, p = 0.8, dielectric η = 1.5, diffraction σs = 4 nm,
     /// b = 1.5 µm, c = 3, plastic diffuse ρd = (0.6, 0.08, 0.05).
     ls::Ctd<double> ctd{ls::ctd_presets::glossy_plastic<double>()};
@@ -217,9 +217,12 @@ void bench_sigma(benchmark::State& state, const M* model, const ConfigSet* set) 
 
 const char* method_key(ls::Method m) {
     switch (m) {
-        case ls::Method::analytic: return "analytic";
-        case ls::Method::dual: return "dual";
-        case ls::Method::finite_difference: return "fd";
+        case ls::Method::analytic:
+            return "analytic";
+        case ls::Method::dual:
+            return "dual";
+        case ls::Method::finite_difference:
+            return "fd";
     }
     return "?";
 }
@@ -251,9 +254,8 @@ void register_model(const std::string& name, const M& model, const ConfigSet& se
     const ConfigSet* cs = &set;
     configure(
         benchmark::RegisterBenchmark(("eval/" + name).c_str(), [p, cs](benchmark::State& s) { bench_eval(s, p, cs); }));
-    configure(benchmark::RegisterBenchmark(("analytic/" + name).c_str(), [p, cs](benchmark::State& s) {
-        bench_sigma<ls::Method::analytic>(s, p, cs);
-    }));
+    configure(benchmark::RegisterBenchmark(
+        ("analytic/" + name).c_str(), [p, cs](benchmark::State& s) { bench_sigma<ls::Method::analytic>(s, p, cs); }));
     configure(benchmark::RegisterBenchmark(("dual/" + name).c_str(),
                                            [p, cs](benchmark::State& s) { bench_sigma<ls::Method::dual>(s, p, cs); }));
     configure(benchmark::RegisterBenchmark(("fd/" + name).c_str(), [p, cs](benchmark::State& s) {
@@ -302,10 +304,14 @@ public:
 private:
     static double ns_per_unit(benchmark::TimeUnit u) {
         switch (u) {
-            case benchmark::kNanosecond: return 1;
-            case benchmark::kMicrosecond: return 1e3;
-            case benchmark::kMillisecond: return 1e6;
-            case benchmark::kSecond: return 1e9;
+            case benchmark::kNanosecond:
+                return 1;
+            case benchmark::kMicrosecond:
+                return 1e3;
+            case benchmark::kMillisecond:
+                return 1e6;
+            case benchmark::kSecond:
+                return 1e9;
         }
         return 1;
     }
@@ -316,9 +322,12 @@ private:
 
 double target_of(ls::Method m) {
     switch (m) {
-        case ls::Method::analytic: return 1.3;
-        case ls::Method::dual: return 2.0;
-        case ls::Method::finite_difference: return 3.0;
+        case ls::Method::analytic:
+            return 1.3;
+        case ls::Method::dual:
+            return 2.0;
+        case ls::Method::finite_difference:
+            return 3.0;
     }
     return 0;
 }
@@ -378,18 +387,20 @@ void print_summary(const SummaryReporter& rep) {
     const ConfigSet& set = config_set();
     const bool repeated = rep.repetitions() > 1;
     std::printf("\nlocalsigma: local_sigma cost relative to one eval(i, o) (double)\n");
-    std::printf("  default SigmaOptions (difference slice, slope measure); %zu configurations "
-                "(seed 0x%llx, %zu draws rejected) cycled\n",
-                set.configs.size(), static_cast<unsigned long long>(kSeed), set.rejected);
-    std::printf("  CtdPlastic (CTD glossy_plastic: diffraction + diffuse) and CoatOnCopper (coat a 0.05, eta 1.5\n"
-                "  over the copper Beckmann): their own %zu configurations (same seed, %zu draws rejected)\n",
-                config_set_issue3().configs.size(), config_set_issue3().rejected);
+    std::printf(
+        "  default SigmaOptions (difference slice, slope measure); %zu configurations "
+        "(seed 0x%llx, %zu draws rejected) cycled\n",
+        set.configs.size(), static_cast<unsigned long long>(kSeed), set.rejected);
+    std::printf(
+        "  CtdPlastic (CTD glossy_plastic: diffraction + diffuse) and CoatOnCopper (coat a 0.05, eta 1.5\n"
+        "  over the copper Beckmann): their own %zu configurations (same seed, %zu draws rejected)\n",
+        config_set_issue3().configs.size(), config_set_issue3().rejected);
     std::printf("  targets: analytic <= %.1fx, dual <= %.1fx, finite_difference <= %.1fx one eval\n",
-                target_of(ls::Method::analytic), target_of(ls::Method::dual),
-                target_of(ls::Method::finite_difference));
+                target_of(ls::Method::analytic), target_of(ls::Method::dual), target_of(ls::Method::finite_difference));
     const std::string primary = repeated ? "median" : "single";
     const double loop = rep.ns(primary == "single" ? "median" : primary, "overhead/loop");
-    if (std::isfinite(loop)) std::printf("  loop overhead (fetch a configuration): %.2f ns, included in every cell\n", loop);
+    if (std::isfinite(loop))
+        std::printf("  loop overhead (fetch a configuration): %.2f ns, included in every cell\n", loop);
 
     if (repeated) {
         std::printf("\nCPU time per call, median of %lld repetitions:\n\n", static_cast<long long>(rep.repetitions()));
@@ -399,7 +410,10 @@ void print_summary(const SummaryReporter& rep) {
         for (const std::string& model : model_names())
             for (const char* key : {"eval", "analytic", "dual", "fd"}) {
                 const std::string n = std::string(key) + "/" + model;
-                if (const double c = rep.cv(n); std::isfinite(c) && c > worst) { worst = c; worst_name = n; }
+                if (const double c = rep.cv(n); std::isfinite(c) && c > worst) {
+                    worst = c;
+                    worst_name = n;
+                }
             }
         if (!worst_name.empty())
             std::printf("largest coefficient of variation over the repetitions: %.1f%% (%s)\n", 100 * worst,

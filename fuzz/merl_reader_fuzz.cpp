@@ -32,7 +32,9 @@ protected:
         setg(eback(), t, egptr());
         return pos_type(t - eback());
     }
-    pos_type seekpos(pos_type p, std::ios_base::openmode m) override { return seekoff(off_type(p), std::ios_base::beg, m); }
+    pos_type seekpos(pos_type p, std::ios_base::openmode m) override {
+        return seekoff(off_type(p), std::ios_base::beg, m);
+    }
 };
 
 /// Non-seekable: hands out the bytes in pieces of 7 (odd, so values straddle refills).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# localsigma CI: install dependencies (if missing), then
+# localsigma CI: install dependencies (if missing), check the formatting (.clang-format), then
 #   1. build/ci    RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
 #                  -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
 #   2. build/asan  ASan + UBSan (-O1 -g1: line tables for reports, asserts on), benchmarks off,
@@ -28,6 +28,9 @@ on_exit() {
 trap on_exit EXIT
 
 bash scripts/install_deps.sh
+
+step="format check (scripts/format.sh --check)"
+bash scripts/format.sh --check
 
 JOBS=2
 GEN_ARGS=()

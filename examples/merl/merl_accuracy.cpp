@@ -62,16 +62,19 @@ int main(int argc, char** argv) {
             const MerlBsdf<double> nearest = table.with_lookup(MerlLookup::nearest);
             for (int k = 0; k < 40 * n; ++k) {
                 Vec3<double> i, o;
-                from_half_diff({U(rng) * 60 * kDeg, 2 * std::numbers::pi * U(rng), U(rng) * 80 * kDeg, std::numbers::pi * U(rng)}, i, o);
+                from_half_diff(
+                    {U(rng) * 60 * kDeg, 2 * std::numbers::pi * U(rng), U(rng) * 80 * kDeg, std::numbers::pi * U(rng)},
+                    i, o);
                 if (!(i.z > kCos80 && o.z > kCos80)) continue;
                 const double f = model.eval(i, o).y;
                 if (!(f > 1e-6 * peak)) continue;
                 ei.add(std::abs(table.eval(i, o).y / f - 1));
                 en.add(std::abs(nearest.eval(i, o).y / f - 1));
             }
-            std::printf("\nalpha = %g: relative error of f (G channel), theta_h <= 60 deg, f > 1e-6 f(peak): "
-                        "interpolated %s, nearest %s (median / max)\n",
-                        alpha, ei.cell().c_str(), en.cell().c_str());
+            std::printf(
+                "\nalpha = %g: relative error of f (G channel), theta_h <= 60 deg, f > 1e-6 f(peak): "
+                "interpolated %s, nearest %s (median / max)\n",
+                alpha, ei.cell().c_str(), en.cell().c_str());
         }
         for (Slice slice : {Slice::difference, Slice::incident}) {
             const Method method = slice == Slice::difference ? Method::analytic : Method::dual;
@@ -96,7 +99,10 @@ int main(int argc, char** argv) {
                         const LocalSigma ra = local_sigma(model, i, o, opt);
                         const LocalSigma rt = local_sigma(table, i, o, method, opt);
                         if (ra.status != Status::ok) continue;  // the model itself has no local Gaussian here
-                        if (rt.status != Status::ok) { ++st.failed; continue; }
+                        if (rt.status != Status::ok) {
+                            ++st.failed;
+                            continue;
+                        }
                         st.add(std::abs(rt.sigma / ra.sigma - 1));
                     }
                     std::printf(" %s |", st.cell().c_str());
@@ -116,7 +122,10 @@ int main(int argc, char** argv) {
                 const LocalSigma ra = local_sigma(model, i, o, opt);
                 const LocalSigma rt = local_sigma(table, i, o, method, opt);
                 if (ra.status != Status::ok) continue;
-                if (rt.status != Status::ok) { ++g.failed; continue; }
+                if (rt.status != Status::ok) {
+                    ++g.failed;
+                    continue;
+                }
                 g.add(std::abs(rt.sigma / ra.sigma - 1));
             }
             std::printf("\ngrazing, max(θi, θo) in 80–88°: %s\n", g.cell().c_str());

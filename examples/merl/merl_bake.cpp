@@ -41,14 +41,17 @@ int info(const std::string& path) {
     for (double th_deg : {0.0, 2.0, 5.0, 10.0, 20.0, 40.0})
         for (double td_deg : {0.0, 30.0, 60.0}) {
             Vec3<double> i, o;
-            from_half_diff({th_deg * std::numbers::pi / 180, 0.0, td_deg * std::numbers::pi / 180, std::numbers::pi / 2}, i, o);
+            from_half_diff(
+                {th_deg * std::numbers::pi / 180, 0.0, td_deg * std::numbers::pi / 180, std::numbers::pi / 2}, i, o);
             const Rgb<double> f = m.eval(i, o);
             const LocalSigma r = local_sigma(m, i, o);
-            std::printf("%8.1f %8.1f %12.5g %10.5f %s\n", th_deg, td_deg, kLuminanceR * f.x + kLuminanceG * f.y + kLuminanceB * f.z,
-                        r.sigma, std::string(to_string(r.status)).c_str());
+            std::printf("%8.1f %8.1f %12.5g %10.5f %s\n", th_deg, td_deg,
+                        kLuminanceR * f.x + kLuminanceG * f.y + kLuminanceB * f.z, r.sigma,
+                        std::string(to_string(r.status)).c_str());
         }
     const GlobalSigma g = global_sigma(m);
-    std::printf("global sigma (theta_d = 0, slope measure): %.5f (%s)\n", g.sigma, std::string(to_string(g.status)).c_str());
+    std::printf("global sigma (theta_d = 0, slope measure): %.5f (%s)\n", g.sigma,
+                std::string(to_string(g.status)).c_str());
     return 0;
 }
 
@@ -65,10 +68,14 @@ int main(int argc, char** argv) {
             return true;
         };
         if (a == "--help" || a == "-h") return usage(0);
-        if (a == "--material") { if (!value(material)) return usage(2); }
-        else if (a == "--out") { if (!value(out)) return usage(2); }
-        else if (a == "--info") { if (!value(info_path)) return usage(2); }
-        else if (a == "--float") use_float = true;
+        if (a == "--material") {
+            if (!value(material)) return usage(2);
+        } else if (a == "--out") {
+            if (!value(out)) return usage(2);
+        } else if (a == "--info") {
+            if (!value(info_path)) return usage(2);
+        } else if (a == "--float")
+            use_float = true;
         else {
             std::cerr << "localsigma-merl-bake: unknown argument \"" << a << "\"\n";
             return usage(2);

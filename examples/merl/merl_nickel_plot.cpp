@@ -42,7 +42,9 @@ int main(int argc, char** argv) {
 
     SigmaOptions opt;
     opt.measure = Measure::bsdf;
-    auto config = [](double t, Vec3<double>& i, Vec3<double>& o) { from_half_diff({std::atan(t), 0.0, 0.0, 0.0}, i, o); };
+    auto config = [](double t, Vec3<double>& i, Vec3<double>& o) {
+        from_half_diff({std::atan(t), 0.0, 0.0, 0.0}, i, o);
+    };
     auto lum = [](const Rgb<double>& f) { return kLuminanceR * f.x + kLuminanceG * f.y + kLuminanceB * f.z; };
     const double t1 = 0.03, t2 = 0.35;
     Vec3<double> i, o;
@@ -68,8 +70,9 @@ int main(int argc, char** argv) {
     for (int k = 0; k <= 800; ++k) {
         const double t = 0.8 * k / 800.0;
         config(t, i, o);
-        curves << t << ' ' << lum(table.eval(i, o)) << ' ' << lum(model.eval(i, o)) << ' ' << l1.k * std::exp(-t * t / l1.sigma2)
-               << ' ' << l2.k * std::exp(-t * t / l2.sigma2) << ' ' << std::exp(g.ln_k - t * t / (g.sigma * g.sigma)) << '\n';
+        curves << t << ' ' << lum(table.eval(i, o)) << ' ' << lum(model.eval(i, o)) << ' '
+               << l1.k * std::exp(-t * t / l1.sigma2) << ' ' << l2.k * std::exp(-t * t / l2.sigma2) << ' '
+               << std::exp(g.ln_k - t * t / (g.sigma * g.sigma)) << '\n';
     }
     samples << "# t of the theta_h samples, table value there (luminance), theta_d = 0\n";
     for (int ih = 0; ih < merl::kThetaHRes; ++ih) {
@@ -82,7 +85,8 @@ int main(int argc, char** argv) {
                 << '\n';
     }
     params << "t1 = " << t1 << "\nt2 = " << t2 << "\ns1 = " << l1.sigma << "\ns2 = " << l2.sigma << "\nsg = " << g.sigma
-           << "\nf1 = " << l1.k * std::exp(-t1 * t1 / l1.sigma2) << "\nf2 = " << l2.k * std::exp(-t2 * t2 / l2.sigma2) << "\n";
+           << "\nf1 = " << l1.k * std::exp(-t1 * t1 / l1.sigma2) << "\nf2 = " << l2.k * std::exp(-t2 * t2 / l2.sigma2)
+           << "\n";
     std::printf("local sigma at t1 = %g: %.4f, at t2 = %g: %.4f; global sigma %.4f (bsdf measure)\n", t1, l1.sigma, t2,
                 l2.sigma, g.sigma);
     return 0;

@@ -31,7 +31,10 @@ int main() {
                 // the base dominates the curvature (docs/math.md §5.4)
                 if (!(f_coat / (a_coat * a_coat) < 1e-3 * f_base / (pred * pred))) continue;
                 const double e = local_sigma(m, i, o, Method::analytic).sigma / pred - 1;
-                if (std::abs(e) > std::abs(worst)) { worst = e; at = th; }
+                if (std::abs(e) > std::abs(worst)) {
+                    worst = e;
+                    at = th;
+                }
             }
             std::printf("| %.2f | %.1f | %+.4f | %+.3f |\n", a_base, theta_i, worst, at);
         }

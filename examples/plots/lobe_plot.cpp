@@ -48,16 +48,26 @@ int main(int argc, char** argv) {
             if (k + 1 >= argc) usage("missing value for " + a);
             return argv[++k];
         };
-        if (a == "--material") material = next();
-        else if (a == "--out") out = next();
-        else if (a == "--title") title = next();
-        else if (a == "--theta-d") theta_d = number(a, next());
-        else if (a == "--phi-d") phi_d = number(a, next());
-        else if (a == "--t1") t1 = number(a, next());
-        else if (a == "--t2") t2 = number(a, next());
-        else if (a == "--t-max") t_max = number(a, next());
-        else if (a == "--help" || a == "-h") usage("help");
-        else usage("unknown flag " + a);
+        if (a == "--material")
+            material = next();
+        else if (a == "--out")
+            out = next();
+        else if (a == "--title")
+            title = next();
+        else if (a == "--theta-d")
+            theta_d = number(a, next());
+        else if (a == "--phi-d")
+            phi_d = number(a, next());
+        else if (a == "--t1")
+            t1 = number(a, next());
+        else if (a == "--t2")
+            t2 = number(a, next());
+        else if (a == "--t-max")
+            t_max = number(a, next());
+        else if (a == "--help" || a == "-h")
+            usage("help");
+        else
+            usage("unknown flag " + a);
     }
     if (material.empty() || out.empty() || !(theta_d >= 0 && theta_d < 90) || !(t1 >= 0) || !(t2 >= 0) || !(t_max > 0))
         usage("--material, --out, --theta-d in [0, 90), --t1, --t2 >= 0 and --t-max > 0 are required");
@@ -106,12 +116,13 @@ int main(int argc, char** argv) {
         const double f = luminance(m.eval(i, o));
         const LocalSigma rs = local_sigma(m, i, o);
         const LocalSigma rb = local_sigma(m, i, o, bsdf);
-        curves << t << ' ' << f << ' ' << k1 * std::exp(-t * t / (s1 * s1)) << ' ' << k2 * std::exp(-t * t / (s2 * s2)) << ' '
-               << std::exp(g.ln_k - t * t / (g.sigma * g.sigma)) << ' ' << rs.sigma << ' ' << rb.sigma << '\n';
+        curves << t << ' ' << f << ' ' << k1 * std::exp(-t * t / (s1 * s1)) << ' ' << k2 * std::exp(-t * t / (s2 * s2))
+               << ' ' << std::exp(g.ln_k - t * t / (g.sigma * g.sigma)) << ' ' << rs.sigma << ' ' << rb.sigma << '\n';
     }
     std::ofstream params(out + "_params.gp");
-    params << "t1 = " << t1 << "\nf1 = " << f1 << "\ns1 = " << s1 << "\nt2 = " << t2 << "\nf2 = " << f2 << "\ns2 = " << s2
-           << "\nsg = " << g.sigma << "\ntmax = " << t_max << "\nthetad = " << theta_d << "\ntitle = \"" << title << "\"\n";
+    params << "t1 = " << t1 << "\nf1 = " << f1 << "\ns1 = " << s1 << "\nt2 = " << t2 << "\nf2 = " << f2
+           << "\ns2 = " << s2 << "\nsg = " << g.sigma << "\ntmax = " << t_max << "\nthetad = " << theta_d
+           << "\ntitle = \"" << title << "\"\n";
     std::printf("wrote %s_curves.dat and %s_params.gp: sigma(t1=%g) = %.4f, sigma(t2=%g) = %.4f, global = %.4f\n",
                 out.c_str(), out.c_str(), t1, s1, t2, s2, g.sigma);
     return 0;

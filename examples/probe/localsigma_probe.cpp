@@ -158,12 +158,14 @@ Query from_angles(double th, double ph, double td, double pd) {
 Query parse_query_vectors(std::string_view arg) {
     const auto halves = split(arg, ';');
     if (halves.size() != 2)
-        throw UsageError{"--query " + json_string(arg) + ": expected \"ix,iy,iz;ox,oy,oz\" (two vectors separated by ';')"};
+        throw UsageError{"--query " + json_string(arg) +
+                         ": expected \"ix,iy,iz;ox,oy,oz\" (two vectors separated by ';')"};
     double v[6];
     for (int h = 0; h < 2; ++h) {
         const auto comps = split(halves[h], ',');
         if (comps.size() != 3)
-            throw UsageError{"--query " + json_string(arg) + ": " + (h == 0 ? "i" : "o") + " needs 3 comma-separated numbers"};
+            throw UsageError{"--query " + json_string(arg) + ": " + (h == 0 ? "i" : "o") +
+                             " needs 3 comma-separated numbers"};
         for (int c = 0; c < 3; ++c) {
             const auto d = parse_double(comps[c]);
             if (!d)
@@ -181,14 +183,15 @@ Query parse_query_vectors(std::string_view arg) {
 Query parse_query_angles(std::string_view arg) {
     const auto comps = split(arg, ',');
     if (comps.size() != 4)
-        throw UsageError{"--query-angles " + json_string(arg) + ": expected \"theta_h,phi_h,theta_d,phi_d\" (4 numbers, degrees)"};
+        throw UsageError{"--query-angles " + json_string(arg) +
+                         ": expected \"theta_h,phi_h,theta_d,phi_d\" (4 numbers, degrees)"};
     double v[4];
     static constexpr const char* names[4] = {"theta_h", "phi_h", "theta_d", "phi_d"};
     for (int c = 0; c < 4; ++c) {
         const auto d = parse_double(comps[c]);
         if (!d)
-            throw UsageError{"--query-angles " + json_string(arg) + ": " + names[c] + " is not a finite number: " +
-                             json_string(trim(comps[c]))};
+            throw UsageError{"--query-angles " + json_string(arg) + ": " + names[c] +
+                             " is not a finite number: " + json_string(trim(comps[c]))};
         v[c] = *d;
     }
     return from_angles(v[0], v[1], v[2], v[3]);
@@ -214,7 +217,8 @@ Query parse_query_json(std::string_view line) {
             if (!a) m::fail(root, std::string("missing key \"") + names[n] + "\" (an array of 3 numbers)");
             if (!a->is_array() || a->size() != 3) m::fail(p, "expected an array of 3 numbers, got " + m::describe(*a));
             const m::Range any{-m::kInf, m::kInf, true, true};
-            for (std::size_t c = 0; c < 3; ++c) v[n][static_cast<int>(c)] = m::number_in((*a)[c], m::index_path(p, c), any);
+            for (std::size_t c = 0; c < 3; ++c)
+                v[n][static_cast<int>(c)] = m::number_in((*a)[c], m::index_path(p, c), any);
         }
         q.i = v[0];
         q.o = v[1];
@@ -231,10 +235,12 @@ Query parse_query_json(std::string_view line) {
         q = from_angles(a[0], a[1], a[2], a[3]);
     } else {
         m::check_keys(j, root, {"id"});
-        m::fail(root, "expected {\"i\":[x,y,z],\"o\":[x,y,z]} or {\"theta_h\":..,\"phi_h\":..,\"theta_d\":..,\"phi_d\":..}");
+        m::fail(root,
+                "expected {\"i\":[x,y,z],\"o\":[x,y,z]} or {\"theta_h\":..,\"phi_h\":..,\"theta_d\":..,\"phi_d\":..}");
     }
     if (const json* id = m::find(j, "id")) {
-        if (!id->is_string() && !id->is_number()) m::fail(m::key_path(root, "id"), "expected a string or a number, got " + m::describe(*id));
+        if (!id->is_string() && !id->is_number())
+            m::fail(m::key_path(root, "id"), "expected a string or a number, got " + m::describe(*id));
         if (id->is_string() && id->get_ref<const std::string&>().size() > 256)
             m::fail(m::key_path(root, "id"), "longer than 256 bytes");
         q.id_json = id->dump(-1, ' ', false, json::error_handler_t::replace);
@@ -304,23 +310,35 @@ Options parse_args(int argc, char** argv, bool& help) {
         } else if (flag == "--method") {
             once(seen_method);
             const std::string v = value();
-            if (v == "analytic") o.method = localsigma::Method::analytic;
-            else if (v == "dual") o.method = localsigma::Method::dual;
-            else if (v == "finite_difference") o.method = localsigma::Method::finite_difference;
-            else if (v == "best") o.method.reset();
-            else throw UsageError{"--method: unknown method " + json_string(v) + " (analytic, dual, finite_difference, best)"};
+            if (v == "analytic")
+                o.method = localsigma::Method::analytic;
+            else if (v == "dual")
+                o.method = localsigma::Method::dual;
+            else if (v == "finite_difference")
+                o.method = localsigma::Method::finite_difference;
+            else if (v == "best")
+                o.method.reset();
+            else
+                throw UsageError{"--method: unknown method " + json_string(v) +
+                                 " (analytic, dual, finite_difference, best)"};
         } else if (flag == "--slice") {
             once(seen_slice);
             const std::string v = value();
-            if (v == "difference") o.sigma.slice = localsigma::Slice::difference;
-            else if (v == "incident") o.sigma.slice = localsigma::Slice::incident;
-            else throw UsageError{"--slice: unknown slice " + json_string(v) + " (difference, incident)"};
+            if (v == "difference")
+                o.sigma.slice = localsigma::Slice::difference;
+            else if (v == "incident")
+                o.sigma.slice = localsigma::Slice::incident;
+            else
+                throw UsageError{"--slice: unknown slice " + json_string(v) + " (difference, incident)"};
         } else if (flag == "--measure") {
             once(seen_measure);
             const std::string v = value();
-            if (v == "slope") o.sigma.measure = localsigma::Measure::slope;
-            else if (v == "bsdf") o.sigma.measure = localsigma::Measure::bsdf;
-            else throw UsageError{"--measure: unknown measure " + json_string(v) + " (slope, bsdf)"};
+            if (v == "slope")
+                o.sigma.measure = localsigma::Measure::slope;
+            else if (v == "bsdf")
+                o.sigma.measure = localsigma::Measure::bsdf;
+            else
+                throw UsageError{"--measure: unknown measure " + json_string(v) + " (slope, bsdf)"};
         } else if (flag == "--sigma-min" || flag == "--sigma-max") {
             once(flag == "--sigma-min" ? seen_min : seen_max);
             const std::string v = value();
@@ -330,11 +348,16 @@ Options parse_args(int argc, char** argv, bool& help) {
         } else if (flag == "--channel") {
             once(seen_channel);
             const std::string v = value();
-            if (v == "luminance") o.sigma.channel_weights = {localsigma::kLuminanceR, localsigma::kLuminanceG, localsigma::kLuminanceB};
-            else if (v == "r") o.sigma.channel_weights = {1.0, 0.0, 0.0};
-            else if (v == "g") o.sigma.channel_weights = {0.0, 1.0, 0.0};
-            else if (v == "b") o.sigma.channel_weights = {0.0, 0.0, 1.0};
-            else throw UsageError{"--channel: unknown channel " + json_string(v) + " (luminance, r, g, b)"};
+            if (v == "luminance")
+                o.sigma.channel_weights = {localsigma::kLuminanceR, localsigma::kLuminanceG, localsigma::kLuminanceB};
+            else if (v == "r")
+                o.sigma.channel_weights = {1.0, 0.0, 0.0};
+            else if (v == "g")
+                o.sigma.channel_weights = {0.0, 1.0, 0.0};
+            else if (v == "b")
+                o.sigma.channel_weights = {0.0, 0.0, 1.0};
+            else
+                throw UsageError{"--channel: unknown channel " + json_string(v) + " (luminance, r, g, b)"};
         } else if (flag == "--global") {
             no_value();
             o.global = true;
@@ -353,7 +376,8 @@ Options parse_args(int argc, char** argv, bool& help) {
     }
     if (!o.material) throw UsageError{"--material is required (see --help)"};
     if (!(o.sigma.sigma_max >= o.sigma.sigma_min))
-        throw UsageError{"--sigma-max (" + number(o.sigma.sigma_max) + ") must be >= --sigma-min (" + number(o.sigma.sigma_min) + ")"};
+        throw UsageError{"--sigma-max (" + number(o.sigma.sigma_max) + ") must be >= --sigma-min (" +
+                         number(o.sigma.sigma_min) + ")"};
     if (o.force_stdin && !o.queries.empty()) throw UsageError{"--stdin cannot be combined with --query/--query-angles"};
     return o;
 }
@@ -386,8 +410,10 @@ bool read_line(std::streambuf* sb, std::string& line, bool& too_long) {
         if (c == std::char_traits<char>::eof()) break;
         any = true;
         if (c == '\n') break;
-        if (line.size() < kMaxLineBytes) line.push_back(static_cast<char>(c));
-        else too_long = true;
+        if (line.size() < kMaxLineBytes)
+            line.push_back(static_cast<char>(c));
+        else
+            too_long = true;
     }
     if (!line.empty() && line.back() == '\r') line.pop_back();
     return any;

@@ -176,11 +176,22 @@ private:
 // Scan lines per chunk of each compression method (OpenEXR specification).
 int lines_per_chunk(int compression) {
     switch (compression) {
-        case 0: case 1: case 2: return 1;    // none, RLE, ZIPS
-        case 3: case 5: return 16;           // ZIP, PXR24
-        case 4: case 6: case 7: case 8: return 32;  // PIZ, B44, B44A, DWAA
-        case 9: return 256;                  // DWAB
-        default: return -1;
+        case 0:
+        case 1:
+        case 2:
+            return 1;  // none, RLE, ZIPS
+        case 3:
+        case 5:
+            return 16;  // ZIP, PXR24
+        case 4:
+        case 6:
+        case 7:
+        case 8:
+            return 32;  // PIZ, B44, B44A, DWAA
+        case 9:
+            return 256;  // DWAB
+        default:
+            return -1;
     }
 }
 
@@ -333,9 +344,7 @@ Image read_exr(const std::string& path) {
 // Display
 // ===========================================================================
 
-double srgb_encode(double v) noexcept {
-    return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055;
-}
+double srgb_encode(double v) noexcept { return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055; }
 
 double srgb_decode(double c) noexcept { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
 
@@ -481,8 +490,7 @@ Srgb8 false_colour_ramp(double s) noexcept {
     // Our own five-knot, inferno-like ramp (dark → purple → red → orange → pale
     // yellow), piecewise linear in sRGB codes between knots at s = 0, ¼, ½, ¾, 1.
     // Lightness increases monotonically along it.
-    static constexpr double knots[5][3] = {
-        {0, 0, 4}, {90, 20, 110}, {190, 55, 80}, {250, 145, 20}, {250, 250, 165}};
+    static constexpr double knots[5][3] = {{0, 0, 4}, {90, 20, 110}, {190, 55, 80}, {250, 145, 20}, {250, 250, 165}};
     if (!(s > 0)) s = 0;
     if (s > 1) s = 1;
     const double u = s * 4;
@@ -499,8 +507,7 @@ Srgb8 false_colour_ramp(double s) noexcept {
 
 Image delta_e_false_colour(const Image& test, const Image& ref, const CompareOptions& options, double max_delta_e) {
     check_pair(test, ref, options, "delta_e_false_colour");
-    if (!(std::isfinite(max_delta_e) && max_delta_e > 0))
-        fail("delta_e_false_colour: max ΔE must be finite and > 0");
+    if (!(std::isfinite(max_delta_e) && max_delta_e > 0)) fail("delta_e_false_colour: max ΔE must be finite and > 0");
     Image out(test.width, test.height);
     const std::size_t n = test.pixel_count();
     for (std::size_t i = 0; i < n; ++i) {
@@ -552,16 +559,14 @@ Progress::~Progress() { finish(); }
 void Progress::update(double done) {
     if (!std::isfinite(done)) return;
     double cur = done_.load(std::memory_order_relaxed);
-    while (done > cur && !done_.compare_exchange_weak(cur, done, std::memory_order_relaxed)) {
-    }
+    while (done > cur && !done_.compare_exchange_weak(cur, done, std::memory_order_relaxed)) {}
     maybe_draw();
 }
 
 void Progress::add(double delta) {
     if (!std::isfinite(delta)) return;
     double cur = done_.load(std::memory_order_relaxed);
-    while (!done_.compare_exchange_weak(cur, cur + delta, std::memory_order_relaxed)) {
-    }
+    while (!done_.compare_exchange_weak(cur, cur + delta, std::memory_order_relaxed)) {}
     maybe_draw();
 }
 

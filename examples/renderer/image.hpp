@@ -130,9 +130,9 @@ struct CompareOptions {
 };
 
 struct ImageErrors {
-    double mean_delta_e = 0;  ///< mean CIE76 ΔE of the displayed (exposed, clamped) images
-    double rmse = 0;          ///< sqrt(mean over pixels, channels of (t − r)²), linear values
-    double relmse = 0;        ///< mean over pixels, channels of (t − r)² / (r² + ε), linear values
+    double mean_delta_e = 0;    ///< mean CIE76 ΔE of the displayed (exposed, clamped) images
+    double rmse = 0;            ///< sqrt(mean over pixels, channels of (t − r)²), linear values
+    double relmse = 0;          ///< mean over pixels, channels of (t − r)² / (r² + ε), linear values
     std::size_t pixels = 0;     ///< pixels in each image
     std::size_t nonfinite = 0;  ///< pixels skipped: a NaN/inf channel in test or ref
 };
@@ -189,8 +189,7 @@ public:
     [[nodiscard]] double done() const noexcept { return done_.load(std::memory_order_relaxed); }
 
     /// The text of one redraw (without '\r'), for given amounts and seconds; exposed for tests.
-    [[nodiscard]] static std::string format_line(const std::string& label, double done, double total,
-                                                 double elapsed_s);
+    [[nodiscard]] static std::string format_line(const std::string& label, double done, double total, double elapsed_s);
 
 private:
     void maybe_draw();

@@ -154,8 +154,7 @@ int to_png(const Args& a) {
     }
     try {
         const std::size_t bad = lsr::write_png(a.positional[1], image, lsr::ToneMap{a.exposure.value_or(0.0)});
-        if (bad > 0)
-            std::fprintf(stderr, "localsigma-imgcompare: %zu non-finite pixel(s) written as magenta\n", bad);
+        if (bad > 0) std::fprintf(stderr, "localsigma-imgcompare: %zu non-finite pixel(s) written as magenta\n", bad);
     } catch (const lsr::ImageError& e) {
         std::fprintf(stderr, "localsigma-imgcompare: %s\n", e.what());
         return 1;
@@ -191,8 +190,8 @@ int compare(const Args& a) {
                     json_number(err.mean_delta_e).c_str(), json_number(err.rmse).c_str(),
                     json_number(err.relmse).c_str(), err.pixels, err.nonfinite);
     } else {
-        std::printf("mean_delta_e: %.10g\nrmse: %.10g\nrelmse: %.10g\npixels: %zu\nnonfinite: %zu\n",
-                    err.mean_delta_e, err.rmse, err.relmse, err.pixels, err.nonfinite);
+        std::printf("mean_delta_e: %.10g\nrmse: %.10g\nrelmse: %.10g\npixels: %zu\nnonfinite: %zu\n", err.mean_delta_e,
+                    err.rmse, err.relmse, err.pixels, err.nonfinite);
     }
     if (err.nonfinite > 0)
         std::fprintf(stderr, "localsigma-imgcompare: warning: %zu pixel(s) with NaN/inf left out\n", err.nonfinite);

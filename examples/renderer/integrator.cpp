@@ -150,7 +150,9 @@ DepthRange depth_range(const Scene& s, const RenderOptions& opt) {
     return {opt.indirect_only ? 3 : 1, depth + 1};
 }
 
-bool stop_requested(const RenderOptions& opt) { return opt.interrupt && opt.interrupt->load(std::memory_order_relaxed); }
+bool stop_requested(const RenderOptions& opt) {
+    return opt.interrupt && opt.interrupt->load(std::memory_order_relaxed);
+}
 
 /// Runs f(t) for t = 0 … n − 1 on n threads (t = 0 on the calling thread) and joins them.
 template <class F>
@@ -339,27 +341,42 @@ Path independent_path(const MltContext& c, Rng& rng) {
     V3 wi = -r.d;
     for (int j = 1; j <= k - 1; ++j) {
         const Material* m = material_of(s, hit->shape);
-        if (!m) { p.v.clear(); return p; }
+        if (!m) {
+            p.v.clear();
+            return p;
+        }
         const Frame fr = facing_frame(hit->n, wi);
         const V3 i = fr.to_local(wi);
         const bool last = j == k - 1;
         if (last && rng.uniform() >= 0.5) {  // light-sampling technique
             const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
             const auto ls_ = s.sample_light(u0, u1, u2);
-            if (!ls_ || !s.visible(hit->p, ls_->p)) { p.v.clear(); return p; }
+            if (!ls_ || !s.visible(hit->p, ls_->p)) {
+                p.v.clear();
+                return p;
+            }
             p.v.push_back({ls_->p, ls_->n, ls_->shape});
             return p;
         }
         const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
         const auto smp = m->sample(i, u0, u1, u2);
-        if (!smp || !(smp->o.z > 0)) { p.v.clear(); return p; }
+        if (!smp || !(smp->o.z > 0)) {
+            p.v.clear();
+            return p;
+        }
         const V3 wo = fr.to_world(smp->o);
         r = Ray{hit->p, wo};
         hit = s.intersect(r);
-        if (!hit) { p.v.clear(); return p; }
+        if (!hit) {
+            p.v.clear();
+            return p;
+        }
         p.v.push_back({hit->p, hit->n, hit->shape});
         const bool is_light = s.shapes[std::size_t(hit->shape)].is_light();
-        if (is_light != last) { p.v.clear(); return p; }
+        if (is_light != last) {
+            p.v.clear();
+            return p;
+        }
         wi = -wo;
     }
     return p;
@@ -369,17 +386,17 @@ Path independent_path(const MltContext& c, Rng& rng) {
 struct State {
     Path path;
     Rgb rgb{0};
-    double f = 0;         ///< luminance of the contribution
-    double pdf_ind = 0;   ///< independent-sampler density (large-step acceptance)
-    int b = 0;            ///< first non-glossy vertex (diffuse or the light), 1-based
-    std::vector<V3> h;    ///< slope of the half vector at glossy vertices 1 … b−1 (xy used)
-    std::vector<double> s;       ///< step at those vertices (valid once sigma_eye is set)
-    std::vector<double> sigma;   ///< σ at those vertices (valid once sigma_eye is set)
-    double log_jacobian = 0;     ///< Σ ln |∂x_{j+1}/∂h_j| over the glossy vertices
+    double f = 0;               ///< luminance of the contribution
+    double pdf_ind = 0;         ///< independent-sampler density (large-step acceptance)
+    int b = 0;                  ///< first non-glossy vertex (diffuse or the light), 1-based
+    std::vector<V3> h;          ///< slope of the half vector at glossy vertices 1 … b−1 (xy used)
+    std::vector<double> s;      ///< step at those vertices (valid once sigma_eye is set)
+    std::vector<double> sigma;  ///< σ at those vertices (valid once sigma_eye is set)
+    double log_jacobian = 0;    ///< Σ ln |∂x_{j+1}/∂h_j| over the glossy vertices
     // light-side chain (the caustic move, docs/renderer.md §5.7): x_c is the last diffuse vertex,
     // x_{c+1} … x_{k−1} are glossy; entry q belongs to vertex k−1−q (the order of the move).
-    int c = 0;                   ///< 0: the path has no light-side chain
-    std::vector<V3> hl;          ///< slope of the half vector, held direction towards the light
+    int c = 0;           ///< 0: the path has no light-side chain
+    std::vector<V3> hl;  ///< slope of the half vector, held direction towards the light
     std::vector<double> sl, sigmal;
     double log_jacobian_light = 0;  ///< Σ ln |∂x_{j−1}/∂h_j|, the last factor in film measure if c = 1
     // σ is a deterministic function of the path, so it is evaluated only when a move needs it
@@ -407,8 +424,9 @@ int last_break(const Scene& s, const Path& p) {
 }
 
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
-    return c.opt.sigma == SigmaSource::global ? m.global_sigma
-                                              : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+    return c.opt.sigma == SigmaSource::global
+               ? m.global_sigma
+               : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
 }
 
 /// Local directions at vertex j for the caustic move: i is held (towards x_{j+1}), o points to
@@ -445,7 +463,8 @@ void annotate_light(const MltContext& c, State& st) {
         if (j - 1 == 1) {  // x1 is fixed by the film point: the density is in du
             const V3 e = s.camera.position - xp.p;
             const double e2 = glm::dot(e, e);
-            jac *= s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
+            jac *=
+                s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
         }
         if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(i.z > 0 && o.z > 0)) {
             st.c = 0;
@@ -513,7 +532,8 @@ double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy
                             const std::vector<double>& sy) {
     double r = 0;
     for (std::size_t j = 0; j < hx.size(); ++j)
-        r += hs::log_proposal_ratio(ls::Vec2<double>(hx[j].x, hx[j].y), ls::Vec2<double>(hy[j].x, hy[j].y), sx[j], sy[j]);
+        r += hs::log_proposal_ratio(ls::Vec2<double>(hx[j].x, hx[j].y), ls::Vec2<double>(hy[j].x, hy[j].y), sx[j],
+                                    sy[j]);
     return r;
 }
 
@@ -628,7 +648,8 @@ void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats&
         const int mat = s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material;
         SigmaStats& ss = rs.sigma[std::size_t(mat)];
         const double lg = std::log10(std::max(sigma, 1e-5));
-        const auto bin = std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
+        const auto bin =
+            std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
         ++ss.log_hist[bin];
         ++ss.count;
     };
@@ -698,7 +719,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         State x;
         for (int attempt = 0; attempt < 64 && !(x.f > 0); ++attempt) {
             const double u = rng.uniform() * cdf.back();
-            const std::size_t i = std::min<std::size_t>(nb - 1, std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()));
+            const std::size_t i =
+                std::min<std::size_t>(nb - 1, std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()));
             Rng r0(opt.seed, 0x8000000000000000ULL | i);
             x.path = independent_path(ctx, r0);
             x.f = path_contribution(scene, x.path, x.rgb);
@@ -740,8 +762,10 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 if (opt.sigma == SigmaSource::local) record_sigma(scene, x, caustic, res.stats);
                 double lr = 0;
                 valid = caustic ? caustic_step(ctx, x, y, rng, lr, normals) : small_step(ctx, x, y, rng, lr, normals);
-                if (valid) a = hs::acceptance(lr);
-                else ++res.stats.small_invalid;
+                if (valid)
+                    a = hs::acceptance(lr);
+                else
+                    ++res.stats.small_invalid;
             }
             // expected-value splatting (Veach 1997, §11.5): current with 1 − a, proposal with a
             splat(scene, res.acc, x, 1.0 - a);
@@ -773,11 +797,13 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         stats.caustic_steps += r.stats.caustic_steps;
         stats.caustic_accepted += r.stats.caustic_accepted;
         stats.perturbed_vertices += r.stats.perturbed_vertices;
-        if (stats.sigma.empty()) stats.sigma = r.stats.sigma;
+        if (stats.sigma.empty())
+            stats.sigma = r.stats.sigma;
         else
             for (std::size_t m = 0; m < stats.sigma.size() && m < r.stats.sigma.size(); ++m) {
                 stats.sigma[m].count += r.stats.sigma[m].count;
-                for (std::size_t k = 0; k < stats.sigma[m].log_hist.size(); ++k) stats.sigma[m].log_hist[k] += r.stats.sigma[m].log_hist[k];
+                for (std::size_t k = 0; k < stats.sigma[m].log_hist.size(); ++k)
+                    stats.sigma[m].log_hist[k] += r.stats.sigma[m].log_hist[k];
             }
     }
     to_image(acc, steps > 0 ? b / double(steps) : 0.0, nullptr, img);

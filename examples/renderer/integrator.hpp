@@ -40,32 +40,32 @@ struct Vertex {
 };
 
 struct Path {
-    double x = 0, y = 0;          ///< film point (pixels)
-    std::vector<Vertex> v;        ///< x1 … xk (v.back() on a light)
+    double x = 0, y = 0;    ///< film point (pixels)
+    std::vector<Vertex> v;  ///< x1 … xk (v.back() on a light)
     int k() const { return int(v.size()); }
 };
 
 enum class SigmaSource { local, global };
 
 struct RenderOptions {
-    std::string integrator = "pt";        ///< "pt" or "mlt"
+    std::string integrator = "pt";  ///< "pt" or "mlt"
     SigmaSource sigma = SigmaSource::local;
     std::uint64_t seed = 1;
-    int threads = 0;                      ///< 0: std::thread::hardware_concurrency()
-    double spp = 16;                      ///< pt: samples per pixel
-    double mutations_per_pixel = 64;      ///< mlt: mutations per pixel (all chains)
-    double time_budget = 0;               ///< seconds; 0 = none (stop at spp / mutations)
-    bool indirect_only = false;           ///< only paths with ≥ 2 scattering vertices (k ≥ 3)
-    int max_depth = -1;                   ///< max scattering vertices; −1: the scene's
+    int threads = 0;                  ///< 0: std::thread::hardware_concurrency()
+    double spp = 16;                  ///< pt: samples per pixel
+    double mutations_per_pixel = 64;  ///< mlt: mutations per pixel (all chains)
+    double time_budget = 0;           ///< seconds; 0 = none (stop at spp / mutations)
+    bool indirect_only = false;       ///< only paths with ≥ 2 scattering vertices (k ≥ 3)
+    int max_depth = -1;               ///< max scattering vertices; −1: the scene's
     // MLT
     double large_step_prob = 0.3;
-    std::size_t bootstrap = 100000;       ///< independent samples for the normalisation and seeds
-    double pixel_step = 0.01;             ///< std. deviation of the film-point step, × max(W, H)
-    double caustic_prob = 0.5;            ///< P(caustic move | small step, the path has a light-side chain)
+    std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds
+    double pixel_step = 0.01;              ///< std. deviation of the film-point step, × max(W, H)
+    double caustic_prob = 0.5;             ///< P(caustic move | small step, the path has a light-side chain)
     localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
     localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
     localsigma::Method sigma_method = localsigma::Method::analytic;
-    bool drop_proposal_ratio = false;     ///< TESTS ONLY: omits T(y→x)/T(x→y) (biased on purpose)
+    bool drop_proposal_ratio = false;  ///< TESTS ONLY: omits T(y→x)/T(x→y) (biased on purpose)
     bool progress = true;
     const std::atomic<bool>* interrupt = nullptr;  ///< set → stop early and keep what was done
 };
@@ -81,15 +81,15 @@ struct SigmaStats {
 
 struct RenderStats {
     double seconds = 0;
-    double samples = 0;                  ///< pt: path samples; mlt: mutations
+    double samples = 0;  ///< pt: path samples; mlt: mutations
     std::uint64_t large_steps = 0, large_accepted = 0;
     std::uint64_t small_steps = 0, small_accepted = 0, small_invalid = 0;
     std::uint64_t caustic_steps = 0, caustic_accepted = 0;  ///< the small steps that were caustic moves
-    std::uint64_t perturbed_vertices = 0;  ///< Σ over small steps of glossy vertices perturbed
-    double normalisation = 0;            ///< mlt: b = E[L(f)/p] from the bootstrap
+    std::uint64_t perturbed_vertices = 0;                   ///< Σ over small steps of glossy vertices perturbed
+    double normalisation = 0;                               ///< mlt: b = E[L(f)/p] from the bootstrap
     double bootstrap_seconds = 0;
     bool interrupted = false;
-    std::vector<SigmaStats> sigma;       ///< mlt, per material
+    std::vector<SigmaStats> sigma;  ///< mlt, per material
 };
 
 /// Luminance f of a path (0 if invalid); the RGB contribution in `rgb`.

@@ -114,41 +114,70 @@ int main(int argc, char** argv) {
             if (f == "--help" || f == "-h") {
                 std::cout << kHelp;
                 return 0;
-            } else if (f == "--scene") scene_name = value();
-            else if (f == "--width") width = int(parse_number(f, value(), 1, 16384));
-            else if (f == "--height") height = int(parse_number(f, value(), 1, 16384));
-            else if (f == "--max-depth") opt.max_depth = int(parse_number(f, value(), 1, 64));
-            else if (f == "--indirect-only") opt.indirect_only = true;
-            else if (f == "--write-scene") write_scene = value();
-            else if (f == "--integrator") opt.integrator = choice({"pt", "mlt"});
-            else if (f == "--spp") opt.spp = parse_number(f, value(), 1, 1e9), count_given = true;
-            else if (f == "--mpp") opt.mutations_per_pixel = parse_number(f, value(), 1e-6, 1e9), count_given = true;
-            else if (f == "--time") opt.time_budget = parse_number(f, value(), 0, 1e7);
-            else if (f == "--threads") opt.threads = int(parse_number(f, value(), 1, 1024));
-            else if (f == "--seed") opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
-            else if (f == "--sigma") opt.sigma = choice({"local", "global"}) == "local" ? lsr::SigmaSource::local : lsr::SigmaSource::global;
-            else if (f == "--large-step") opt.large_step_prob = parse_number(f, value(), 0, 1);
-            else if (f == "--bootstrap") opt.bootstrap = std::size_t(parse_number(f, value(), 1, 1e9));
-            else if (f == "--pixel-step") opt.pixel_step = parse_number(f, value(), 1e-6, 1);
-            else if (f == "--caustic-prob") opt.caustic_prob = parse_number(f, value(), 0, 1);
-            else if (f == "--step-scale") opt.step.scale = parse_number(f, value(), 1e-6, 1e6);
-            else if (f == "--s-min") opt.step.s_min = parse_number(f, value(), 1e-12, 10);
-            else if (f == "--s-max") opt.step.s_max = parse_number(f, value(), 1e-12, 10);
+            } else if (f == "--scene")
+                scene_name = value();
+            else if (f == "--width")
+                width = int(parse_number(f, value(), 1, 16384));
+            else if (f == "--height")
+                height = int(parse_number(f, value(), 1, 16384));
+            else if (f == "--max-depth")
+                opt.max_depth = int(parse_number(f, value(), 1, 64));
+            else if (f == "--indirect-only")
+                opt.indirect_only = true;
+            else if (f == "--write-scene")
+                write_scene = value();
+            else if (f == "--integrator")
+                opt.integrator = choice({"pt", "mlt"});
+            else if (f == "--spp")
+                opt.spp = parse_number(f, value(), 1, 1e9), count_given = true;
+            else if (f == "--mpp")
+                opt.mutations_per_pixel = parse_number(f, value(), 1e-6, 1e9), count_given = true;
+            else if (f == "--time")
+                opt.time_budget = parse_number(f, value(), 0, 1e7);
+            else if (f == "--threads")
+                opt.threads = int(parse_number(f, value(), 1, 1024));
+            else if (f == "--seed")
+                opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
+            else if (f == "--sigma")
+                opt.sigma = choice({"local", "global"}) == "local" ? lsr::SigmaSource::local : lsr::SigmaSource::global;
+            else if (f == "--large-step")
+                opt.large_step_prob = parse_number(f, value(), 0, 1);
+            else if (f == "--bootstrap")
+                opt.bootstrap = std::size_t(parse_number(f, value(), 1, 1e9));
+            else if (f == "--pixel-step")
+                opt.pixel_step = parse_number(f, value(), 1e-6, 1);
+            else if (f == "--caustic-prob")
+                opt.caustic_prob = parse_number(f, value(), 0, 1);
+            else if (f == "--step-scale")
+                opt.step.scale = parse_number(f, value(), 1e-6, 1e6);
+            else if (f == "--s-min")
+                opt.step.s_min = parse_number(f, value(), 1e-12, 10);
+            else if (f == "--s-max")
+                opt.step.s_max = parse_number(f, value(), 1e-12, 10);
             else if (f == "--slice")
-                opt.sigma_options.slice = choice({"incident", "difference"}) == "incident" ? localsigma::Slice::incident : localsigma::Slice::difference;
+                opt.sigma_options.slice = choice({"incident", "difference"}) == "incident"
+                                              ? localsigma::Slice::incident
+                                              : localsigma::Slice::difference;
             else if (f == "--measure")
-                opt.sigma_options.measure = choice({"slope", "bsdf"}) == "slope" ? localsigma::Measure::slope : localsigma::Measure::bsdf;
+                opt.sigma_options.measure =
+                    choice({"slope", "bsdf"}) == "slope" ? localsigma::Measure::slope : localsigma::Measure::bsdf;
             else if (f == "--sigma-method") {
                 const std::string m = choice({"analytic", "dual", "fd"});
                 opt.sigma_method = m == "analytic" ? localsigma::Method::analytic
-                                 : m == "dual"     ? localsigma::Method::dual
+                                   : m == "dual"   ? localsigma::Method::dual
                                                    : localsigma::Method::finite_difference;
-            } else if (f == "--drop-proposal-ratio") opt.drop_proposal_ratio = true;
-            else if (f == "--out") out = value();
-            else if (f == "--exposure") exposure = parse_number(f, value(), -64, 64);
-            else if (f == "--stats") stats_file = value();
-            else if (f == "--no-progress") opt.progress = false;
-            else throw UsageError("unknown option \"" + f + "\" (see --help)");
+            } else if (f == "--drop-proposal-ratio")
+                opt.drop_proposal_ratio = true;
+            else if (f == "--out")
+                out = value();
+            else if (f == "--exposure")
+                exposure = parse_number(f, value(), -64, 64);
+            else if (f == "--stats")
+                stats_file = value();
+            else if (f == "--no-progress")
+                opt.progress = false;
+            else
+                throw UsageError("unknown option \"" + f + "\" (see --help)");
         }
         if (opt.step.s_min > opt.step.s_max) throw UsageError("--s-min must not exceed --s-max");
         // --time without --spp/--mpp: the time budget alone ends the run
@@ -181,7 +210,8 @@ int main(int argc, char** argv) {
     opt.interrupt = &g_interrupt;
     try {
         lsr::RenderStats stats;
-        const lsr::Image img = opt.integrator == "pt" ? lsr::render_pt(scene, opt, stats) : lsr::render_mlt(scene, opt, stats);
+        const lsr::Image img =
+            opt.integrator == "pt" ? lsr::render_pt(scene, opt, stats) : lsr::render_mlt(scene, opt, stats);
         lsr::write_exr(out + ".exr", img);
         const std::size_t bad = lsr::write_png(out + ".png", img, lsr::ToneMap{exposure});
         const int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
@@ -213,11 +243,13 @@ int main(int argc, char** argv) {
             js["small_invalid"] = stats.small_invalid;
             js["caustic_steps"] = stats.caustic_steps;
             js["caustic_accepted"] = stats.caustic_accepted;
-            js["caustic_acceptance"] = double(stats.caustic_accepted) / std::max<double>(1, double(stats.caustic_steps));
+            js["caustic_acceptance"] =
+                double(stats.caustic_accepted) / std::max<double>(1, double(stats.caustic_steps));
             const double acc = double(stats.large_accepted + stats.small_accepted) / std::max(1.0, stats.samples);
             js["acceptance"] = acc;
             js["small_acceptance"] = double(stats.small_accepted) / std::max<double>(1, double(stats.small_steps));
-            js["perturbed_vertices_per_small_step"] = double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
+            js["perturbed_vertices_per_small_step"] =
+                double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];

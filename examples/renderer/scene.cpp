@@ -139,7 +139,9 @@ double number(const json& v, const std::string& path, double lo, double hi, bool
 int integer(const json& v, const std::string& path, int lo, int hi) {
     if (!v.is_number_integer()) fail(path, "expected an integer, got " + describe(v));
     const auto x = v.get<long long>();
-    if (x < lo || x > hi) fail(path, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
+    if (x < lo || x > hi)
+        fail(path,
+             "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
     return int(x);
 }
 
@@ -203,14 +205,18 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
     } else {
         check_keys(v, path, {"bsdf", "bake_merl", "vertex", "global_sigma"});
         const bool has_bsdf = v.contains("bsdf"), has_bake = v.contains("bake_merl");
-        if (has_bsdf == has_bake) fail(path, "expected exactly one of \"bsdf\" or \"bake_merl\" (or a material description with \"type\")");
+        if (has_bsdf == has_bake)
+            fail(path, "expected exactly one of \"bsdf\" or \"bake_merl\" (or a material description with \"type\")");
         desc = has_bsdf ? &v["bsdf"] : &v["bake_merl"];
         bake = has_bake;
         if (v.contains("vertex")) {
             const std::string k = string_at(v["vertex"], path + ".vertex");
-            if (k == "glossy") kind = VertexKind::glossy;
-            else if (k == "diffuse") kind = VertexKind::diffuse;
-            else fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
+            if (k == "glossy")
+                kind = VertexKind::glossy;
+            else if (k == "diffuse")
+                kind = VertexKind::diffuse;
+            else
+                fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
         }
         if (v.contains("global_sigma")) given_sigma = number(v["global_sigma"], path + ".global_sigma", 1e-5, 100);
     }
@@ -266,15 +272,18 @@ Shape parse_shape(const json& v, const std::string& path, const std::map<std::st
         s.geometry = q;
     } else if (type == "disk") {
         keys({"center", "normal", "radius"});
-        s.geometry = Disk{vec3(required(v, path, "center"), path + ".center"), unit(required(v, path, "normal"), path + ".normal"),
+        s.geometry = Disk{vec3(required(v, path, "center"), path + ".center"),
+                          unit(required(v, path, "normal"), path + ".normal"),
                           number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true)};
     } else if (type == "cylinder") {
         keys({"base", "axis", "radius", "height"});
-        s.geometry = Cylinder{vec3(required(v, path, "base"), path + ".base"), unit(required(v, path, "axis"), path + ".axis"),
-                              number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true),
-                              number(required(v, path, "height"), path + ".height", 0, kCoordMax, true)};
+        s.geometry =
+            Cylinder{vec3(required(v, path, "base"), path + ".base"), unit(required(v, path, "axis"), path + ".axis"),
+                     number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true),
+                     number(required(v, path, "height"), path + ".height", 0, kCoordMax, true)};
     } else {
-        fail(path + ".type", "unknown shape type " + describe(v["type"]) + " (expected sphere, quad, disk or cylinder)");
+        fail(path + ".type",
+             "unknown shape type " + describe(v["type"]) + " (expected sphere, quad, disk or cylinder)");
     }
     if (v.contains("name")) s.name = string_at(v["name"], path + ".name");
     const bool has_m = v.contains("material"), has_e = v.contains("emission");
@@ -339,20 +348,27 @@ Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
         const json& ss = required(j, root, "shapes");
         if (!ss.is_array() || ss.empty()) fail(p, "expected a non-empty array of shapes");
         if (ss.size() > 100000) fail(p, "at most 100000 shapes");
-        for (std::size_t k = 0; k < ss.size(); ++k) sc.shapes.push_back(parse_shape(ss[k], p + "[" + std::to_string(k) + "]", index));
+        for (std::size_t k = 0; k < ss.size(); ++k)
+            sc.shapes.push_back(parse_shape(ss[k], p + "[" + std::to_string(k) + "]", index));
     }
     // lights and scale
     double power = 0, extent = 0;
     sc.light_pick.assign(sc.shapes.size(), 0.0);
     for (std::size_t k = 0; k < sc.shapes.size(); ++k) {
         const Shape& s = sc.shapes[k];
-        std::visit([&](const auto& g) {
-            using G = std::decay_t<decltype(g)>;
-            if constexpr (std::is_same_v<G, Sphere>) extent = std::max(extent, glm::length(g.center) + g.radius);
-            else if constexpr (std::is_same_v<G, Quad>) extent = std::max(extent, glm::length(g.origin) + glm::length(g.edge_u) + glm::length(g.edge_v));
-            else if constexpr (std::is_same_v<G, Disk>) extent = std::max(extent, glm::length(g.center) + g.radius);
-            else extent = std::max(extent, glm::length(g.base) + g.height + g.radius);
-        }, s.geometry);
+        std::visit(
+            [&](const auto& g) {
+                using G = std::decay_t<decltype(g)>;
+                if constexpr (std::is_same_v<G, Sphere>)
+                    extent = std::max(extent, glm::length(g.center) + g.radius);
+                else if constexpr (std::is_same_v<G, Quad>)
+                    extent = std::max(extent, glm::length(g.origin) + glm::length(g.edge_u) + glm::length(g.edge_v));
+                else if constexpr (std::is_same_v<G, Disk>)
+                    extent = std::max(extent, glm::length(g.center) + g.radius);
+                else
+                    extent = std::max(extent, glm::length(g.base) + g.height + g.radius);
+            },
+            s.geometry);
         if (!s.is_light()) continue;
         sc.lights.push_back(int(k));
         const double pw = std::numbers::pi * area(s.geometry) * luminance(s.emission);

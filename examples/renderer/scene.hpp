@@ -35,11 +35,11 @@ enum class VertexKind { glossy, diffuse };
 
 struct Material {
     std::string name;
-    localsigma::AnyBsdf<double> bsdf;                     ///< evaluated (no cosine; local frame, z = normal)
-    std::optional<localsigma::AnyBsdf<double>> sampler;   ///< sampling proposal if not bsdf itself
+    localsigma::AnyBsdf<double> bsdf;                    ///< evaluated (no cosine; local frame, z = normal)
+    std::optional<localsigma::AnyBsdf<double>> sampler;  ///< sampling proposal if not bsdf itself
     VertexKind kind = VertexKind::glossy;
-    double global_sigma = 1;                              ///< σ of `--sigma global`
-    std::string global_sigma_source = "fit";              ///< "fit" (localsigma::global_sigma) or "scene"
+    double global_sigma = 1;                  ///< σ of `--sigma global`
+    std::string global_sigma_source = "fit";  ///< "fit" (localsigma::global_sigma) or "scene"
 
     Rgb eval(const V3& i, const V3& o) const { return bsdf.eval(i, o); }
     /// Solid-angle pdf of sample().
@@ -61,8 +61,8 @@ struct Camera {
     V3 position{0}, forward{0, 0, -1}, right{1, 0, 0}, up{0, 1, 0};
     double fov_y_deg = 40;
     int width = 256, height = 256;
-    double tan_half = 0;   ///< tan(fov_y/2)
-    double focal_px = 0;   ///< film distance in pixels: H/(2 tan(fov_y/2))
+    double tan_half = 0;  ///< tan(fov_y/2)
+    double focal_px = 0;  ///< film distance in pixels: H/(2 tan(fov_y/2))
 
     void finalize();
     /// Unit direction through film point (x, y).
@@ -78,15 +78,15 @@ struct Scene {
     Camera camera;
     std::vector<Material> materials;
     std::vector<Shape> shapes;
-    std::vector<int> lights;          ///< indices of light shapes
-    std::vector<double> light_cdf;    ///< selection ∝ power (π·area·luminance(emission))
-    std::vector<double> light_pick;   ///< selection probability per shape (0 for non-lights)
-    int max_depth = 8;                ///< max number of scattering vertices
-    double epsilon = 1e-6;            ///< ray offset, scaled to the scene's extent
+    std::vector<int> lights;         ///< indices of light shapes
+    std::vector<double> light_cdf;   ///< selection ∝ power (π·area·luminance(emission))
+    std::vector<double> light_pick;  ///< selection probability per shape (0 for non-lights)
+    int max_depth = 8;               ///< max number of scattering vertices
+    double epsilon = 1e-6;           ///< ray offset, scaled to the scene's extent
 
     struct Hit {
         double t;
-        V3 p, n;    ///< point, geometric normal (outside)
+        V3 p, n;  ///< point, geometric normal (outside)
         int shape;
     };
     std::optional<Hit> intersect(const Ray& r, double tmax = 1e300) const;

@@ -113,7 +113,7 @@ TEST_CASE("Fresnel conductor: agrees with the complex Fresnel equations", "[fres
     // (η, κ): gold, copper, aluminium, silver (visible range, approximate), a lossy dielectric,
     // and a strongly absorbing η < 1 case.
     const std::vector<std::pair<double, double>> iors{{0.18, 3.0}, {0.27, 2.6}, {1.2, 7.0}, {0.15, 3.6},
-                                                       {1.5, 0.1}, {2.0, 1.0},  {0.5, 0.3}};
+                                                      {1.5, 0.1},  {2.0, 1.0},  {0.5, 0.3}};
     for (auto [eta, kappa] : iors) {
         for (double c : cos_grid(101, 0.0, 1.0)) {
             INFO("eta = " << eta << ", kappa = " << kappa << ", cos = " << c);
@@ -198,14 +198,16 @@ TEST_CASE("Fresnel: Dual<double> derivative in cos theta matches central differe
         for (double eta : {1.33, 1.8}) {
             const D1 d = F::fresnel_dielectric(D1(c, 1.0), D1(eta));
             CHECK(d.v == F::fresnel_dielectric(c, eta));
-            CHECK(d.d == Approx(fd([&](double x) { return F::fresnel_dielectric(x, eta); }, c)).epsilon(1e-7).margin(1e-10));
+            CHECK(d.d ==
+                  Approx(fd([&](double x) { return F::fresnel_dielectric(x, eta); }, c)).epsilon(1e-7).margin(1e-10));
         }
         for (const auto& ior : {std::pair{0.18, 3.0}, std::pair{1.5, 0.5}}) {
             const double eta = ior.first, kappa = ior.second;  // (not a structured binding: captured below)
             const D1 d = F::fresnel_conductor(D1(c, 1.0), D1(eta), D1(kappa));
             CHECK(d.v == F::fresnel_conductor(c, eta, kappa));
-            CHECK(d.d ==
-                  Approx(fd([&](double x) { return F::fresnel_conductor(x, eta, kappa); }, c)).epsilon(1e-7).margin(1e-10));
+            CHECK(d.d == Approx(fd([&](double x) { return F::fresnel_conductor(x, eta, kappa); }, c))
+                             .epsilon(1e-7)
+                             .margin(1e-10));
         }
         const F s = F::schlick(Rgb<double>(0.04));
         const D1 ds = s.eval(D1(c, 1.0)).x;

@@ -105,8 +105,9 @@ TEST_CASE("furnace: Lambert with R = 1 has albedo exactly 1", "[furnace]") {
         // quadrature in direction space: ∫ (1/π) cos θ dω = 1
         const double q = lstest::integrate(
             [&](double ct) {
-                return lstest::integrate([&](double ph) { return lam.eval(i, lstest::spherical(std::acos(ct), ph)).x * ct; },
-                                         0, 2 * kPi, 4, 8);
+                return lstest::integrate(
+                    [&](double ph) { return lam.eval(i, lstest::spherical(std::acos(ct), ph)).x * ct; }, 0, 2 * kPi, 4,
+                    8);
             },
             0, 1, 4, 8);
         CHECK(q == Approx(1.0).epsilon(1e-12));
@@ -136,8 +137,8 @@ TEMPLATE_TEST_CASE("furnace: microfacet albedo <= 1 (height-correlated and separ
     }
 }
 
-TEMPLATE_TEST_CASE("furnace: microfacet albedo sanity (1-D reference at normal incidence, alpha = 0.5, masking)", "[furnace]",
-                   localsigma::Beckmann<double>, localsigma::Ggx<double>) {
+TEMPLATE_TEST_CASE("furnace: microfacet albedo sanity (1-D reference at normal incidence, alpha = 0.5, masking)",
+                   "[furnace]", localsigma::Beckmann<double>, localsigma::Ggx<double>) {
     using Dist = typename TestType::distribution_type;
     constexpr bool beckmann = std::is_same_v<Dist, localsigma::BeckmannDistribution<double>>;
     const V3 n(0, 0, 1);
@@ -163,8 +164,8 @@ TEMPLATE_TEST_CASE("furnace: microfacet albedo sanity (1-D reference at normal i
         const double q = quadrature_albedo(m, n, 0.5, 0.5);
         const Estimate e = importance_sampled_albedo(m, n, 77, 100000);
         INFO(Dist::name << " alpha = 0.5 at normal incidence: quadrature " << q << ", IS " << e.mean);
-        CHECK(q > 0.5);          // sanity: single scattering keeps most of the energy (~0.9)
-        CHECK(q < 1 - 1e-3);     // but does lose some at α = 0.5
+        CHECK(q > 0.5);       // sanity: single scattering keeps most of the energy (~0.9)
+        CHECK(q < 1 - 1e-3);  // but does lose some at α = 0.5
         CHECK(e.mean > 0.5);
     }
     // Smooth limit: α = 0.01 keeps essentially all energy at moderate incidence (G2 ≈ 1)
@@ -193,10 +194,8 @@ TEST_CASE("furnace: mixtures of white lobes with weights summing to 1, and AnyBs
     const localsigma::Lambert<double> white(Rgb<double>(1.0));
     std::uint64_t seed = 500;
     for (double a : {0.05, 0.5}) {
-        const localsigma::Mixture<double> mix(
-            std::vector<C>{C{0.3, white}, C{0.7, localsigma::Ggx<double>(a)}});
-        const localsigma::Mixture<double> mix_b(
-            std::vector<C>{C{0.6, white}, C{0.4, localsigma::Beckmann<double>(a)}});
+        const localsigma::Mixture<double> mix(std::vector<C>{C{0.3, white}, C{0.7, localsigma::Ggx<double>(a)}});
+        const localsigma::Mixture<double> mix_b(std::vector<C>{C{0.6, white}, C{0.4, localsigma::Beckmann<double>(a)}});
         const localsigma::AnyBsdf<double> any(mix);
         for (double t : {0.0, 40.0, 80.0}) {
             // per sample, the mixture weight (Σ w_j f_j cos)/(Σ w_j pdf_j) is a mediant of the
@@ -215,7 +214,7 @@ TEST_CASE("furnace: mixtures of white lobes with weights summing to 1, and AnyBs
             CHECK(std::abs(ql - 1) <= 1e-8);  // Lambert through the half-vector rule: 1
         }
     }
-    const localsigma::AnyBsdf<double> any_ggx(localsigma::Ggx<double>(localsigma::GgxDistribution<double>{0.3, 0.6},
-                                                                      Fresnel<double>::none()));
+    const localsigma::AnyBsdf<double> any_ggx(
+        localsigma::Ggx<double>(localsigma::GgxDistribution<double>{0.3, 0.6}, Fresnel<double>::none()));
     check_albedo("AnyBsdf(GGX ax=0.3 ay=0.6)", any_ggx, 1.0, 0.5, 0.3, 0.6, true, seed++);
 }

@@ -143,8 +143,9 @@ TEMPLATE_TEST_CASE("NDF: D matches the spherical-angle closed form, anisotropic 
             const double phi = 2 * kPi * rng.uniform();
             const V3 m = lstest::spherical(theta, phi);
             const double t2 = std::tan(theta) * std::tan(theta), c4 = std::pow(std::cos(theta), 4);
-            const double iso = beckmann ? std::exp(-t2 / (alpha * alpha)) / (kPi * alpha * alpha * c4)
-                                        : 1.0 / (kPi * alpha * alpha * c4 * (1 + t2 / (alpha * alpha)) * (1 + t2 / (alpha * alpha)));
+            const double iso =
+                beckmann ? std::exp(-t2 / (alpha * alpha)) / (kPi * alpha * alpha * c4)
+                         : 1.0 / (kPi * alpha * alpha * c4 * (1 + t2 / (alpha * alpha)) * (1 + t2 / (alpha * alpha)));
             CHECK(lstest::rel_diff(dist.D(m), iso) <= 1e-12);
             // rotation invariance about n
             const V3 mr = lstest::rotate_about_z(m, 2 * kPi * rng.uniform());
@@ -222,7 +223,8 @@ TEST_CASE("GGX Lambda: (-1 + sqrt(1 + b^2))/2, its small-b series and monotonici
     }
     for (double b2 = 1e-12; b2 < 1e-3; b2 *= 1.3) {
         INFO("b2 = " << b2);
-        const double series = b2 / 4 - b2 * b2 / 16 + b2 * b2 * b2 / 32 - 5 * b2 * b2 * b2 * b2 / 256;  // next: 7b¹⁰/512
+        const double series =
+            b2 / 4 - b2 * b2 / 16 + b2 * b2 * b2 / 32 - 5 * b2 * b2 * b2 * b2 / 256;  // next: 7b¹⁰/512
         CHECK(lstest::rel_diff(GgxDistribution<double>::lambda_of_b2(b2), series) <= 1e-12);
     }
     for (const auto& al : kAlphas) {
@@ -300,15 +302,15 @@ TEST_CASE("Cook-Torrance eval and pdf match an independent closed form", "[micro
                     const double ci = i.z, co = o.z;
                     const localsigma::Rgb<double> F = fr.eval(lstest::dot3(i, h));
                     for (int model = 0; model < 2; ++model) {
-                        const double D = model == 0 ? lstest::ref::beckmann_D(h, al.ax, al.ay)
-                                                    : lstest::ref::ggx_D(h, al.ax, al.ay);
+                        const double D =
+                            model == 0 ? lstest::ref::beckmann_D(h, al.ax, al.ay) : lstest::ref::ggx_D(h, al.ax, al.ay);
                         const double li = model == 0 ? lstest::ref::beckmann_lambda(i, al.ax, al.ay)
                                                      : lstest::ref::ggx_lambda(i, al.ax, al.ay);
                         const double lo = model == 0 ? lstest::ref::beckmann_lambda(o, al.ax, al.ay)
                                                      : lstest::ref::ggx_lambda(o, al.ax, al.ay);
                         const double G2 = masking == Masking::height_correlated ? 1 / (1 + li + lo)
-                                          : masking == Masking::separable        ? 1 / ((1 + li) * (1 + lo))
-                                                                                 : 1.0;
+                                          : masking == Masking::separable       ? 1 / ((1 + li) * (1 + lo))
+                                                                                : 1.0;
                         const localsigma::Rgb<double> f = model == 0 ? bk.eval(i, o) : gx.eval(i, o);
                         const double pdf = model == 0 ? bk.pdf(i, o) : gx.pdf(i, o);
                         const double ndf = model == 0 ? bn.eval(i, o).x : gn.eval(i, o).x;

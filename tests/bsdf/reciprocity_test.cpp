@@ -73,14 +73,15 @@ std::vector<Model> models() {
                      localsigma::Beckmann<double>(BeckmannDistribution<double>{0.05, 0.4}, gold)));
     v.push_back(wrap("GGX ax=0.6 ay=0.1", false, localsigma::Ggx<double>(GgxDistribution<double>{0.6, 0.1}, glass)));
     v.push_back(wrap("GgxNdf ax=0.2 ay=0.5", false, localsigma::GgxNdf<double>(GgxDistribution<double>{0.2, 0.5})));
-    const localsigma::Mixture<double> mix(std::vector<C>{
-        C{0.4, localsigma::Lambert<double>(Rgb<double>(0.8, 0.6, 0.4))}, C{0.6, localsigma::Ggx<double>(0.2, gold)},
-        C{0.3, localsigma::Beckmann<double>(0.05, glass)}});
+    const localsigma::Mixture<double> mix(
+        std::vector<C>{C{0.4, localsigma::Lambert<double>(Rgb<double>(0.8, 0.6, 0.4))},
+                       C{0.6, localsigma::Ggx<double>(0.2, gold)}, C{0.3, localsigma::Beckmann<double>(0.05, glass)}});
     v.push_back(wrap("Mixture Lambert+GGX+Beckmann", true, mix));
     v.push_back(wrap("AnyBsdf(Mixture)", true, localsigma::AnyBsdf<double>(mix)));
     v.push_back(wrap("AnyBsdf(GGX ax=0.3 ay=0.7)", false,
                      localsigma::AnyBsdf<double>(localsigma::Ggx<double>(GgxDistribution<double>{0.3, 0.7}, gold))));
-    v.push_back(wrap("AnyBsdf(BeckmannNdf a=0.2)", true, localsigma::AnyBsdf<double>(localsigma::BeckmannNdf<double>(0.2))));
+    v.push_back(
+        wrap("AnyBsdf(BeckmannNdf a=0.2)", true, localsigma::AnyBsdf<double>(localsigma::BeckmannNdf<double>(0.2))));
     return v;
 }
 
@@ -114,7 +115,8 @@ bool finite_rgb(const Rgb<D1>& f) {
 }
 bool finite_rgb(const Rgb<D2>& f) {
     for (int c = 0; c < 3; ++c)
-        if (!std::isfinite(f[c].v.v) || !std::isfinite(f[c].v.d) || !std::isfinite(f[c].d.v) || !std::isfinite(f[c].d.d))
+        if (!std::isfinite(f[c].v.v) || !std::isfinite(f[c].v.d) || !std::isfinite(f[c].d.v) ||
+            !std::isfinite(f[c].d.d))
             return false;
     return true;
 }
@@ -128,8 +130,8 @@ std::vector<std::pair<V3, V3>> awkward_pairs(lstest::Rng& rng) {
         const V3 r = lstest::uniform_hemisphere(rng);
         p.emplace_back(n, r);
         p.emplace_back(r, n);
-        p.emplace_back(r, r);                                     // retro-reflection
-        p.emplace_back(r, V3(-r.x, -r.y, r.z));                   // mirror
+        p.emplace_back(r, r);                    // retro-reflection
+        p.emplace_back(r, V3(-r.x, -r.y, r.z));  // mirror
         p.emplace_back(r, lstest::uniform_hemisphere(rng));
     }
     for (double z : {1e-8, 1e-12, 1e-15, 1e-30, 1e-60}) {
@@ -140,7 +142,7 @@ std::vector<std::pair<V3, V3>> awkward_pairs(lstest::Rng& rng) {
             p.emplace_back(lstest::uniform_hemisphere(rng), g);
             p.emplace_back(g, at_z(z, 2 * kPi * rng.uniform()));  // both grazing
             p.emplace_back(g, g);
-            p.emplace_back(g, at_z(z, phi + kPi));                // grazing mirror: h = n
+            p.emplace_back(g, at_z(z, phi + kPi));  // grazing mirror: h = n
             p.emplace_back(g, n);
             p.emplace_back(n, g);
         }
@@ -239,8 +241,10 @@ TEST_CASE("dual eval: value equals the double eval, derivative matches central d
         for (int k = 0; k < 300; ++k) {
             // stay away from the horizon so the differences do not cross it
             V3 i, o;
-            do i = lstest::uniform_hemisphere(rng); while (i.z < 0.1);
-            do o = lstest::uniform_hemisphere(rng); while (o.z < 0.1);
+            do i = lstest::uniform_hemisphere(rng);
+            while (i.z < 0.1);
+            do o = lstest::uniform_hemisphere(rng);
+            while (o.z < 0.1);
             const V3 ti = tangent(i, rng), to = tangent(o, rng);
             const Rgb<D1> f1 = m.eval1(seed1(i, ti), seed1(o, to));
             const Rgb<D2> f2 = m.eval2(seed2(i, ti), seed2(o, to));
@@ -257,8 +261,8 @@ TEST_CASE("dual eval: value equals the double eval, derivative matches central d
                     if (f[c] == 0) worst_deriv = std::max(worst_deriv, std::abs(f1[c].d));  // must be exactly 0
                     continue;
                 }
-                const double dlog = (-std::log(fp2[c]) + 8 * std::log(fp1[c]) - 8 * std::log(fm1[c]) + std::log(fm2[c])) /
-                                    (12 * h);
+                const double dlog =
+                    (-std::log(fp2[c]) + 8 * std::log(fp1[c]) - 8 * std::log(fm1[c]) + std::log(fm2[c])) / (12 * h);
                 const double dual_log = f1[c].d / f[c];
                 worst_deriv = std::max(worst_deriv, std::abs(dual_log - dlog) / (1 + std::abs(dual_log)));
                 // the nested dual's two first-derivative slots agree with the first-order dual
@@ -273,8 +277,7 @@ TEST_CASE("dual eval: value equals the double eval, derivative matches central d
     }
 }
 
-TEST_CASE("eval is finite for directions extremely close to the horizon (z < ~1e-77)",
-          "[robustness]") {
+TEST_CASE("eval is finite for directions extremely close to the horizon (z < ~1e-77)", "[robustness]") {
     // Valid unit directions with tiny z (> 0) should give a finite f. They do down to z ≈ 1e-77;
     // below that (microfacet.hpp):
     //  - GgxDistribution::D: (π αx αy·cos²·cos²)·q·q underflows to 0 → 1/0 = inf (h_z < ~1e-77);

@@ -95,8 +95,8 @@ std::vector<Case> chi2_cases() {
     std::vector<Case> c;
     // Lambert
     for (double t : {0.0, 45.0, 80.0})
-        c.push_back({"Lambert", [] { return wrap(localsigma::Lambert<double>(Rgb<double>(0.9, 0.5, 0.2))); }, deg(t), 0.3,
-                     Bins::direction});
+        c.push_back({"Lambert", [] { return wrap(localsigma::Lambert<double>(Rgb<double>(0.9, 0.5, 0.2))); }, deg(t),
+                     0.3, Bins::direction});
     // Beckmann / GGX, isotropic
     for (int model = 0; model < 2; ++model) {
         const std::string nm = model == 0 ? "Beckmann" : "GGX";
@@ -106,8 +106,10 @@ std::vector<Case> chi2_cases() {
                                   : wrap(microfacet<GgxDistribution>(ax, ay, f));
             };
         };
-        for (double t : {0.0, 45.0, 80.0}) c.push_back({nm + " a=0.05", mk(0.05, 0.05, kGold), deg(t), 0.0, Bins::half_slope, 0.05, 0.05});
-        for (double t : {0.0, 45.0, 80.0}) c.push_back({nm + " a=0.5", mk(0.5, 0.5, FresnelD::none()), deg(t), 1.0, Bins::half_slope, 0.5, 0.5});
+        for (double t : {0.0, 45.0, 80.0})
+            c.push_back({nm + " a=0.05", mk(0.05, 0.05, kGold), deg(t), 0.0, Bins::half_slope, 0.05, 0.05});
+        for (double t : {0.0, 45.0, 80.0})
+            c.push_back({nm + " a=0.5", mk(0.5, 0.5, FresnelD::none()), deg(t), 1.0, Bins::half_slope, 0.5, 0.5});
         // near-normal incidence just outside Beckmann's radial branch (1 − cos θ of the
         // stretched direction ≈ 1.25e-9 > 1e-9)
         c.push_back({nm + " a=0.5 theta=1e-4", mk(0.5, 0.5, FresnelD::none()), 1e-4, 0.4, Bins::half_slope, 0.5, 0.5});
@@ -115,7 +117,8 @@ std::vector<Case> chi2_cases() {
         for (double t : {45.0, 80.0})
             c.push_back({nm + " ax=0.5 ay=0.1", mk(0.5, 0.1, kGold), deg(t), 0.7, Bins::half_slope, 0.5, 0.1});
         for (double t : {0.0, 60.0})
-            c.push_back({nm + " ax=0.05 ay=0.2", mk(0.05, 0.2, FresnelD::none()), deg(t), 2.0, Bins::half_slope, 0.05, 0.2});
+            c.push_back(
+                {nm + " ax=0.05 ay=0.2", mk(0.05, 0.2, FresnelD::none()), deg(t), 2.0, Bins::half_slope, 0.05, 0.2});
         // direction-space binning of a wide lobe (a second, independent binning)
         c.push_back({nm + " a=0.5 (direction bins)", mk(0.5, 0.5, FresnelD::none()), deg(45), 0.5, Bins::direction});
     }
@@ -124,8 +127,10 @@ std::vector<Case> chi2_cases() {
         c.push_back({"BeckmannNdf a=0.3", [] { return wrap(localsigma::BeckmannNdf<double>(0.3)); }, deg(t), 0.2,
                      Bins::half_slope, 0.3, 0.3});
         c.push_back({"GgxNdf ax=0.3 ay=0.15",
-                     [] { return wrap(localsigma::GgxNdf<double>(GgxDistribution<double>{0.3, 0.15})); }, deg(t), 1.1,
-                     Bins::half_slope, 0.3, 0.15});
+                     [] {
+                         return wrap(localsigma::GgxNdf<double>(GgxDistribution<double>{0.3, 0.15}));
+                     },
+                     deg(t), 1.1, Bins::half_slope, 0.3, 0.15});
     }
     // Mixtures
     for (double t : {20.0, 70.0}) {
@@ -137,8 +142,8 @@ std::vector<Case> chi2_cases() {
                      deg(t), 2.5, Bins::half_slope, 0.2, 0.2});
     }
     c.push_back({"Mixture Lambert+GGX a=0.5 (direction bins)",
-                 [] { return wrap(mixture_lambert_plus(microfacet<GgxDistribution>(0.5, 0.5), 0.5, 0.5)); }, deg(45), 0.0,
-                 Bins::direction});
+                 [] { return wrap(mixture_lambert_plus(microfacet<GgxDistribution>(0.5, 0.5), 0.5, 0.5)); }, deg(45),
+                 0.0, Bins::direction});
     // AnyBsdf
     c.push_back({"AnyBsdf(Mixture Lambert+GGX a=0.3)",
                  [] {
@@ -190,7 +195,8 @@ void run_chi2_case(const Case& cs, std::uint64_t seed) {
             ++st.non_finite;
         st.max_pdf_rel = std::max(st.max_pdf_rel, lstest::rel_diff(s->pdf, pdf));
         for (int c = 0; c < 3; ++c)
-            st.max_weight_rel = std::max(st.max_weight_rel, lstest::rel_diff(s->weight[c], f[c] * o.z / s->pdf, 1e-300));
+            st.max_weight_rel =
+                std::max(st.max_weight_rel, lstest::rel_diff(s->weight[c], f[c] * o.z / s->pdf, 1e-300));
         obs[static_cast<std::size_t>(cs.bins == Bins::direction ? db.index(o) : hb.index(o))] += 1;
     }
 
@@ -204,8 +210,8 @@ void run_chi2_case(const Case& cs, std::uint64_t seed) {
 
     const lstest::Chi2Result r = lstest::chi2_test(obs, expected);
     const double alpha = lstest::sidak(kFamilyAlpha, kChi2Tests);
-    INFO(cs.name << " theta_i = " << cs.theta_i << " phi_i = " << cs.phi_i << ": chi2 = " << r.chi2 << ", dof = " << r.dof
-                 << ", p = " << r.p_value << " (alpha = " << alpha << "), pooled " << r.pooled_cells
+    INFO(cs.name << " theta_i = " << cs.theta_i << " phi_i = " << cs.phi_i << ": chi2 = " << r.chi2 << ", dof = "
+                 << r.dof << ", p = " << r.p_value << " (alpha = " << alpha << "), pooled " << r.pooled_cells
                  << ", rejected " << obs.back() << " of " << kSamples << ", integral of pdf = " << total);
     CHECK_FALSE(r.impossible);
     CHECK(r.dof >= 10);  // enough cells for the test to have power
@@ -293,8 +299,8 @@ TEST_CASE("chi2 helper: regularised incomplete gamma against closed forms", "[su
         CHECK(lstest::rel_diff(lstest::gamma_q(0.5, x), std::erfc(sx)) <= 1e-12);
         CHECK(lstest::rel_diff(lstest::gamma_q(2.0, x), e * (1 + x)) <= 1e-12);
         CHECK(lstest::rel_diff(lstest::gamma_q(3.0, x), e * (1 + x + x * x / 2)) <= 1e-12);
-        CHECK(lstest::rel_diff(lstest::gamma_q(2.5, x), std::erfc(sx) + e * 2 * sx * (1 + 2 * x / 3) / std::sqrt(kPi)) <=
-              1e-11);
+        CHECK(lstest::rel_diff(lstest::gamma_q(2.5, x),
+                               std::erfc(sx) + e * 2 * sx * (1 + 2 * x / 3) / std::sqrt(kPi)) <= 1e-11);
     }
     CHECK(lstest::gamma_q(3.0, 0.0) == 1.0);
     // χ² table values (upper 1 % and 5 % points): dof 10 → 23.209, dof 100 → 124.342 (5 %)
@@ -367,12 +373,13 @@ TEST_CASE("pdf integrates to 1 minus the below-horizon visible-normal mass", "[s
     };
     const std::vector<Cfg> cfgs{{0, 0.05, 0.05, deg(80), 0.0}, {0, 0.5, 0.5, deg(45), 0.3}, {0, 0.5, 0.1, deg(70), 0.7},
                                 {1, 0.05, 0.05, deg(80), 0.0}, {1, 0.5, 0.5, deg(45), 0.3}, {1, 0.5, 0.1, deg(70), 0.7},
-                                {1, 0.8, 0.8, deg(0), 0.0},   {0, 0.8, 0.8, deg(0), 0.0},   {1, 0.3, 0.3, deg(0), 0.0}};
+                                {1, 0.8, 0.8, deg(0), 0.0},    {0, 0.8, 0.8, deg(0), 0.0},  {1, 0.3, 0.3, deg(0), 0.0}};
     for (const auto& c : cfgs) {
         const V3 i = lstest::spherical(c.theta, c.phi);
         const Model m = c.model == 0 ? wrap(microfacet<BeckmannDistribution>(c.ax, c.ay))
                                      : wrap(microfacet<GgxDistribution>(c.ax, c.ay));
-        const double li = c.model == 0 ? lstest::ref::beckmann_lambda(i, c.ax, c.ay) : lstest::ref::ggx_lambda(i, c.ax, c.ay);
+        const double li =
+            c.model == 0 ? lstest::ref::beckmann_lambda(i, c.ax, c.ay) : lstest::ref::ggx_lambda(i, c.ax, c.ay);
         // exact-boundary half-vector quadrature (test_support.hpp)
         const lstest::HalfVectorQuadrature hq{i, c.ax, c.ay};
         const double upper = hq.upper([&](const V3& o) { return m.pdf(i, o); });
@@ -401,10 +408,13 @@ TEST_CASE("pdf integrates to 1 minus the below-horizon visible-normal mass", "[s
 }
 
 TEST_CASE("sample() rejects incident directions at or below the horizon", "[sampling]") {
-    const std::vector<Model> models{wrap(localsigma::Lambert<double>()), wrap(microfacet<localsigma::BeckmannDistribution>(0.3, 0.3)),
-                                    wrap(microfacet<localsigma::GgxDistribution>(0.3, 0.3)),
-                                    wrap(localsigma::BeckmannNdf<double>(0.3)), wrap(localsigma::GgxNdf<double>(0.3)),
-                                    wrap(mixture_lambert_plus(microfacet<localsigma::GgxDistribution>(0.3, 0.3), 0.5, 0.5))};
+    const std::vector<Model> models{
+        wrap(localsigma::Lambert<double>()),
+        wrap(microfacet<localsigma::BeckmannDistribution>(0.3, 0.3)),
+        wrap(microfacet<localsigma::GgxDistribution>(0.3, 0.3)),
+        wrap(localsigma::BeckmannNdf<double>(0.3)),
+        wrap(localsigma::GgxNdf<double>(0.3)),
+        wrap(mixture_lambert_plus(microfacet<localsigma::GgxDistribution>(0.3, 0.3), 0.5, 0.5))};
     for (const auto& m : models) {
         for (const V3& i : {V3(0.6, 0.0, -0.8), V3(1.0, 0.0, 0.0), V3(0.0, 0.0, -1.0)}) {
             CHECK_FALSE(m.sample(i, 0.3, 0.6, 0.2).has_value());

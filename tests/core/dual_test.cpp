@@ -110,8 +110,7 @@ TEST_CASE("Dual: elementary unary rules, first and second derivatives", "[dual]"
         "atan", [](auto x) { return localsigma::atan(x); }, [](double x) { return 1.0 / (1.0 + x * x); },
         [](double x) { return -2.0 * x / ((1.0 + x * x) * (1.0 + x * x)); }, {-3.0, 0.2, 1.5});
     check_unary(
-        "erf", [](auto x) { return localsigma::erf(x); },
-        [](double x) { return 2.0 * kInvSqrtPi * std::exp(-x * x); },
+        "erf", [](auto x) { return localsigma::erf(x); }, [](double x) { return 2.0 * kInvSqrtPi * std::exp(-x * x); },
         [](double x) { return -4.0 * x * kInvSqrtPi * std::exp(-x * x); }, {-1.5, 0.1, 0.8, 2.5});
     check_unary(
         "erfc", [](auto x) { return localsigma::erfc(x); },
@@ -131,8 +130,7 @@ TEST_CASE("Dual: elementary unary rules, first and second derivatives", "[dual]"
     }
     // Composite: (e^{x²})″ = (2 + 4x²)e^{x²}
     check_unary(
-        "exp(x^2)", [](auto x) { return localsigma::exp(x * x); },
-        [](double x) { return 2 * x * std::exp(x * x); },
+        "exp(x^2)", [](auto x) { return localsigma::exp(x * x); }, [](double x) { return 2 * x * std::exp(x * x); },
         [](double x) { return (2 + 4 * x * x) * std::exp(x * x); }, {-0.8, 0.0, 0.6, 1.3});
     // Composite: (sin x / x)″ via the quotient rule, closed form
     check_unary(

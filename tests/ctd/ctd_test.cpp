@@ -119,7 +119,8 @@ TEST_CASE("CTD: p = 1 without diffraction reduces to Beckmann (values and sigma,
                         SigmaOptions opt;
                         opt.slice = slice;
                         opt.measure = measure;
-                        const LocalSigma x = local_sigma(ctd, i, o, method, opt), y = local_sigma(beck, i, o, method, opt);
+                        const LocalSigma x = local_sigma(ctd, i, o, method, opt),
+                                         y = local_sigma(beck, i, o, method, opt);
                         INFO("beta = " << c.beta << " " << to_string(slice) << "/" << to_string(measure) << "/"
                                        << to_string(method) << ": " << x.sigma2_raw << " vs " << y.sigma2_raw << " ("
                                        << to_string(x.status) << "/" << to_string(y.status) << ")");
@@ -129,7 +130,8 @@ TEST_CASE("CTD: p = 1 without diffraction reduces to Beckmann (values and sigma,
                         CHECK(rel(x.sigma2_raw, y.sigma2_raw) <= 1e-6);
                     }
         }
-        WARN("p = 1 reduction, beta = " << c.beta << ": worst relative value difference " << worst_v << ", sigma^2 " << worst_s);
+        WARN("p = 1 reduction, beta = " << c.beta << ": worst relative value difference " << worst_v << ", sigma^2 "
+                                        << worst_s);
     }
 }
 
@@ -163,10 +165,10 @@ TEST_CASE("CTD: analytic, dual and finite differences agree on 10^4 random confi
                     const LocalSigma a = local_sigma(m, i, o, Method::analytic, opt);
                     const LocalSigma d = local_sigma(m, i, o, Method::dual, opt);
                     const LocalSigma f = local_sigma(m, i, o, Method::finite_difference, opt);
-                    INFO(nm.name << " " << to_string(slice) << "/" << to_string(measure) << " i=(" << i.x << "," << i.y << ","
-                                 << i.z << ") o=(" << o.x << "," << o.y << "," << o.z << ") sigma2 a/d/f=" << a.sigma2_raw << "/"
-                                 << d.sigma2_raw << "/" << f.sigma2_raw << " status " << to_string(a.status) << "/"
-                                 << to_string(d.status) << "/" << to_string(f.status));
+                    INFO(nm.name << " " << to_string(slice) << "/" << to_string(measure) << " i=(" << i.x << "," << i.y
+                                 << "," << i.z << ") o=(" << o.x << "," << o.y << "," << o.z << ") sigma2 a/d/f="
+                                 << a.sigma2_raw << "/" << d.sigma2_raw << "/" << f.sigma2_raw << " status "
+                                 << to_string(a.status) << "/" << to_string(d.status) << "/" << to_string(f.status));
                     for (const auto* r : {&a, &d, &f}) {
                         REQUIRE_FALSE(std::isnan(r->sigma));
                         REQUIRE_FALSE(std::isnan(r->sigma2_raw));
@@ -188,8 +190,8 @@ TEST_CASE("CTD: analytic, dual and finite differences agree on 10^4 random confi
                     CHECK(efd <= tfd);
                     ++compared;
                 }
-                WARN(nm.name << " " << to_string(slice) << "/" << to_string(measure) << ": " << valid << " configurations, "
-                             << compared << " compared; worst analytic-dual " << worst_ad
+                WARN(nm.name << " " << to_string(slice) << "/" << to_string(measure) << ": " << valid
+                             << " configurations, " << compared << " compared; worst analytic-dual " << worst_ad
                              << ", worst fd-dual as a fraction of its tolerance " << worst_fd);
                 CHECK(compared >= 0.95 * fitted);
                 if (measure == Measure::slope) CHECK(compared >= 1800 / 4);
@@ -200,7 +202,8 @@ TEST_CASE("CTD: analytic, dual and finite differences agree on 10^4 random confi
 }
 
 // ---------------------------------------------------------------------------------------------
-TEST_CASE("CTD: reciprocity f(i, o) = f(o, i) and sigma(i, o) = sigma(o, i) on the difference slice", "[ctd][reciprocity]") {
+TEST_CASE("CTD: reciprocity f(i, o) = f(o, i) and sigma(i, o) = sigma(o, i) on the difference slice",
+          "[ctd][reciprocity]") {
     // Every factor is symmetric in (i, o): cos θd is evaluated as ½(i·h + o·h), Λi + Λo, cos θi cos θo,
     // |(i + o)_xy|², and the plastic diffuse (1 − F(cos θi))(1 − F(cos θo)). Rounding differs only
     // in the order of sums: ≤ 1e-13 relative. σ on the difference slice is symmetric (docs/math.md §3).
@@ -257,10 +260,11 @@ double diffraction_albedo(const Ctd<double>& m, double mu, int c, int refine = 1
         };
         const double lo = std::log(1e-7 / bp), hi = std::log(rmax / 2);
         if (hi > lo)
-            gl16_panels(lo, hi, std::max(2, static_cast<int>(std::ceil((hi - lo) / 0.5))) * refine, [&](double eta, double w) {
-                const double r = std::exp(eta);
-                s += 2 * wphi * w * r * r * f(r);
-            });
+            gl16_panels(lo, hi, std::max(2, static_cast<int>(std::ceil((hi - lo) / 0.5))) * refine,
+                        [&](double eta, double w) {
+                            const double r = std::exp(eta);
+                            s += 2 * wphi * w * r * r * f(r);
+                        });
         gl16_panels(0, 1, 4 * refine, [&](double v, double w) {
             const double rh = rmax / 2, r = rh * (2 - (1 - v) * (1 - v)), drdv = 2 * rh * (1 - v);
             s += 2 * wphi * w * drdv * r * f(r);
@@ -307,8 +311,8 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction off"
                 const double q = specular_albedo(m, i, 0);
                 const double qf = (theta == 0.0 || theta == 88.0) ? specular_albedo(m, i, 0, 16) : q;
                 const IsEstimate e = importance_sampled_albedo(m, i, 0, 5, 10000);
-                INFO("p = " << p << ", beta = " << beta << ", theta = " << theta << ": quadrature " << q << " (finer " << qf
-                            << "), IS " << e.mean << " +- " << e.stderr_);
+                INFO("p = " << p << ", beta = " << beta << ", theta = " << theta << ": quadrature " << q << " (finer "
+                            << qf << "), IS " << e.mean << " +- " << e.stderr_);
                 const double tq = theta > 85 ? 1e-5 : 1e-6;
                 CHECK(std::abs(q - qf) <= tq);
                 CHECK(q <= 1 + tq);
@@ -333,36 +337,37 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction on",
     struct Shape {
         double beta, p, b, c;
     };
-    const Shape shapes[] = {{0.003, 0.5, 0.3, 4}, {0.003, 0.5, 50, 1.2}, {0.05, 2, 5, 2}, {0.4, 2, 0.3, 4}, {0.4, 2, 5, 1.2}, {0.4, 0.5, 50, 4}};
+    const Shape shapes[] = {{0.003, 0.5, 0.3, 4}, {0.003, 0.5, 50, 1.2}, {0.05, 2, 5, 2},
+                            {0.4, 2, 0.3, 4},     {0.4, 2, 5, 1.2},      {0.4, 0.5, 50, 4}};
     for (double sigma : {0.005, 0.02})
         for (const Shape& sh : shapes)
-                    for (double theta : {0.0, 85.0}) {
-                        const double beta = sh.beta, b = sh.b, cc = sh.c;
-                        CtdParams<double> par;
-                        par.beta = beta;
-                        par.p = sh.p;
-                        par.sigma_s = sigma;
-                        par.corr_b = b;
-                        par.corr_c = cc;
-                        const Ctd<double> m(par);
-                        const double mu = std::cos(theta * kPi / 180);
-                        const V3 i(std::sqrt(1 - mu * mu), 0, mu);
-                        const int c = 2;  // the shortest wavelength: the strongest diffraction
-                        const double sa = specular_albedo(m, i, c), da = diffraction_albedo(m, mu, c);
-                        INFO("sigma_s = " << sigma << ", beta = " << beta << ", b = " << b << ", c = " << cc << ", theta = " << theta
-                                          << ": specular " << sa << " + halo " << da << " = " << sa + da);
-                        if ((k++) % 6 == 0) {
-                            CHECK(std::abs(da - diffraction_albedo(m, mu, c, 2)) <= 1e-6);
-                            CHECK(std::abs(sa - specular_albedo(m, i, c, 16)) <= 1e-6);
-                        }
-                        if (theta >= 45) {
-                            worst_oblique = std::max(worst_oblique, sa + da);
-                            CHECK(sa + da <= 1 + 2e-5);
-                        } else {
-                            worst_normal = std::max(worst_normal, sa + da);
-                            CHECK(sa + da <= 1 + 5e-4);
-                        }
-                    }
+            for (double theta : {0.0, 85.0}) {
+                const double beta = sh.beta, b = sh.b, cc = sh.c;
+                CtdParams<double> par;
+                par.beta = beta;
+                par.p = sh.p;
+                par.sigma_s = sigma;
+                par.corr_b = b;
+                par.corr_c = cc;
+                const Ctd<double> m(par);
+                const double mu = std::cos(theta * kPi / 180);
+                const V3 i(std::sqrt(1 - mu * mu), 0, mu);
+                const int c = 2;  // the shortest wavelength: the strongest diffraction
+                const double sa = specular_albedo(m, i, c), da = diffraction_albedo(m, mu, c);
+                INFO("sigma_s = " << sigma << ", beta = " << beta << ", b = " << b << ", c = " << cc << ", theta = "
+                                  << theta << ": specular " << sa << " + halo " << da << " = " << sa + da);
+                if ((k++) % 6 == 0) {
+                    CHECK(std::abs(da - diffraction_albedo(m, mu, c, 2)) <= 1e-6);
+                    CHECK(std::abs(sa - specular_albedo(m, i, c, 16)) <= 1e-6);
+                }
+                if (theta >= 45) {
+                    worst_oblique = std::max(worst_oblique, sa + da);
+                    CHECK(sa + da <= 1 + 2e-5);
+                } else {
+                    worst_normal = std::max(worst_normal, sa + da);
+                    CHECK(sa + da <= 1 + 5e-4);
+                }
+            }
     {
         CtdParams<double> par;
         par.beta = 0.4;
@@ -372,10 +377,14 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction on",
         par.corr_c = 101;
         const Ctd<double> m(par);
         const double tot = specular_albedo(m, V3(0, 0, 1), 2) + diffraction_albedo(m, 1.0, 2);
-        WARN("furnace with diffraction at the parameter corner (b = 0.1 um, c = 101, sigma_s = 20 nm, beta = 0.4, p = 5): " << tot);
+        WARN(
+            "furnace with diffraction at the parameter corner (b = 0.1 um, c = 101, sigma_s = 20 nm, beta = 0.4, p = "
+            "5): "
+            << tot);
         CHECK(tot <= 1 + 1e-2);
     }
-    WARN("furnace with diffraction: max albedo " << worst_normal << " at theta_i = 0, " << worst_oblique << " at theta_i = 85 deg");
+    WARN("furnace with diffraction: max albedo " << worst_normal << " at theta_i = 0, " << worst_oblique
+                                                 << " at theta_i = 85 deg");
     for (const auto& nm : models()) {
         CtdParams<double> par = nm.params;
         if (!(par.sigma_s > 0)) continue;
@@ -408,7 +417,8 @@ template <class M>
 lstest::Chi2Result chi2_case(const M& m, const V3& i, double s, int n, std::uint64_t seed, double& total_pdf) {
     // cells in the scaled slope of h (isotropic scale s); the reported pdf must be pdf(i, o)
     double worst_pdf = 0;
-    const lstest::Chi2Result r = lstest::sampling_chi2(m, i, lstest::HalfSlopeBinning{i, s, s}, n, seed, total_pdf, worst_pdf);
+    const lstest::Chi2Result r =
+        lstest::sampling_chi2(m, i, lstest::HalfSlopeBinning{i, s, s}, n, seed, total_pdf, worst_pdf);
     CHECK(worst_pdf <= 1e-12);
     return r;
 }
@@ -431,7 +441,8 @@ TEST_CASE("CTD: sample() matches pdf() (chi-square) and pdf integrates to at mos
     for (std::size_t k = 0; k < ctds.size(); ++k) {
         const V3 i = lstest::spherical(thetas[k] * kPi / 180, 0.7);
         const double s = std::max(0.02, double(ctds[k].params().beta));
-        cases.push_back({models()[k].name, [&, k, i, s](double& tot) { return chi2_case(ctds[k], i, s, n, 100 + k, tot); }});
+        cases.push_back(
+            {models()[k].name, [&, k, i, s](double& tot) { return chi2_case(ctds[k], i, s, n, 100 + k, tot); }});
     }
     // the diffraction lobe alone dominating (strong σs, narrow EPD) and the bare EPD lobes
     CtdParams<double> haze;
@@ -441,16 +452,21 @@ TEST_CASE("CTD: sample() matches pdf() (chi-square) and pdf integrates to at mos
     haze.corr_b = 3;
     haze.corr_c = 2.5;
     const Ctd<double> hz(haze);
-    cases.push_back({"diffraction-dominated", [&](double& tot) { return chi2_case(hz, lstest::spherical(0.4, 0.2), 0.05, n, 7, tot); }});
+    cases.push_back({"diffraction-dominated",
+                     [&](double& tot) { return chi2_case(hz, lstest::spherical(0.4, 0.2), 0.05, n, 7, tot); }});
     const EpdNdfLobe<double> e1(0.1, 0.3), e2(0.3, 3.0);
-    cases.push_back({"EPD lobe p=0.3", [&](double& tot) { return chi2_case(e1, lstest::spherical(0.9, 0.1), 0.1, n, 8, tot); }});
-    cases.push_back({"EPD lobe p=3", [&](double& tot) { return chi2_case(e2, lstest::spherical(0.3, 2.0), 0.3, n, 9, tot); }});
-    cases.push_back({"satin_gold grazing", [&](double& tot) { return chi2_case(ctds[2], lstest::spherical(1.45, 0.0), 0.15, n, 10, tot); }});
+    cases.push_back(
+        {"EPD lobe p=0.3", [&](double& tot) { return chi2_case(e1, lstest::spherical(0.9, 0.1), 0.1, n, 8, tot); }});
+    cases.push_back(
+        {"EPD lobe p=3", [&](double& tot) { return chi2_case(e2, lstest::spherical(0.3, 2.0), 0.3, n, 9, tot); }});
+    cases.push_back({"satin_gold grazing",
+                     [&](double& tot) { return chi2_case(ctds[2], lstest::spherical(1.45, 0.0), 0.15, n, 10, tot); }});
     const double level = lstest::sidak(0.01, static_cast<int>(cases.size()));
     for (auto& c : cases) {
         double tot = 0;
         const lstest::Chi2Result r = c.run(tot);
-        INFO(c.name << ": chi2 = " << r.chi2 << ", dof = " << r.dof << ", p = " << r.p_value << ", integral of pdf = " << tot);
+        INFO(c.name << ": chi2 = " << r.chi2 << ", dof = " << r.dof << ", p = " << r.p_value
+                    << ", integral of pdf = " << tot);
         CHECK_FALSE(r.impossible);
         CHECK(r.p_value > level);
         CHECK(tot <= 1 + 1e-3);
@@ -475,7 +491,9 @@ TEST_CASE("CTD: no NaN at h = n and at grazing, for double and duals", "[ctd][ro
     }
     configs.emplace_back(V3(1, 0, 1e-12), V3(-1, 0, 1e-12));
     configs.emplace_back(V3(1, 0, 1e-300), V3(0, 1, 1e-300));
-    auto finite2 = [](const Dual2& x) { return std::isfinite(x.v.v) && std::isfinite(x.v.d) && std::isfinite(x.d.v) && std::isfinite(x.d.d); };
+    auto finite2 = [](const Dual2& x) {
+        return std::isfinite(x.v.v) && std::isfinite(x.v.d) && std::isfinite(x.d.v) && std::isfinite(x.d.d);
+    };
     auto finite1 = [](const Dual1& x) { return std::isfinite(x.v) && std::isfinite(x.d); };
     std::vector<CtdParams<double>> params;
     for (const auto& nm : models()) params.push_back(nm.params);
@@ -490,7 +508,8 @@ TEST_CASE("CTD: no NaN at h = n and at grazing, for double and duals", "[ctd][ro
         const Ctd<double> m(par);
         for (const auto& [i0, o0] : configs) {
             const V3 i = lstest::unit(i0), o = lstest::unit(o0);
-            INFO("p = " << par.p << ", i = (" << i.x << "," << i.y << "," << i.z << "), o = (" << o.x << "," << o.y << "," << o.z << ")");
+            INFO("p = " << par.p << ", i = (" << i.x << "," << i.y << "," << i.z << "), o = (" << o.x << "," << o.y
+                        << "," << o.z << ")");
             const Rgb<double> v = m.eval(i, o);
             for (int c = 0; c < 3; ++c) REQUIRE(std::isfinite(v[c]));
             const SliceFrame f = make_slice_frame(i, o);
@@ -578,11 +597,12 @@ TEST_CASE("CTD: local sigma of the spectrum lobe follows its closed form on the 
             if (!(i.z > 1e-3 && o.z > 1e-3)) continue;
             const double t = std::tan(hd.theta_h), u = t * t, cd = std::cos(hd.theta_d);
             const double be2 = std::pow(par.corr_b / par.wavelength[c], 2), fh2 = 4 * cd * cd * u / (1 + u);
-            const double inv = 2 * (par.corr_c + 1) * be2 * cd * cd / ((1 + u) * (1 + u) * (1 + be2 * fh2)) + 2 / (1 + u);
+            const double inv =
+                2 * (par.corr_c + 1) * be2 * cd * cd / ((1 + u) * (1 + u) * (1 + be2 * fh2)) + 2 / (1 + u);
             const LocalSigma d = local_sigma(lobe, i, o, Method::dual, opt);
             const LocalSigma f = local_sigma(lobe, i, o, Method::finite_difference, opt);
-            INFO("channel " << c << ", t = " << t << ", theta_d = " << hd.theta_d << ": " << d.sigma2_raw << " / " << f.sigma2_raw
-                            << " vs " << 1 / inv);
+            INFO("channel " << c << ", t = " << t << ", theta_d = " << hd.theta_d << ": " << d.sigma2_raw << " / "
+                            << f.sigma2_raw << " vs " << 1 / inv);
             worst_d = std::max(worst_d, rel(d.sigma2_raw, 1 / inv));
             worst_f = std::max(worst_f, rel(f.sigma2_raw, 1 / inv));
             CHECK(rel(d.sigma2_raw, 1 / inv) <= 1e-10);
@@ -608,7 +628,8 @@ TEST_CASE("CTD: parameter ranges are enforced, presets construct, float instanti
     CHECK_THROWS_AS(Ctd<double>(bad([](auto& p) { p.corr_b = 0.01; })), std::invalid_argument);
     CHECK_THROWS_AS(Ctd<double>(bad([](auto& p) { p.wavelength.y = 2.0; })), std::invalid_argument);
     CHECK_THROWS_AS(Ctd<double>(bad([](auto& p) { p.diffuse.z = 1.5; })), std::invalid_argument);
-    CHECK_THROWS_AS(Ctd<double>(bad([](auto& p) { p.fresnel = Fresnel<double>::dielectric(0.8); })), std::invalid_argument);
+    CHECK_THROWS_AS(Ctd<double>(bad([](auto& p) { p.fresnel = Fresnel<double>::dielectric(0.8); })),
+                    std::invalid_argument);
     CHECK_THROWS_AS(EpdDistribution<double>(0.1, 6.0), std::invalid_argument);
     for (const auto& nm : models()) CHECK_NOTHROW(Ctd<double>(nm.params));
     // the simple constructor
@@ -639,7 +660,8 @@ TEST_CASE("CTD: parameter ranges are enforced, presets construct, float instanti
         // b′ ≈ 2000, ≤ 2e-4 for μ > 0.1)
         for (double mu : {0.05, 0.3, 0.7, 1.0})
             for (int c = 0; c < 3; ++c)
-                CHECK(rel(m.l_of_mu(mu, c), m.disk_integral(mu, c, [](double, double, double oz) { return oz; })) <= 1e-3);
+                CHECK(rel(m.l_of_mu(mu, c), m.disk_integral(mu, c, [](double, double, double oz) { return oz; })) <=
+                      1e-3);
     }
     // the plastic diffuse: F_dr,ext of η = 1.5 is 0.0917780 (notes Appendix A, mpmath)
     const Ctd<double> plastic(ctd_presets::glossy_plastic<double>());
@@ -674,16 +696,17 @@ TEST_CASE("CTD in AnyBsdf and under a coat: the three methods agree", "[ctd][agr
                 V3 i, o;
                 if (!random_configuration(coated, rng, n, i, o)) continue;
                 for (const Method method : {Method::analytic, Method::dual, Method::finite_difference}) {
-                    const LocalSigma x = local_sigma(*base, i, o, method, opt), y = local_sigma(bare, i, o, method, opt);
+                    const LocalSigma x = local_sigma(*base, i, o, method, opt),
+                                     y = local_sigma(bare, i, o, method, opt);
                     CHECK(x.status == y.status);
                     CHECK(x.sigma2_raw == y.sigma2_raw);
                 }
                 const LocalSigma a = local_sigma(coated, i, o, Method::analytic, opt);
                 const LocalSigma d = local_sigma(coated, i, o, Method::dual, opt);
                 const LocalSigma f = local_sigma(coated, i, o, Method::finite_difference, opt);
-                INFO(nm.name << " under a coat, " << to_string(slice) << " i=(" << i.x << "," << i.y << "," << i.z << ") o=("
-                             << o.x << "," << o.y << "," << o.z << ") sigma2 a/d/f=" << a.sigma2_raw << "/" << d.sigma2_raw
-                             << "/" << f.sigma2_raw);
+                INFO(nm.name << " under a coat, " << to_string(slice) << " i=(" << i.x << "," << i.y << "," << i.z
+                             << ") o=(" << o.x << "," << o.y << "," << o.z << ") sigma2 a/d/f=" << a.sigma2_raw << "/"
+                             << d.sigma2_raw << "/" << f.sigma2_raw);
                 REQUIRE_FALSE(std::isnan(a.sigma2_raw));
                 if (!a.ok() || !d.ok() || a.status == Status::clamped_max) continue;
                 CHECK(rel(std::sqrt(a.sigma2_raw), std::sqrt(d.sigma2_raw)) <= 1e-9);

@@ -73,22 +73,29 @@ struct RefLambda {
     double p, a, lambda;
 };
 const std::vector<RefLambda> kRefs{
-    {0.2, 1e-4, 248182.31045897403395}, {0.2, 0.01, 2481.3281927299570757}, {0.2, 0.3, 82.230235210626810803},
-    {0.2, 0.9, 27.083664197802283225},  {0.2, 1.2, 20.192228257555682788},  {0.2, 3.0, 7.7975964589772728792},
-    {0.2, 10.0, 2.05441988111193171},   {0.4, 1e-4, 10590.323475218829771}, {0.4, 0.01, 105.40931975689390926},
-    {0.4, 0.3, 3.0622893464260276901},  {0.4, 0.9, 0.76701596055401505625}, {0.4, 1.2, 0.49868092608518573291},
-    {0.4, 3.0, 0.085334047304532368834}, {0.4, 10.0, 0.0011145148985885677773},
-    {0.7, 1e-4, 3839.9815750665693864}, {0.7, 0.01, 37.90710736851076007},  {0.7, 0.3, 0.84771729668561475256},
-    {0.7, 0.9, 0.11025637171196713241}, {0.7, 1.2, 0.0490487244984752013}, {0.7, 3.0, 0.00047245731491635287331},
-    {0.7, 10.0, 1.0488820758862498255e-13}, {1.0, 1e-4, 2820.4479459482604299}, {1.0, 0.01, 27.712300078290694212},
-    {1.0, 0.3, 0.52369747107869962087}, {1.0, 0.9, 0.037889821278183475414}, {1.0, 1.2, 0.010853728073888347535},
-    {1.0, 3.0, 5.5917249626960047115e-7}, {1.0, 10.0, 5.1702659573318440214e-48},
-    {1.5, 1e-4, 2350.1806990703387193}, {1.5, 0.01, 23.009955300555188842}, {1.5, 0.3, 0.37690751959450000776},
-    {1.5, 0.9, 0.012912590448546042533}, {1.5, 1.2, 0.0016669873901152716982}, {1.5, 3.0, 2.3256404654665571155e-16},
-    {2.0, 1e-4, 2200.1906225539698641}, {2.0, 0.01, 21.510161427550843581}, {2.0, 0.3, 0.33021466461496817421},
-    {2.0, 0.9, 0.0066199041817226551723}, {2.0, 1.2, 0.00036008542282768437482}, {2.0, 3.0, 2.7483544496526839695e-41},
-    {5.0, 1e-4, 2073.7287449999361423}, {5.0, 0.01, 20.24558522331922251}, {5.0, 0.3, 0.28951059800246622409},
-    {5.0, 0.9, 0.0014346804284539281789}, {5.0, 1.2, 5.3172288077961195029e-8},
+    {0.2, 1e-4, 248182.31045897403395},     {0.2, 0.01, 2481.3281927299570757},
+    {0.2, 0.3, 82.230235210626810803},      {0.2, 0.9, 27.083664197802283225},
+    {0.2, 1.2, 20.192228257555682788},      {0.2, 3.0, 7.7975964589772728792},
+    {0.2, 10.0, 2.05441988111193171},       {0.4, 1e-4, 10590.323475218829771},
+    {0.4, 0.01, 105.40931975689390926},     {0.4, 0.3, 3.0622893464260276901},
+    {0.4, 0.9, 0.76701596055401505625},     {0.4, 1.2, 0.49868092608518573291},
+    {0.4, 3.0, 0.085334047304532368834},    {0.4, 10.0, 0.0011145148985885677773},
+    {0.7, 1e-4, 3839.9815750665693864},     {0.7, 0.01, 37.90710736851076007},
+    {0.7, 0.3, 0.84771729668561475256},     {0.7, 0.9, 0.11025637171196713241},
+    {0.7, 1.2, 0.0490487244984752013},      {0.7, 3.0, 0.00047245731491635287331},
+    {0.7, 10.0, 1.0488820758862498255e-13}, {1.0, 1e-4, 2820.4479459482604299},
+    {1.0, 0.01, 27.712300078290694212},     {1.0, 0.3, 0.52369747107869962087},
+    {1.0, 0.9, 0.037889821278183475414},    {1.0, 1.2, 0.010853728073888347535},
+    {1.0, 3.0, 5.5917249626960047115e-7},   {1.0, 10.0, 5.1702659573318440214e-48},
+    {1.5, 1e-4, 2350.1806990703387193},     {1.5, 0.01, 23.009955300555188842},
+    {1.5, 0.3, 0.37690751959450000776},     {1.5, 0.9, 0.012912590448546042533},
+    {1.5, 1.2, 0.0016669873901152716982},   {1.5, 3.0, 2.3256404654665571155e-16},
+    {2.0, 1e-4, 2200.1906225539698641},     {2.0, 0.01, 21.510161427550843581},
+    {2.0, 0.3, 0.33021466461496817421},     {2.0, 0.9, 0.0066199041817226551723},
+    {2.0, 1.2, 0.00036008542282768437482},  {2.0, 3.0, 2.7483544496526839695e-41},
+    {5.0, 1e-4, 2073.7287449999361423},     {5.0, 0.01, 20.24558522331922251},
+    {5.0, 0.3, 0.28951059800246622409},     {5.0, 0.9, 0.0014346804284539281789},
+    {5.0, 1.2, 5.3172288077961195029e-8},
 };
 
 double table_lambda(const EpdLambdaTable& t, double a) {
@@ -106,10 +113,10 @@ TEST_CASE("EPD: D normalisation, integral of D cos over the hemisphere is 1", "[
             const EpdDistribution<double> d(beta, p);
             const double phi = 0.7;
             const double s = 2 * kPi * integrate_log_r(beta, p, beta * 1e-8, slope_max(beta, p), [&](double r) {
-                const V3 m = normal_from_slope(Vec2<double>(r * std::cos(phi), r * std::sin(phi)));
-                const double c2 = m.z * m.z;
-                return d.D(m) * c2 * c2 * r;
-            });
+                                 const V3 m = normal_from_slope(Vec2<double>(r * std::cos(phi), r * std::sin(phi)));
+                                 const double c2 = m.z * m.z;
+                                 return d.D(m) * c2 * c2 * r;
+                             });
             INFO("p = " << p << ", beta = " << beta << ": " << s);
             CHECK(std::abs(s - 1) <= 1e-12);
         }
@@ -177,7 +184,7 @@ TEST_CASE("EPD: the Lambda table against refined direct quadrature, and its deri
 }
 
 TEST_CASE("EPD: at p = 1 the Lambda table reproduces Beckmann's closed form", "[ctd][epd]") {
-    // Required ≤ 1e-7 relative for the p = 1 reduction test at 1e-6 (issue #3); measured ≈ 3e-12
+    // Required ≤ 1e-7 relative for the p = 1 reduction test at 1e-6; measured ≈ 3e-12
     // (Λ), 3e-11 (dΛ/db²), 7e-9 (d²Λ/db²²).
     const auto table = EpdLambdaTable::get(1.0);
     const EpdLambdaTable& t = *table;
@@ -255,10 +262,10 @@ TEST_CASE("EPD: weak white furnace, integral of G1(v) max(0, v.m) D(m)/cos(theta
                     double rmax = slope_max(beta, p);
                     if (proj > 0) rmax = std::min(rmax, v.z / proj);
                     s += wphi * integrate_log_r(beta, p, beta * 1e-8, rmax, [&](double r) {
-                        const V3 m = normal_from_slope(Vec2<double>(r * ex, r * ey));
-                        const double vm = std::max(0.0, lstest::dot3(v, m));
-                        return g1 * vm * d.D(m) / v.z * m.z * m.z * m.z * r;
-                    });
+                             const V3 m = normal_from_slope(Vec2<double>(r * ex, r * ey));
+                             const double vm = std::max(0.0, lstest::dot3(v, m));
+                             return g1 * vm * d.D(m) / v.z * m.z * m.z * m.z * r;
+                         });
                 }
                 INFO("p = " << p << ", beta = " << beta << ", theta_v = " << theta_deg << ": " << s);
                 worst = std::max(worst, std::abs(s - 1));
@@ -279,9 +286,11 @@ TEST_CASE("EPD: inverse regularised incomplete gamma", "[ctd][epd]") {
                 CHECK(std::log(xi) + std::lgamma(a + 1) < -600 * a);
                 continue;
             }
-            if (xi <= 0.5) CHECK(rel(detail::gamma_p(a, x), xi) <= 1e-13);
-            else CHECK(rel(detail::gamma_q(a, x), 1 - xi) <= 1e-12);
-            if (a == 1.0) CHECK(rel(x, -std::log1p(-xi)) <= 1e-13);              // P(1, x) = 1 − e^{−x}
+            if (xi <= 0.5)
+                CHECK(rel(detail::gamma_p(a, x), xi) <= 1e-13);
+            else
+                CHECK(rel(detail::gamma_q(a, x), 1 - xi) <= 1e-12);
+            if (a == 1.0) CHECK(rel(x, -std::log1p(-xi)) <= 1e-13);                        // P(1, x) = 1 − e^{−x}
             if (a == 0.5 && xi > 1e-200) CHECK(rel(std::erf(std::sqrt(x)), xi) <= 1e-13);  // P(½, x) = erf √x
         }
     CHECK(detail::gamma_p_inv(2.0, 0.0) == 0);
@@ -356,12 +365,13 @@ TEST_CASE("EPD: local sigma of the bare lobe follows the slope-measure closed fo
                         SigmaOptions opt;
                         opt.slice = slice;
                         opt.measure = measure;
-                        const double inv = p / (beta * beta) * std::pow(x, p - 1) - (measure == Measure::bsdf ? 2 / (1 + u) : 0.0);
+                        const double inv =
+                            p / (beta * beta) * std::pow(x, p - 1) - (measure == Measure::bsdf ? 2 / (1 + u) : 0.0);
                         for (Method method : {Method::analytic, Method::dual, Method::finite_difference}) {
                             const LocalSigma r = local_sigma(lobe, i, o, method, opt);
                             INFO("p = " << p << ", beta = " << beta << ", t = " << t << ", " << to_string(slice) << "/"
-                                        << to_string(measure) << "/" << to_string(method) << ": " << r.sigma2_raw << " vs "
-                                        << 1 / inv << " (" << to_string(r.status) << ")");
+                                        << to_string(measure) << "/" << to_string(method) << ": " << r.sigma2_raw
+                                        << " vs " << 1 / inv << " (" << to_string(r.status) << ")");
                             REQUIRE_FALSE(std::isnan(r.sigma2_raw));
                             if (inv > 0) {
                                 const double e = rel(r.sigma2_raw, 1 / inv);
@@ -374,7 +384,10 @@ TEST_CASE("EPD: local sigma of the bare lobe follows the slope-measure closed fo
                                 } else {
                                     const double eps = std::numeric_limits<double>::epsilon();
                                     const double s2 = 1 / inv;
-                                    const double tol = 1e-10 + 8 * eps * s2 * (1 + (method == Method::dual && slice == Slice::incident ? 1 / t : 0.0));
+                                    const double tol =
+                                        1e-10 +
+                                        8 * eps * s2 *
+                                            (1 + (method == Method::dual && slice == Slice::incident ? 1 / t : 0.0));
                                     worst_exact = std::max(worst_exact, e);
                                     CHECK(e <= tol);
                                 }
@@ -385,8 +398,9 @@ TEST_CASE("EPD: local sigma of the bare lobe follows the slope-measure closed fo
                         }
                     }
             }
-            WARN("EPD lobe p = " << p << ", beta = " << beta << ": " << fitted << " fits, worst relative sigma^2 error exact "
-                                 << worst_exact << ", fd (divided by the cancellation factor) " << worst_fd);
+            WARN("EPD lobe p = " << p << ", beta = " << beta << ": " << fitted
+                                 << " fits, worst relative sigma^2 error exact " << worst_exact
+                                 << ", fd (divided by the cancellation factor) " << worst_fd);
         }
 }
 

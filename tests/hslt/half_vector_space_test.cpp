@@ -1,4 +1,4 @@
-// HSLT half-vector space: round trips, Jacobians, failures, step sizes (issue #5).
+// HSLT half-vector space: round trips, Jacobians, failures, step sizes.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -46,8 +46,10 @@ TEST_CASE("round trip (i, h) -> o -> h to 1e-12", "[hslt][half_vector]") {
             REQUIRE(back.has_value());
             CHECK(std::abs(back->x - h.x) <= 1e-12 * (1 + std::abs(h.x)));
             CHECK(std::abs(back->y - h.y) <= 1e-12 * (1 + std::abs(h.y)));
-            if (v.interaction == Interaction::reflection) CHECK(r.o.z > 0);
-            else CHECK(r.o.z < 0);
+            if (v.interaction == Interaction::reflection)
+                CHECK(r.o.z > 0);
+            else
+                CHECK(r.o.z < 0);
         }
         CHECK(ok > 5000);
     }
@@ -67,8 +69,8 @@ TEST_CASE("round trip (i, o) -> h -> o", "[hslt][half_vector]") {
             // A physical pair has i and o on the same side of the microfacet for reflection and
             // on opposite sides for refraction; the unit o on the other side shares m but is not
             // what the microfacet produces.
-            const bool physical = v.interaction == Interaction::reflection ? dot(i, m) > 0 && dot(o, m) > 0
-                                                                           : dot(i, m) * dot(o, m) < 0;
+            const bool physical =
+                v.interaction == Interaction::reflection ? dot(i, m) > 0 && dot(o, m) > 0 : dot(i, m) * dot(o, m) < 0;
             if (!physical) continue;
             const InverseResult r = outgoing_from_slope(i, *h, v);
             INFO("eta=" << v.eta << " failure=" << int(r.failure));
@@ -137,7 +139,8 @@ TEST_CASE("inverse failures are reported", "[hslt][robustness]") {
     CHECK(outgoing_from_slope(i, {-3.0, 0.0}, VertexType::reflect()).failure == InverseFailure::wrong_side);
     CHECK(outgoing_from_slope({NAN, 0, 1}, {0, 0}, VertexType::reflect()).failure == InverseFailure::invalid_input);
     CHECK(outgoing_from_slope({0, 0, 2}, {0, 0}, VertexType::reflect()).failure == InverseFailure::invalid_input);
-    CHECK(outgoing_from_slope({0, 0, 1}, {INFINITY, 0}, VertexType::reflect()).failure == InverseFailure::invalid_input);
+    CHECK(outgoing_from_slope({0, 0, 1}, {INFINITY, 0}, VertexType::reflect()).failure ==
+          InverseFailure::invalid_input);
     CHECK_FALSE(half_vector_slope({0, 0, 1}, {0, 0, -1}, VertexType::reflect()).has_value());  // i + o = 0
     CHECK(jacobian_solid_angle({0, 0, 1}, {0, 0, -1}, VertexType::reflect()) == 0.0);
 }
@@ -203,7 +206,11 @@ TEST_CASE("proposal density: normalised, and sampling matches its covariance", "
     double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
     for (int k = 0; k < N; ++k) {
         const Vec2<double> d = perturb(h0, L, u(rng), u(rng)) - h0;
-        sx += d.x; sy += d.y; sxx += d.x * d.x; syy += d.y * d.y; sxy += d.x * d.y;
+        sx += d.x;
+        sy += d.y;
+        sxx += d.x * d.x;
+        syy += d.y * d.y;
+        sxy += d.x * d.y;
     }
     const double cxx = L.a * L.a + L.b * L.b, cyy = L.c * L.c + L.d * L.d, cxy = L.a * L.c + L.b * L.d;
     const double se = 0.09 * std::sqrt(2.0 / N);

@@ -1,4 +1,4 @@
-// Detailed balance with a state-dependent step (issue #5, must-show): a Metropolis–Hastings
+// Detailed balance with a state-dependent step: a Metropolis–Hastings
 // chain on a known 2-D target whose proposal uses s(h) through the helper reproduces the
 // target; the same chain without the reverse-step correction is biased.
 #include <catch2/catch.hpp>

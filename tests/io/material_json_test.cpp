@@ -45,7 +45,8 @@ void check_same(const AnyBsdf<double>& parsed, const M& expected) {
         CHECK(a.x == b.x);
         CHECK(a.y == b.y);
         CHECK(a.z == b.z);
-        const LocalSigma sa = local_sigma(parsed, i, o, Method::analytic), sb = local_sigma(expected, i, o, Method::analytic);
+        const LocalSigma sa = local_sigma(parsed, i, o, Method::analytic),
+                         sb = local_sigma(expected, i, o, Method::analytic);
         CHECK(sa.sigma == sb.sigma);
         CHECK(sa.status == sb.status);
     }
@@ -91,7 +92,8 @@ TEST_CASE("lambert parses with a grey or RGB reflectance and the 0.5 default", "
     check_same(R"({"type":"lambert","reflectance":0.8})", Lambert<>(Rgb<double>(0.8)));
     check_same(R"({"type":"lambert","reflectance":[0.1, 0.5, 1]})", Lambert<>(Rgb<double>(0.1, 0.5, 1.0)));
     check_same(R"({"type":"lambert","reflectance":0})", Lambert<>(Rgb<double>(0.0)));
-    check_same(R"({"name":"chalk","type":"lambert","reflectance":[0.9,0.9,0.85]})", Lambert<>(Rgb<double>(0.9, 0.9, 0.85)));
+    check_same(R"({"name":"chalk","type":"lambert","reflectance":[0.9,0.9,0.85]})",
+               Lambert<>(Rgb<double>(0.9, 0.9, 0.85)));
 }
 
 TEST_CASE("beckmann and ggx parse with every fresnel and masking option", "[io][material]") {
@@ -104,7 +106,8 @@ TEST_CASE("beckmann and ggx parse with every fresnel and masking option", "[io][
                Ggx<>(GgxDistribution<>{0.4, 0.02}, Fresnel<>::none(), Masking::separable));
     check_same(R"({"type":"beckmann","alpha":0.2,"masking":"height_correlated"})",
                Beckmann<>(0.2, Fresnel<>::none(), Masking::height_correlated));
-    check_same(R"({"type":"beckmann","alpha":0.2,"masking":"none"})", Beckmann<>(0.2, Fresnel<>::none(), Masking::none));
+    check_same(R"({"type":"beckmann","alpha":0.2,"masking":"none"})",
+               Beckmann<>(0.2, Fresnel<>::none(), Masking::none));
 
     check_same(R"({"type":"beckmann","alpha":0.1,"fresnel":{"type":"none"}})", Beckmann<>(0.1, Fresnel<>::none()));
     check_same(R"({"type":"beckmann","alpha":0.1,"fresnel":{"type":"dielectric","eta":1.5}})",
@@ -115,8 +118,9 @@ TEST_CASE("beckmann and ggx parse with every fresnel and masking option", "[io][
                Ggx<>(0.3, Fresnel<>::schlick(Rgb<double>(0.04))));
     check_same(R"({"type":"ggx","alpha":0.3,"fresnel":{"type":"schlick","f0":[0.9,0.6,0.2]}})",
                Ggx<>(0.3, Fresnel<>::schlick(Rgb<double>(0.9, 0.6, 0.2))));
-    check_same(R"({"type":"beckmann","alpha":0.15,"fresnel":{"type":"conductor","eta":[0.2,0.9,1.1],"k":[3.9,2.4,2.1]}})",
-               Beckmann<>(0.15, Fresnel<>::conductor(Rgb<double>(0.2, 0.9, 1.1), Rgb<double>(3.9, 2.4, 2.1))));
+    check_same(
+        R"({"type":"beckmann","alpha":0.15,"fresnel":{"type":"conductor","eta":[0.2,0.9,1.1],"k":[3.9,2.4,2.1]}})",
+        Beckmann<>(0.15, Fresnel<>::conductor(Rgb<double>(0.2, 0.9, 1.1), Rgb<double>(3.9, 2.4, 2.1))));
     check_same(R"({"type":"beckmann","alpha":0.15,"fresnel":{"type":"conductor","eta":1.2,"k":0}})",
                Beckmann<>(0.15, Fresnel<>::conductor(Rgb<double>(1.2), Rgb<double>(0.0))));
     check_same(R"({"type":"ggx","alpha_x":0.1,"alpha_y":0.2,"masking":"separable",
@@ -139,8 +143,8 @@ TEST_CASE("conductor presets hold the documented RGB eta and k", "[io][material]
     };
     for (const P& p : presets) {
         INFO(p.name);
-        const std::string text = std::string(R"({"type":"beckmann","alpha":0.1,"fresnel":{"type":"conductor","preset":")") +
-                                 p.name + "\"}}";
+        const std::string text =
+            std::string(R"({"type":"beckmann","alpha":0.1,"fresnel":{"type":"conductor","preset":")") + p.name + "\"}}";
         check_same(text, Beckmann<>(0.1, Fresnel<>::conductor(p.eta, p.k)));
         // Sanity of the physics: normal-incidence reflectance of a metal is high, and gold and
         // copper are redder than they are blue.
@@ -157,7 +161,8 @@ TEST_CASE("conductor presets hold the documented RGB eta and k", "[io][material]
 TEST_CASE("bare NDF lobes parse", "[io][material]") {
     check_same(R"({"type":"beckmann_ndf","alpha":0.3})", BeckmannNdf<>(0.3));
     check_same(R"({"type":"ggx_ndf","alpha":0.05})", GgxNdf<>(0.05));
-    check_same(R"({"type":"beckmann_ndf","alpha_x":0.1,"alpha_y":0.4})", BeckmannNdf<>(BeckmannDistribution<>{0.1, 0.4}));
+    check_same(R"({"type":"beckmann_ndf","alpha_x":0.1,"alpha_y":0.4})",
+               BeckmannNdf<>(BeckmannDistribution<>{0.1, 0.4}));
     check_same(R"({"type":"ggx_ndf","alpha_x":0.3,"alpha_y":0.2})", GgxNdf<>(GgxDistribution<>{0.3, 0.2}));
     // The diagnostic property the probe's CLI test relies on: Beckmann NDF, slope measure → σ = α.
     const AnyBsdf<> m = parse_material(R"({"type":"beckmann_ndf","alpha":0.3})");
@@ -184,11 +189,11 @@ TEST_CASE("mixtures parse lambert, beckmann and ggx lobes", "[io][material]") {
 TEST_CASE("the json and text entry points agree", "[io][material]") {
     const std::string text = R"({"type":"ggx","alpha":0.2,"fresnel":{"type":"schlick","f0":0.04}})";
     const Ggx<> expected(0.2, Fresnel<>::schlick(Rgb<double>(0.04)));
-    check_same(parse_material(text), expected);                      // const std::string&
-    check_same(parse_material(text.c_str()), expected);              // const char*
-    check_same(parse_material(std::string_view(text)), expected);    // std::string_view
-    check_same(parse_material(json::parse(text)), expected);         // const json&
-    check_same(parse_material(" \n\t" + text + "\n"), expected);     // surrounding blanks
+    check_same(parse_material(text), expected);                    // const std::string&
+    check_same(parse_material(text.c_str()), expected);            // const char*
+    check_same(parse_material(std::string_view(text)), expected);  // std::string_view
+    check_same(parse_material(json::parse(text)), expected);       // const json&
+    check_same(parse_material(" \n\t" + text + "\n"), expected);   // surrounding blanks
     // A custom root name for error paths.
     try {
         (void)parse_material(json{{"type", "ggx"}}, "materials[3]");
@@ -264,7 +269,8 @@ TEST_CASE("unknown keys are rejected, naming the key", "[io][material][errors]")
     check_error(R"({"type":"lambert","weird key":1})", "material[\"weird key\"]", "unknown key \"weird key\"");
     check_error(R"({"type":"ggx","alpha":0.1,"fresnel":{"type":"dielectric","eta":1.5,"k":1}})", "material.fresnel.k",
                 "unknown key");
-    check_error(R"({"type":"ggx","alpha":0.1,"fresnel":{"type":"none","eta":1}})", "material.fresnel.eta", "unknown key");
+    check_error(R"({"type":"ggx","alpha":0.1,"fresnel":{"type":"none","eta":1}})", "material.fresnel.eta",
+                "unknown key");
     check_error(R"({"type":"ggx","alpha":0.1,"fresnel":{"type":"schlick","f0":0.1,"f90":1}})", "material.fresnel.f90",
                 "unknown key");
     check_error(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"lambert"},"extra":0}]})",
@@ -300,9 +306,10 @@ TEST_CASE("alpha is checked: type, range and the alpha / alpha_x+alpha_y choice"
     const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
     check_error_json(json{{"type", "ggx"}, {"alpha", nan}}, "material.alpha", "got nan");
     check_error_json(json{{"type", "ggx"}, {"alpha", inf}}, "material.alpha", "got inf");
-    check_error_json(json{{"type", "lambert"}, {"reflectance", {0.5, -inf, 0.5}}}, "material.reflectance[1]", "got -inf");
+    check_error_json(json{{"type", "lambert"}, {"reflectance", {0.5, -inf, 0.5}}}, "material.reflectance[1]",
+                     "got -inf");
     check_error_json(json{{"type", "ggx"}, {"alpha", 0.1}, {"fresnel", {{"type", "dielectric"}, {"eta", nan}}}},
-                "material.fresnel.eta", "got nan");
+                     "material.fresnel.eta", "got nan");
 }
 
 TEST_CASE("colours are a number or exactly three numbers in range", "[io][material][errors]") {
@@ -321,7 +328,9 @@ TEST_CASE("colours are a number or exactly three numbers in range", "[io][materi
 
 TEST_CASE("fresnel descriptions are checked", "[io][material][errors]") {
     const std::string pre = R"({"type":"ggx","alpha":0.1,"fresnel":)";
-    auto err = [&](const std::string& f, const std::string& path, const std::string& frag) { check_error(pre + f + "}", path, frag); };
+    auto err = [&](const std::string& f, const std::string& path, const std::string& frag) {
+        check_error(pre + f + "}", path, frag);
+    };
     err("\"dielectric\"", "material.fresnel", "expected an object, got \"dielectric\"");
     err("1.5", "material.fresnel", "expected an object");
     err("{}", "material.fresnel", "missing key \"type\" (one of: none, dielectric, conductor, schlick)");
@@ -344,7 +353,8 @@ TEST_CASE("fresnel descriptions are checked", "[io][material][errors]") {
         "unknown conductor preset \"gld\" (expected one of: gold, silver, copper, aluminium, chrome)");
     err(R"({"type":"conductor","preset":"aluminum"})", "material.fresnel.preset", "unknown conductor preset");
     err(R"({"type":"conductor","preset":1})", "material.fresnel.preset", "expected a string");
-    err(R"({"type":"conductor","preset":"gold","eta":1})", "material.fresnel.eta", "cannot be combined with \"preset\"");
+    err(R"({"type":"conductor","preset":"gold","eta":1})", "material.fresnel.eta",
+        "cannot be combined with \"preset\"");
     err(R"({"type":"conductor","preset":"gold","k":1})", "material.fresnel.k", "cannot be combined with \"preset\"");
 }
 
@@ -359,19 +369,24 @@ TEST_CASE("mixtures are checked lobe by lobe", "[io][material][errors]") {
     check_error(R"({"type":"mix","lobes":[]})", "material.lobes", "expected a non-empty array");
     check_error(R"({"type":"mix","lobes":{"weight":1}})", "material.lobes", "expected a non-empty array");
     check_error(R"({"type":"mix","lobes":[1]})", "material.lobes[0]", "expected an object, got 1");
-    check_error(R"({"type":"mix","lobes":[{"bsdf":{"type":"lambert"}}]})", "material.lobes[0]", "missing key \"weight\"");
+    check_error(R"({"type":"mix","lobes":[{"bsdf":{"type":"lambert"}}]})", "material.lobes[0]",
+                "missing key \"weight\"");
     check_error(R"({"type":"mix","lobes":[{"weight":1}]})", "material.lobes[0]", "missing key \"bsdf\"");
     check_error(R"({"type":"mix","lobes":[{"weight":-0.5,"bsdf":{"type":"lambert"}}]})", "material.lobes[0].weight",
                 "got -0.5");
     check_error(R"({"type":"mix","lobes":[{"weight":"1","bsdf":{"type":"lambert"}}]})", "material.lobes[0].weight",
                 "got \"1\"");
-    check_error(R"({"type":"mix","lobes":[{"weight":0,"bsdf":{"type":"lambert"}},{"weight":0,"bsdf":{"type":"ggx","alpha":0.1}}]})",
-                "material.lobes", "positive sum");
-    check_error(R"({"type":"mix","lobes":[{"weight":1e308,"bsdf":{"type":"lambert"}},{"weight":1e308,"bsdf":{"type":"lambert"}}]})",
-                "material.lobes", "overflows");
-    check_error(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"lambert"}},{"weight":1,"bsdf":{"type":"ggx","alpha":-1}}]})",
-                "material.lobes[1].bsdf.alpha", "expected a number in (0, 4], got -1");
-    check_error(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"mix","lobes":[]}}]})", "material.lobes[0].bsdf.type",
+    check_error(
+        R"({"type":"mix","lobes":[{"weight":0,"bsdf":{"type":"lambert"}},{"weight":0,"bsdf":{"type":"ggx","alpha":0.1}}]})",
+        "material.lobes", "positive sum");
+    check_error(
+        R"({"type":"mix","lobes":[{"weight":1e308,"bsdf":{"type":"lambert"}},{"weight":1e308,"bsdf":{"type":"lambert"}}]})",
+        "material.lobes", "overflows");
+    check_error(
+        R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"lambert"}},{"weight":1,"bsdf":{"type":"ggx","alpha":-1}}]})",
+        "material.lobes[1].bsdf.alpha", "expected a number in (0, 4], got -1");
+    check_error(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"mix","lobes":[]}}]})",
+                "material.lobes[0].bsdf.type",
                 "\"mix\" is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
     check_error(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":"beckmann_ndf","alpha":0.1}}]})",
                 "material.lobes[0].bsdf.type", "not allowed in a mixture lobe");
@@ -416,9 +431,8 @@ TEST_CASE("layered materials parse to the same model as built in C++, and nest",
     const AnyBsdf<double> parsed = parse_material(
         R"({"type":"layered","coat":{"alpha":0.03,"eta":1.6,"distribution":"ggx"},"absorption":[0.5,1,2],"thickness":0.2,
             "base":{"type":"layered","coat":{"alpha":0.2,"eta":1.3},"base":{"type":"lambert","reflectance":[0.8,0.4,0.2]}}})");
-    auto inner = std::make_shared<const AnyBsdf<double>>(
-        Layered<double, AnyBsdf<double>>(std::make_shared<const AnyBsdf<double>>(Lambert<double>(Rgb<double>(0.8, 0.4, 0.2))),
-                                         0.2, 1.3));
+    auto inner = std::make_shared<const AnyBsdf<double>>(Layered<double, AnyBsdf<double>>(
+        std::make_shared<const AnyBsdf<double>>(Lambert<double>(Rgb<double>(0.8, 0.4, 0.2))), 0.2, 1.3));
     const Layered<double, AnyBsdf<double>> direct(inner, 0.03, 1.6, Rgb<double>(0.5, 1, 2), 0.2, true);
     const localsigma::Vec3<double> i = normalize(localsigma::Vec3<double>(0.3, -0.2, 0.9));
     const localsigma::Vec3<double> o = normalize(localsigma::Vec3<double>(-0.1, 0.4, 0.7));
@@ -432,8 +446,8 @@ TEST_CASE("layered materials parse to the same model as built in C++, and nest",
                 "material.coat.distribution", "expected \"beckmann\" or \"ggx\"");
     check_error(R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5},"base":{"type":"lambert"},"thickness":-1})",
                 "material.thickness", "expected a number in [0, 1e+06]");
-    check_error(R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5},"base":{"type":"lambert"},"colour":1})", "material.colour",
-                "unknown key");
+    check_error(R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5},"base":{"type":"lambert"},"colour":1})",
+                "material.colour", "unknown key");
     std::string deep = R"({"type":"lambert"})";
     for (int n = 0; n < 17; ++n) deep = R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5},"base":)" + deep + "}";
     check_error(deep, "material.base.base.base.base.base.base.base.base.base.base.base.base.base.base.base.base.base",
@@ -458,7 +472,8 @@ TEST_CASE("merl materials read the table at parse time", "[io][material][merl]")
     check_error(R"({"type":"merl","path":"/nonexistent/x.binary"})", "material.path", "/nonexistent/x.binary");
     check_error(R"({"type":"merl","path":")" + file + R"(","lookup":"cubic"})", "material.lookup",
                 "expected \"interpolated\" or \"nearest\"");
-    check_error(R"({"type":"merl","path":")" + file + R"(","negative":"drop"})", "material.negative", "expected \"keep\"");
+    check_error(R"({"type":"merl","path":")" + file + R"(","negative":"drop"})", "material.negative",
+                "expected \"keep\"");
     std::remove(file.c_str());
 }
 
@@ -513,15 +528,16 @@ TEST_CASE("ctd parses with defaults, every key, and every fresnel and masking op
     defaults.p = 1;
     check_same(R"({"type":"ctd"})", Ctd<double>(defaults));
     check_same(R"({"type":"ctd","beta":0.2,"p":0.7})", Ctd<double>(0.2, 0.7));
-    check_same(R"({"type":"ctd","beta":0.05,"p":3,"masking":"separable","fresnel":{"type":"schlick","f0":[0.9,0.6,0.3]}})",
-               [] {
-                   CtdParams<double> q;
-                   q.beta = 0.05;
-                   q.p = 3;
-                   q.masking = Masking::separable;
-                   q.fresnel = Fresnel<double>::schlick(Rgb<double>(0.9, 0.6, 0.3));
-                   return Ctd<double>(q);
-               }());
+    check_same(
+        R"({"type":"ctd","beta":0.05,"p":3,"masking":"separable","fresnel":{"type":"schlick","f0":[0.9,0.6,0.3]}})",
+        [] {
+            CtdParams<double> q;
+            q.beta = 0.05;
+            q.p = 3;
+            q.masking = Masking::separable;
+            q.fresnel = Fresnel<double>::schlick(Rgb<double>(0.9, 0.6, 0.3));
+            return Ctd<double>(q);
+        }());
     // Every key given explicitly.
     CtdParams<double> all;
     all.beta = 0.12;
@@ -569,7 +585,8 @@ TEST_CASE("ctd presets hold the documented parameters, and explicit keys overrid
     for (std::size_t k = 0; k < std::size(names); ++k) {
         INFO(names[k]);
         CHECK(kCtdPresets[k].name == names[k]);
-        check_same(std::string(R"({"type":"ctd","preset":")") + names[k] + "\"}", Ctd<double>(documented_ctd_preset(names[k])));
+        check_same(std::string(R"({"type":"ctd","preset":")") + names[k] + "\"}",
+                   Ctd<double>(documented_ctd_preset(names[k])));
     }
     // Overrides: the preset's other fields stay.
     CtdParams<double> gold = documented_ctd_preset("satin_gold");
@@ -581,8 +598,9 @@ TEST_CASE("ctd presets hold the documented parameters, and explicit keys overrid
     plastic.fresnel = Fresnel<double>::none();
     plastic.diffuse = Rgb<double>(0.2);
     plastic.wavelength = Rgb<double>(0.6, 0.5, 0.4);
-    check_same(R"({"wavelengths_um":[0.6,0.5,0.4],"diffuse":0.2,"fresnel":{"type":"none"},"type":"ctd","preset":"glossy_plastic"})",
-               Ctd<double>(plastic));
+    check_same(
+        R"({"wavelengths_um":[0.6,0.5,0.4],"diffuse":0.2,"fresnel":{"type":"none"},"type":"ctd","preset":"glossy_plastic"})",
+        Ctd<double>(plastic));
     // Changing a preset key changes the model (the override is not silently ignored).
     const AnyBsdf<double> a = parse_material(R"({"type":"ctd","preset":"polished_aluminium"})");
     const AnyBsdf<double> b = parse_material(R"({"type":"ctd","preset":"polished_aluminium","beta":0.04})");
@@ -625,14 +643,15 @@ TEST_CASE("ctd inside layered parses as a coat base, and ctd is not a mixture lo
         for (int c = 0; c < 3; ++c) CHECK(parsed.eval(i, o)[c] == direct.eval(i, o)[c]);
         CHECK(local_sigma(parsed, i, o).sigma == local_sigma(direct, i, o).sigma);
     }
-    check_error(R"({"type":"layered","coat":{"alpha":0.02,"eta":1.5},"base":{"type":"ctd","beta":9}})", "material.base.beta",
-                "expected a number in [0.001, 2], got 9");
+    check_error(R"({"type":"layered","coat":{"alpha":0.02,"eta":1.5},"base":{"type":"ctd","beta":9}})",
+                "material.base.beta", "expected a number in [0.001, 2], got 9");
     // Mixture holds Lambert, Beckmann and GGX lobes only; every other material type gets the same
     // message.
     for (const char* t : {"ctd", "layered", "merl"}) {
-        check_error(std::string(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":")") + t + R"("}}]})",
-                    "material.lobes[0].bsdf.type",
-                    std::string("type \"") + t + "\" is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
+        check_error(
+            std::string(R"({"type":"mix","lobes":[{"weight":1,"bsdf":{"type":")") + t + R"("}}]})",
+            "material.lobes[0].bsdf.type",
+            std::string("type \"") + t + "\" is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
     }
 }
 
@@ -665,16 +684,20 @@ TEST_CASE("ctd descriptions are checked: ranges, types, unknown keys and presets
         "expected a number in [1.0001, 4] (a CTD dielectric), got 1");
     err(R"("fresnel":{"type":"dielectric","eta":0.8})", "material.fresnel.eta", "(a CTD dielectric), got 0.8");
     err(R"("fresnel":{"type":"dielectric","eta":5})", "material.fresnel.eta", "got 5");
-    err(R"("fresnel":{"type":"dielectric","eta":200})", "material.fresnel.eta", "expected a number in (0, 100], got 200");
-    err(R"("fresnel":{"type":"conductor","preset":"tin"})", "material.fresnel.preset", "unknown conductor preset \"tin\"");
+    err(R"("fresnel":{"type":"dielectric","eta":200})", "material.fresnel.eta",
+        "expected a number in (0, 100], got 200");
+    err(R"("fresnel":{"type":"conductor","preset":"tin"})", "material.fresnel.preset",
+        "unknown conductor preset \"tin\"");
     err(R"("fresnel":{"type":"glass"})", "material.fresnel.type", "unknown fresnel type \"glass\"");
     err(R"("preset":"glossy")", "material.preset",
-        "unknown CTD preset \"glossy\" (expected one of: polished_aluminium, glossy_plastic, satin_gold, rough_ceramic)");
+        "unknown CTD preset \"glossy\" (expected one of: polished_aluminium, glossy_plastic, satin_gold, "
+        "rough_ceramic)");
     err(R"("preset":"Satin_Gold")", "material.preset", "unknown CTD preset");
     err(R"("preset":3)", "material.preset", "expected a string (one of: polished_aluminium");
     err(R"("preset":"satin_gold","p":0)", "material.p", "expected a number in [0.2, 5], got 0");
     err(R"("betta":0.1)", "material.betta",
-        "unknown key \"betta\" (allowed here: type, name, preset, beta, p, fresnel, masking, sigma_s_um, corr_length_um, "
+        "unknown key \"betta\" (allowed here: type, name, preset, beta, p, fresnel, masking, sigma_s_um, "
+        "corr_length_um, "
         "spectrum_c, wavelengths_um, diffuse)");
     err(R"("alpha":0.1)", "material.alpha", "unknown key \"alpha\"");
     err(R"("sigma_s":0.01)", "material.sigma_s", "unknown key");
@@ -683,5 +706,6 @@ TEST_CASE("ctd descriptions are checked: ranges, types, unknown keys and presets
     const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
     check_error_json(json{{"type", "ctd"}, {"beta", nan}}, "material.beta", "got nan");
     check_error_json(json{{"type", "ctd"}, {"corr_length_um", inf}}, "material.corr_length_um", "got inf");
-    check_error_json(json{{"type", "ctd"}, {"wavelengths_um", {0.6, nan, 0.4}}}, "material.wavelengths_um[1]", "got nan");
+    check_error_json(json{{"type", "ctd"}, {"wavelengths_um", {0.6, nan, 0.4}}}, "material.wavelengths_um[1]",
+                     "got nan");
 }

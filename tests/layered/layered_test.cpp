@@ -1,4 +1,4 @@
-// Layered coatings (issue #3): the refracted-lobe σ prediction and the coat/base switch,
+// Layered coatings: the refracted-lobe σ prediction and the coat/base switch,
 // method agreement, reciprocity, white furnace, sampling against the pdf (χ²).
 #include <catch2/catch.hpp>
 
@@ -60,7 +60,8 @@ TEST_CASE("layered: away from the coat peak sigma follows the refracted base lob
                 for (Method method : kMethods) {
                     const LocalSigma r = local_sigma(m, i, o, method);
                     REQUIRE(r.status == Status::ok);
-                    INFO("a_base=" << a_base << " theta_i=" << theta_i << " theta_h=" << th << " method=" << to_string(method));
+                    INFO("a_base=" << a_base << " theta_i=" << theta_i << " theta_h=" << th
+                                   << " method=" << to_string(method));
                     // base dominates the curvature when p_coat/α_c² ≪ p_base/σ_ext² (docs/math.md §5.4)
                     const double pred = eta * a_base * (ip.z + op.z) / (i.z + o.z);
                     if (f_coat / (a_coat * a_coat) < 1e-3 * f_base / (pred * pred)) {
@@ -83,9 +84,13 @@ TEST_CASE("layered: the three methods agree on random configurations", "[layered
     // Stated tolerances as for the core models (tests/sigma/agreement_test.cpp): analytic vs dual
     // 1e-9, finite differences vs dual 2e-5 (relative σ), on fitted (not clamped_max) estimates.
     auto lambert = std::make_shared<const Lambert<>>(Rgb<double>(0.7, 0.3, 0.2));
-    auto gold = std::make_shared<const Beckmann<>>(0.2, Fresnel<>::conductor({0.188, 0.544, 1.332}, {3.403, 2.231, 1.869}));
+    auto gold =
+        std::make_shared<const Beckmann<>>(0.2, Fresnel<>::conductor({0.188, 0.544, 1.332}, {3.403, 2.231, 1.869}));
     auto coated = std::make_shared<const CoatedLambert>(lambert, 0.05, 1.5, Rgb<double>(0.5, 1.0, 2.0), 0.3);
-    struct Named { std::string name; std::function<LocalSigma(const Vec3<double>&, const Vec3<double>&, Method, const SigmaOptions&)> sigma; };
+    struct Named {
+        std::string name;
+        std::function<LocalSigma(const Vec3<double>&, const Vec3<double>&, Method, const SigmaOptions&)> sigma;
+    };
     const CoatedBeckmann coated_gold(gold, 0.02, 1.6);
     const DoubleCoat double_coat(coated, 0.1, 1.3);
     const std::vector<Named> models = {
@@ -109,8 +114,8 @@ TEST_CASE("layered: the three methods agree on random configurations", "[layered
                     const LocalSigma a = nm.sigma(i, o, Method::analytic, opt);
                     const LocalSigma d = nm.sigma(i, o, Method::dual, opt);
                     const LocalSigma f = nm.sigma(i, o, Method::finite_difference, opt);
-                    INFO(nm.name << " " << to_string(slice) << "/" << to_string(measure) << " n=" << n << " sigma a/d/f "
-                                 << a.sigma << "/" << d.sigma << "/" << f.sigma);
+                    INFO(nm.name << " " << to_string(slice) << "/" << to_string(measure) << " n=" << n
+                                 << " sigma a/d/f " << a.sigma << "/" << d.sigma << "/" << f.sigma);
                     REQUIRE_FALSE(std::isnan(a.sigma + d.sigma + f.sigma + a.k + d.k + f.k));
                     if (!(a.status == Status::ok && d.status == Status::ok && f.status == Status::ok)) continue;
                     const double ead = std::abs(a.sigma / d.sigma - 1), efd = std::abs(f.sigma / d.sigma - 1);
@@ -171,7 +176,8 @@ TEST_CASE("layered: white furnace, energy never created", "[layered][furnace]") 
                     s2 += w * w;
                 }
                 const double mean = s / N, se = std::sqrt(std::max(0.0, s2 / N - mean * mean) / N);
-                INFO("a_coat=" << a_coat << " eta=" << eta << " theta_i=" << theta_i << " albedo=" << mean << " +- " << se);
+                INFO("a_coat=" << a_coat << " eta=" << eta << " theta_i=" << theta_i << " albedo=" << mean << " +- "
+                               << se);
                 CHECK(mean - 4 * se <= 1.0);
                 // Independent lower bound: the base term alone, T(cos θi)·(1/η²)·∫ T(cos θo)·(1/π)·cos θo dω_o
                 // = T(cos θi)·(2/η²)·∫₀¹ T(c)·c dc with ∫ dω_o = 2π ∫ dc (Gauss–Legendre by midpoint,
@@ -216,31 +222,42 @@ TEST_CASE("layered: sample() matches pdf() (chi-square)", "[layered][sampling]")
         0.3, Fresnel<>::conductor(Rgb<double>(0.275, 1.116, 1.247), Rgb<double>(3.373, 2.596, 2.456)));
     const CoatedLambert plastic(lambert, 0.1, 1.5);
     const CoatedBeckmann coated_cu(copper, 0.05, 1.5, Rgb<double>(0.2, 0.4, 0.8), 0.5, true);
-    const DoubleCoat two(std::make_shared<const CoatedLambert>(lambert, 0.2, 1.3, Rgb<double>(0.5, 1.0, 2.0), 0.3), 0.08, 1.6);
+    const DoubleCoat two(std::make_shared<const CoatedLambert>(lambert, 0.2, 1.3, Rgb<double>(0.5, 1.0, 2.0), 0.3),
+                         0.08, 1.6);
     struct Case {
         std::string name;
         std::function<lstest::Chi2Result(double&)> run;
     };
-    const Vec3<double> i30 = lstest::spherical(0.52, 0.4), i60 = lstest::spherical(1.05, 2.0), i80 = lstest::spherical(1.4, 1.0);
+    const Vec3<double> i30 = lstest::spherical(0.52, 0.4), i60 = lstest::spherical(1.05, 2.0),
+                       i80 = lstest::spherical(1.4, 1.0);
     std::vector<Case> cases{
         {"coat 0.1 over Lambert, 30 deg, direction cells",
          [&](double& t) { return layered_chi2(plastic, i30, lstest::DirectionBinning{}, n, 11, t); }},
         {"coat 0.1 over Lambert, 80 deg, half-slope cells 0.1",
-         [&](double& t) { return layered_chi2(plastic, i80, lstest::HalfSlopeBinning{i80, 0.1, 0.1}, n, 12, t); }},
+         [&](double& t) {
+             return layered_chi2(plastic, i80, lstest::HalfSlopeBinning{i80, 0.1, 0.1}, n, 12, t);
+         }},
         {"GGX coat 0.05 over copper, 30 deg, half-slope cells 0.05",
-         [&](double& t) { return layered_chi2(coated_cu, i30, lstest::HalfSlopeBinning{i30, 0.05, 0.05}, n, 13, t); }},
+         [&](double& t) {
+             return layered_chi2(coated_cu, i30, lstest::HalfSlopeBinning{i30, 0.05, 0.05}, n, 13, t);
+         }},
         {"GGX coat 0.05 over copper, 60 deg, half-slope cells 0.4",
-         [&](double& t) { return layered_chi2(coated_cu, i60, lstest::HalfSlopeBinning{i60, 0.4, 0.4}, n, 14, t); }},
+         [&](double& t) {
+             return layered_chi2(coated_cu, i60, lstest::HalfSlopeBinning{i60, 0.4, 0.4}, n, 14, t);
+         }},
         {"double coat, 30 deg, direction cells",
          [&](double& t) { return layered_chi2(two, i30, lstest::DirectionBinning{}, n, 15, t); }},
         {"double coat, 60 deg, half-slope cells 0.08",
-         [&](double& t) { return layered_chi2(two, i60, lstest::HalfSlopeBinning{i60, 0.08, 0.08}, n, 16, t); }},
+         [&](double& t) {
+             return layered_chi2(two, i60, lstest::HalfSlopeBinning{i60, 0.08, 0.08}, n, 16, t);
+         }},
     };
     const double level = lstest::sidak(0.01, static_cast<int>(cases.size()));
     for (auto& c : cases) {
         double tot = 0;
         const lstest::Chi2Result r = c.run(tot);
-        INFO(c.name << ": chi2 = " << r.chi2 << ", dof = " << r.dof << ", p = " << r.p_value << ", integral of pdf = " << tot);
+        INFO(c.name << ": chi2 = " << r.chi2 << ", dof = " << r.dof << ", p = " << r.p_value
+                    << ", integral of pdf = " << tot);
         CHECK_FALSE(r.impossible);
         CHECK(r.p_value > level);
         CHECK(tot <= 1 + 1e-3);

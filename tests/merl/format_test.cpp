@@ -41,7 +41,9 @@ protected:
         setg(buf_, buf_, buf_ + n);
         return traits_type::to_int_type(buf_[0]);
     }
-    pos_type seekoff(off_type, std::ios_base::seekdir, std::ios_base::openmode) override { return pos_type(off_type(-1)); }
+    pos_type seekoff(off_type, std::ios_base::seekdir, std::ios_base::openmode) override {
+        return pos_type(off_type(-1));
+    }
     pos_type seekpos(pos_type, std::ios_base::openmode) override { return pos_type(off_type(-1)); }
 
 private:
@@ -66,7 +68,8 @@ std::string header_only(std::int32_t a, std::int32_t b, std::int32_t c) {
     std::string s(12, '\0');
     const std::int32_t d[3] = {a, b, c};
     for (int k = 0; k < 3; ++k)
-        for (int i = 0; i < 4; ++i) s[4 * k + i] = static_cast<char>((static_cast<std::uint32_t>(d[k]) >> (8 * i)) & 0xff);
+        for (int i = 0; i < 4; ++i)
+            s[4 * k + i] = static_cast<char>((static_cast<std::uint32_t>(d[k]) >> (8 * i)) & 0xff);
     return s;
 }
 
@@ -169,7 +172,8 @@ TEST_CASE("malformed headers: each a clear MerlError, no allocation from header 
         const MerlError e = read_error("");
         CHECK(e.kind() == MerlErrorKind::short_header);
         CHECK(e.offset() == 0);
-        CHECK(std::string(e.what()) == "test.binary: byte 0: file ends after 0 bytes; a MERL header is 12 bytes (three int32 dims)");
+        CHECK(std::string(e.what()) ==
+              "test.binary: byte 0: file ends after 0 bytes; a MERL header is 12 bytes (three int32 dims)");
     }
     SECTION("short header") {
         const MerlError e = read_error(header_only(90, 90, 180).substr(0, 7));
@@ -177,7 +181,11 @@ TEST_CASE("malformed headers: each a clear MerlError, no allocation from header 
         CHECK(e.offset() == 7);
     }
     SECTION("wrong dims") {
-        for (auto [a, b, c] : {std::array<int, 3>{90, 90, 360}, {1, 1, 1}, {180, 90, 90}, {0, 90, 180}, {-90, -90, 180},
+        for (auto [a, b, c] : {std::array<int, 3>{90, 90, 360},
+                               {1, 1, 1},
+                               {180, 90, 90},
+                               {0, 90, 180},
+                               {-90, -90, 180},
                                {2147483647, 2147483647, 2147483647}}) {
             INFO(a << " " << b << " " << c);
             const MerlError e = read_error(header_only(a, b, c) + std::string(64, '\0'));
@@ -267,8 +275,9 @@ TEST_CASE("malformed values: NaN, inf, negative (by policy), float overflow", "[
         const MerlError e = read_error(bytes);
         CHECK(e.kind() == MerlErrorKind::not_finite);
         CHECK(e.offset() == offset);
-        CHECK(std::string(e.what()) == "test.binary: byte " + std::to_string(offset) +
-                                           ": value NaN (channel R, bin (theta_h 3, theta_d 17, phi_d 151)) is not finite");
+        CHECK(std::string(e.what()) ==
+              "test.binary: byte " + std::to_string(offset) +
+                  ": value NaN (channel R, bin (theta_h 3, theta_d 17, phi_d 151)) is not finite");
         CHECK(pipe_error(bytes).kind() == MerlErrorKind::not_finite);
     }
     SECTION("inf") {

@@ -32,8 +32,10 @@ std::size_t published_bin(double theta_in, double phi_in, double theta_out, doub
         r[1] += (ax[2] * v[0] - ax[0] * v[2]) * s;
         r[2] += (ax[0] * v[1] - ax[1] * v[0]) * s;
     };
-    const double iz = std::cos(theta_in), ip = std::sin(theta_in), ix = ip * std::cos(phi_in), iy = ip * std::sin(phi_in);
-    const double oz = std::cos(theta_out), op = std::sin(theta_out), ox = op * std::cos(phi_out), oy = op * std::sin(phi_out);
+    const double iz = std::cos(theta_in), ip = std::sin(theta_in), ix = ip * std::cos(phi_in),
+                 iy = ip * std::sin(phi_in);
+    const double oz = std::cos(theta_out), op = std::sin(theta_out), ox = op * std::cos(phi_out),
+                 oy = op * std::sin(phi_out);
     double in[3] = {ix, iy, iz};
     unit(in);
     double half[3] = {(ix + ox) / 2.0, (iy + oy) / 2.0, (iz + oz) / 2.0};
@@ -148,7 +150,8 @@ TEST_CASE("nearest indexing is bit-compatible with the published reader", "[merl
         REQUIRE(merl::reference_bin(i, o) == expected);
         // the library's own (differently rounded) Rusinkiewicz angles agree except at bin edges
         const HalfDiff a = to_half_diff(i, o);
-        if (merl::bin(merl::theta_h_index(a.theta_h), merl::theta_d_index(a.theta_d), merl::phi_d_index(a.phi_d)) != expected)
+        if (merl::bin(merl::theta_h_index(a.theta_h), merl::theta_d_index(a.theta_d), merl::phi_d_index(a.phi_d)) !=
+            expected)
             ++mismatches_core;
     }
     CHECK(mismatches_core < n / 1000);
@@ -191,14 +194,16 @@ TEST_CASE("interpolated lookup passes through the samples, nearest returns them 
             for (int ip : {0, 1, 90, 179}) {
                 const std::size_t b = merl::bin(ih, id, ip);
                 if (!(t.raw(1, b) > 0)) continue;
-                const Rgb<double> f = m.eval_angles(merl::theta_h_sample(ih), merl::theta_d_sample(id), merl::phi_d_sample(ip));
+                const Rgb<double> f =
+                    m.eval_angles(merl::theta_h_sample(ih), merl::theta_d_sample(id), merl::phi_d_sample(ip));
                 for (int c = 0; c < 3; ++c) {
                     INFO("bin " << ih << " " << id << " " << ip << " c " << c);
                     CHECK(lstest::rel_diff(f[c], t.value(c, b)) < 1e-12);
                 }
                 // the bin centre in index coordinates: (i + ½)²/90² ·π/2 etc.
                 const double xh = (ih + 0.5) / 90.0;
-                const Rgb<double> fn = nearest.eval_angles(xh * xh * kPi / 2, (id + 0.5) * kPi / 180, (ip + 0.5) * kPi / 180);
+                const Rgb<double> fn =
+                    nearest.eval_angles(xh * xh * kPi / 2, (id + 0.5) * kPi / 180, (ip + 0.5) * kPi / 180);
                 CHECK(fn.x == t.value(0, b));
                 ++checked;
             }
@@ -217,7 +222,8 @@ TEST_CASE("interpolated lookup is C1 along theta_h and continuous in theta_d, ph
                 INFO("node " << k << " theta_d " << td << " phi_d " << pd);
                 CHECK(lstest::rel_diff(lo.y.v, hi.y.v, 1e-300) < 1e-6);
                 // derivative continuous across the node (relative to the local scale f/θ-step)
-                const double scale = std::abs(lo.y.v) / (merl::theta_h_sample(std::min(k + 1, 89)) - merl::theta_h_sample(k - 1));
+                const double scale =
+                    std::abs(lo.y.v) / (merl::theta_h_sample(std::min(k + 1, 89)) - merl::theta_h_sample(k - 1));
                 CHECK(std::abs(lo.y.d - hi.y.d) <= 1e-5 * scale + 1e-300);
             }
         }
@@ -248,7 +254,8 @@ TEST_CASE("no NaN anywhere near the poles h = n and d = n, any scalar, both slic
     const MerlBsdf<double>& m = conductor_table();
     auto finite2 = [](const Rgb<Dual2>& f) {
         for (int c = 0; c < 3; ++c)
-            if (!std::isfinite(f[c].v.v) || !std::isfinite(f[c].v.d) || !std::isfinite(f[c].d.v) || !std::isfinite(f[c].d.d))
+            if (!std::isfinite(f[c].v.v) || !std::isfinite(f[c].v.d) || !std::isfinite(f[c].d.v) ||
+                !std::isfinite(f[c].d.d))
                 return false;
         return true;
     };
@@ -299,7 +306,8 @@ TEST_CASE("no-data bins count as zero, an all-no-data table has zero_value sigma
     // below the horizon: 0 for both lookups
     const MerlBsdf<double>& m = conductor_table();
     CHECK(m.eval(Vec3<double>(0.6, 0, 0.8), Vec3<double>(0.6, 0, -0.8)) == Rgb<double>(0.0));
-    CHECK(m.with_lookup(MerlLookup::nearest).eval(Vec3<double>(0.6, 0, 0.8), Vec3<double>(0.6, 0, -0.8)) == Rgb<double>(0.0));
+    CHECK(m.with_lookup(MerlLookup::nearest).eval(Vec3<double>(0.6, 0, 0.8), Vec3<double>(0.6, 0, -0.8)) ==
+          Rgb<double>(0.0));
 }
 
 TEST_CASE("nearest lookup has zero derivatives: its sigma is not_decreasing", "[merl][lookup][nearest]") {

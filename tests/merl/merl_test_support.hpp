@@ -29,7 +29,8 @@ inline Beckmann<double> beckmann_conductor(double alpha) { return Beckmann<doubl
 
 /// The two-lobe nickel-like material of docs/merl.md: a narrow and a wide Beckmann lobe.
 inline Mixture<double> nickel_like() {
-    return Mixture<double>({{0.7, Beckmann<double>(0.035, nickel_fresnel())}, {0.3, Beckmann<double>(0.25, nickel_fresnel())}});
+    return Mixture<double>(
+        {{0.7, Beckmann<double>(0.035, nickel_fresnel())}, {0.3, Beckmann<double>(0.25, nickel_fresnel())}});
 }
 
 /// A baked table, shared (baked at most once per key per executable).
@@ -51,7 +52,8 @@ inline std::string valid_file_bytes(double value = 1.0) {
     std::string s(merl::kFileBytes, '\0');
     const std::int32_t dims[3] = {90, 90, 180};
     for (int k = 0; k < 3; ++k)
-        for (int b = 0; b < 4; ++b) s[4 * k + b] = static_cast<char>((static_cast<std::uint32_t>(dims[k]) >> (8 * b)) & 0xff);
+        for (int b = 0; b < 4; ++b)
+            s[4 * k + b] = static_cast<char>((static_cast<std::uint32_t>(dims[k]) >> (8 * b)) & 0xff);
     std::uint64_t u;
     std::memcpy(&u, &value, 8);
     for (std::size_t k = 0; k < merl::kValues; ++k)
@@ -77,12 +79,16 @@ public:
 
 protected:
     pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override {
-        char* target = dir == std::ios_base::beg ? eback() + off : dir == std::ios_base::cur ? gptr() + off : egptr() + off;
+        char* target = dir == std::ios_base::beg   ? eback() + off
+                       : dir == std::ios_base::cur ? gptr() + off
+                                                   : egptr() + off;
         if (target < eback() || target > egptr()) return pos_type(off_type(-1));
         setg(eback(), target, egptr());
         return pos_type(target - eback());
     }
-    pos_type seekpos(pos_type pos, std::ios_base::openmode m) override { return seekoff(off_type(pos), std::ios_base::beg, m); }
+    pos_type seekpos(pos_type pos, std::ios_base::openmode m) override {
+        return seekoff(off_type(pos), std::ios_base::beg, m);
+    }
 };
 
 /// An output stream buffer appending to a string reserved at the full file size.

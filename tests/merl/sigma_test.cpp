@@ -43,15 +43,15 @@ struct Errors {
 /// Relative σ errors of the table against the model over a region of (θh, θd) in degrees,
 /// configurations with θi, θo ≤ 80° and f > 1e-200 where the model has a local Gaussian.
 template <class M>
-Errors sigma_errors(const M& model, const MerlBsdf<double>& table, double th0, double th1, double td0, double td1, Slice slice,
-                    Method method, int n, std::uint64_t seed) {
+Errors sigma_errors(const M& model, const MerlBsdf<double>& table, double th0, double th1, double td0, double td1,
+                    Slice slice, Method method, int n, std::uint64_t seed) {
     lstest::Rng rng(seed);
     Errors r;
     const double zmin = std::cos(80 * kDeg);
     for (int k = 0; k < n; ++k) {
         Vec3<double> i, o;
-        from_half_diff({rng.uniform(th0, th1) * kDeg, rng.uniform(0, 2 * std::numbers::pi), rng.uniform(td0, td1) * kDeg,
-                        rng.uniform(0, std::numbers::pi)},
+        from_half_diff({rng.uniform(th0, th1) * kDeg, rng.uniform(0, 2 * std::numbers::pi),
+                        rng.uniform(td0, td1) * kDeg, rng.uniform(0, std::numbers::pi)},
                        i, o);
         if (!(i.z > zmin && o.z > zmin) || !(model.eval(i, o).y > 1e-200)) continue;
         SigmaOptions opt;
@@ -88,8 +88,8 @@ TEST_CASE("baked Beckmann conductor read back: sigma within the stated tolerance
     };
     for (const Region& g : {Region{0, 30, 0, 60, 1e-3}, Region{0, 5, 60, 80, 5e-3}, Region{30, 60, 0, 80, 5e-3},
                             Region{60, 75, 0, 50, 1e-2}}) {
-        Errors e = sigma_errors(conductor(), conductor_table(), g.th0, g.th1, g.td0, g.td1, Slice::difference, Method::analytic,
-                                300, 11);
+        Errors e = sigma_errors(conductor(), conductor_table(), g.th0, g.th1, g.td0, g.td1, Slice::difference,
+                                Method::analytic, 300, 11);
         INFO("theta_h " << g.th0 << "-" << g.th1 << " theta_d " << g.td0 << "-" << g.td1 << ": " << e.e.size()
                         << " samples, max " << e.max() << ", median " << e.quantile(0.5));
         CHECK(e.e.size() > 30);
@@ -111,7 +111,8 @@ TEST_CASE("sigma of a table: analytic, dual and finite differences agree", "[mer
     int n = 0;
     for (int k = 0; k < 400; ++k) {
         Vec3<double> i, o;
-        from_half_diff({rng.uniform(0, 60) * kDeg, rng.uniform(0, 6.28), rng.uniform(0, 70) * kDeg, rng.uniform(0, 3.14)}, i, o);
+        from_half_diff(
+            {rng.uniform(0, 60) * kDeg, rng.uniform(0, 6.28), rng.uniform(0, 70) * kDeg, rng.uniform(0, 3.14)}, i, o);
         if (!(i.z > 0.2 && o.z > 0.2) || !(conductor().eval(i, o).y > 1e-200)) continue;
         const LocalSigma a = local_sigma(conductor_table(), i, o, Method::analytic);
         const LocalSigma d = local_sigma(conductor_table(), i, o, Method::dual);
@@ -137,7 +138,8 @@ TEST_CASE("baked Beckmann conductor: incident slice (theta_d, phi_d move: linear
     INFO("0-5 deg: median " << low.quantile(0.5) << " q90 " << low.quantile(0.9) << " max " << low.max());
     CHECK(low.quantile(0.5) < 5e-3);
     CHECK(low.quantile(0.9) < 5e-2);
-    Errors fd = sigma_errors(conductor(), conductor_table(), 5, 60, 0, 60, Slice::incident, Method::finite_difference, 200, 23);
+    Errors fd =
+        sigma_errors(conductor(), conductor_table(), 5, 60, 0, 60, Slice::incident, Method::finite_difference, 200, 23);
     CHECK(fd.quantile(0.5) < 1e-3);
 }
 
@@ -160,7 +162,8 @@ TEST_CASE("global sigma of baked tables recovers alpha (generic fit, unchanged)"
     CHECK(std::abs(gm.sigma / (0.1 / std::sqrt(1 - 0.01)) - 1) < 0.02);
 }
 
-TEST_CASE("two-lobe nickel-like table: local sigma follows the lobes, the global fit sits between", "[merl][sigma][nickel]") {
+TEST_CASE("two-lobe nickel-like table: local sigma follows the lobes, the global fit sits between",
+          "[merl][sigma][nickel]") {
     const Mixture<double> model = nickel_like();
     const MerlBsdf<double> table(bake_merl<double>(model));
     const double theta_d = 20 * kDeg;
@@ -172,8 +175,15 @@ TEST_CASE("two-lobe nickel-like table: local sigma follows the lobes, the global
     // Inside each lobe the table's σ is within 2e-3 of the model's; in the transition (t ≈ 0.1,
     // where the narrow lobe's share of f falls from 90 % to 5 % within a few θh bins) the
     // interpolation error of the mixing reaches 4 % (measured 4.2e-2 at t = 0.1).
-    for (auto [t, tol] : {std::pair{0.0, 2e-3}, {0.02, 2e-3}, {0.05, 2e-3}, {0.08, 5e-2}, {0.1, 5e-2}, {0.13, 5e-2},
-                          {0.2, 2e-3}, {0.4, 2e-3}, {0.6, 2e-3}}) {
+    for (auto [t, tol] : {std::pair{0.0, 2e-3},
+                          {0.02, 2e-3},
+                          {0.05, 2e-3},
+                          {0.08, 5e-2},
+                          {0.1, 5e-2},
+                          {0.13, 5e-2},
+                          {0.2, 2e-3},
+                          {0.4, 2e-3},
+                          {0.6, 2e-3}}) {
         const LocalSigma a = at(t, model), b = at(t, table);
         INFO("t = " << t << ": model " << a.sigma << ", table " << b.sigma);
         REQUIRE(b.status == Status::ok);
@@ -182,8 +192,8 @@ TEST_CASE("two-lobe nickel-like table: local sigma follows the lobes, the global
     const double s1 = at(0.02, table).sigma, s2 = at(0.6, table).sigma;
     const GlobalSigma g = global_sigma(table);
     CHECK(std::abs(g.sigma / global_sigma(model).sigma - 1) < 2e-3);
-    CHECK(s1 < 0.045);        // near the peak: the narrow lobe (α = 0.035)
-    CHECK(s2 > 0.2);          // in the tail: the wide lobe (α = 0.25)
+    CHECK(s1 < 0.045);  // near the peak: the narrow lobe (α = 0.035)
+    CHECK(s2 > 0.2);    // in the tail: the wide lobe (α = 0.25)
     CHECK(s1 < g.sigma);
     CHECK(g.sigma < s2);
 }

@@ -1,4 +1,4 @@
-// The three methods agree on every built-in model (issue #2, must-show 2): ≥ 10⁴ random
+// The three methods agree on every built-in model: ≥ 10⁴ random
 // configurations per model (fixed seed), both slices, both measures.
 #include <catch2/catch.hpp>
 
@@ -34,8 +34,7 @@ std::vector<NamedModel> models() {
         {"ggx ndf aniso 0.1/0.3", GgxNdf<>(GgxDistribution<>{0.1, 0.3})},
         {"mix 0.5 lambert + 0.5 beckmann 0.05",
          Mixture<>({{0.5, Lambert<>(Rgb<double>(0.8))}, {0.5, Beckmann<>(0.05, Fresnel<>::dielectric(1.5))}})},
-        {"mix ggx 0.02 + ggx 0.3 gold",
-         Mixture<>({{0.6, Ggx<>(0.02, gold)}, {0.4, Ggx<>(0.3, gold)}})},
+        {"mix ggx 0.02 + ggx 0.3 gold", Mixture<>({{0.6, Ggx<>(0.02, gold)}, {0.4, Ggx<>(0.3, gold)}})},
     };
 }
 
@@ -70,7 +69,8 @@ TEST_CASE("analytic, dual and finite differences agree on random configurations"
                 for (int n = 0; n < kConfigs; ++n) {
                     // Half the configurations near the lobe (sampled), half uniform.
                     const double ct = std::sqrt(uni(rng)), phi = 6.283185307179586 * uni(rng);
-                    const Vec3<double> i(std::sqrt(1 - ct * ct) * std::cos(phi), std::sqrt(1 - ct * ct) * std::sin(phi), ct);
+                    const Vec3<double> i(std::sqrt(1 - ct * ct) * std::cos(phi), std::sqrt(1 - ct * ct) * std::sin(phi),
+                                         ct);
                     Vec3<double> o;
                     if (n % 2 == 0) {
                         const auto s = nm.model.sample(i, uni(rng), uni(rng), uni(rng));
@@ -78,16 +78,16 @@ TEST_CASE("analytic, dual and finite differences agree on random configurations"
                         o = s->o;
                     } else {
                         const double co = uni(rng), ph = 6.283185307179586 * uni(rng);
-                        o = Vec3<double>(std::sqrt(1 - co * co) * std::cos(ph), std::sqrt(1 - co * co) * std::sin(ph), co);
+                        o = Vec3<double>(std::sqrt(1 - co * co) * std::cos(ph), std::sqrt(1 - co * co) * std::sin(ph),
+                                         co);
                     }
                     const LocalSigma a = local_sigma(nm.model, i, o, Method::analytic, opt);
                     const LocalSigma d = local_sigma(nm.model, i, o, Method::dual, opt);
                     const LocalSigma f = local_sigma(nm.model, i, o, Method::finite_difference, opt);
                     INFO(nm.name << " slice=" << to_string(slice) << " measure=" << to_string(measure) << " i=(" << i.x
                                  << "," << i.y << "," << i.z << ") o=(" << o.x << "," << o.y << "," << o.z << ")"
-                                 << " sigma a/d/f=" << a.sigma << "/" << d.sigma << "/" << f.sigma
-                                 << " status a/d/f=" << to_string(a.status) << "/" << to_string(d.status) << "/"
-                                 << to_string(f.status));
+                                 << " sigma a/d/f=" << a.sigma << "/" << d.sigma << "/" << f.sigma << " status a/d/f="
+                                 << to_string(a.status) << "/" << to_string(d.status) << "/" << to_string(f.status));
                     for (const auto* r : {&a, &d, &f}) {
                         REQUIRE_FALSE(std::isnan(r->sigma));
                         REQUIRE_FALSE(std::isnan(r->sigma2_raw));

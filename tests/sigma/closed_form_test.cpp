@@ -48,7 +48,7 @@ double incident_dual_bound(Slice s, Method m, double sigma, double t) {
 }  // namespace
 
 TEST_CASE("Beckmann NDF in the slope measure: sigma = alpha for every t, method and slice", "[sigma][closed_form]") {
-    // Tolerances (issue #2): 1e-10 relative for analytic and dual, 1e-6 for finite differences.
+    // Tolerances: 1e-10 relative for analytic and dual, 1e-6 for finite differences.
     int checked = 0;
     for (double alpha : {0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.7, 1.0}) {
         const BeckmannNdf<> ndf(alpha);
@@ -124,7 +124,8 @@ TEST_CASE("Beckmann D in the bsdf measure: sigma^2 = alpha^2 (1+t^2)/(1+t^2-2alp
                 SigmaOptions opt;
                 opt.measure = Measure::bsdf;
                 const LocalSigma r = local_sigma(ndf, i, o, m, opt);
-                INFO("alpha=" << alpha << " t=" << t << " method=" << to_string(m) << " status=" << to_string(r.status));
+                INFO("alpha=" << alpha << " t=" << t << " method=" << to_string(m)
+                              << " status=" << to_string(r.status));
                 if (den > 1e-3) {
                     REQUIRE(r.status == Status::ok);
                     const double expected = std::sqrt(alpha * alpha * (1 + u) / den);

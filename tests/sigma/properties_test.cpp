@@ -1,4 +1,4 @@
-// Properties of the estimator (issue #2, must-show 3, 4, 6) and the global fit.
+// Properties of the estimator and the global fit.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -19,8 +19,10 @@ AnyBsdf<> glossy_over_diffuse() {
 }
 
 std::vector<AnyBsdf<>> isotropic_models() {
-    return {Lambert<>(), Beckmann<>(0.1, Fresnel<>::dielectric(1.5)), Beckmann<>(0.6), Ggx<>(0.2, Fresnel<>::schlick(Rgb<double>(0.9))),
-            Ggx<>(0.03), BeckmannNdf<>(0.2), GgxNdf<>(0.4), glossy_over_diffuse()};
+    return {Lambert<>(),     Beckmann<>(0.1, Fresnel<>::dielectric(1.5)),
+            Beckmann<>(0.6), Ggx<>(0.2, Fresnel<>::schlick(Rgb<double>(0.9))),
+            Ggx<>(0.03),     BeckmannNdf<>(0.2),
+            GgxNdf<>(0.4),   glossy_over_diffuse()};
 }
 
 Vec3<double> rotate_z(const Vec3<double>& v, double a) {
@@ -107,10 +109,14 @@ TEST_CASE("mixture: sigma follows the dominant lobe", "[sigma][mixture]") {
     // 1/σ² = Σ_j p_j/σ_j² with p_j = w_j f_j/f (exact; docs/math.md §5.4). Hence "dominates"
     // means p_g → 1 near the peak (σ ≈ σ_g/sqrt(p_g)), and p_g/σ_g² ≪ p_d/σ_d² in the tail.
     const Lambert<> diffuse(Rgb<double>(0.5));
-    struct Case { double wd; Beckmann<> glossy; };
+    struct Case {
+        double wd;
+        Beckmann<> glossy;
+    };
     const Case cases[] = {
-        {0.5, Beckmann<>(0.05, Fresnel<>::dielectric(1.5))},                                     // plastic-like
-        {0.2, Beckmann<>(0.05, Fresnel<>::conductor({0.143, 0.374, 1.442}, {3.983, 2.385, 1.603}))},  // gold over diffuse
+        {0.5, Beckmann<>(0.05, Fresnel<>::dielectric(1.5))},  // plastic-like
+        {0.2,
+         Beckmann<>(0.05, Fresnel<>::conductor({0.143, 0.374, 1.442}, {3.983, 2.385, 1.603}))},  // gold over diffuse
     };
     const Vec3<double> i = normalize(Vec3<double>(0.5, 0.0, 0.8));
     int near = 0, far = 0;
@@ -169,7 +175,7 @@ TEST_CASE("invalid inputs give a status, never NaN", "[sigma][robustness]") {
         {good, {0, inf, 1}, Status::invalid_direction},
         {{0, 0, 0}, good, Status::invalid_direction},
         {good, {1e-320, 0, 0}, Status::below_horizon},  // denormal: scaled first, lies on the horizon
-        {good, {1e-320, 0, 1e-320}, Status::ok},         // denormal but a valid direction
+        {good, {1e-320, 0, 1e-320}, Status::ok},        // denormal but a valid direction
         {{0.3, 0.1, -0.5}, good, Status::below_horizon},
         {good, {1, 0, 0}, Status::below_horizon},
         {{1e300, -1e300, 1e300}, good, Status::ok},  // |v| would overflow: scaled first

@@ -150,8 +150,7 @@ inline std::vector<std::pair<double, double>> composite_rule(double a, double b,
     const double h = (b - a) / panels;
     for (int p = 0; p < panels; ++p) {
         const double lo = a + p * h;
-        for (std::size_t k = 0; k < g.x.size(); ++k)
-            r.emplace_back(lo + 0.5 * h * (g.x[k] + 1), 0.5 * h * g.w[k]);
+        for (std::size_t k = 0; k < g.x.size(); ++k) r.emplace_back(lo + 0.5 * h * (g.x[k] + 1), 0.5 * h * g.w[k]);
     }
     return r;
 }
@@ -235,8 +234,8 @@ struct Chi2Result {
     double chi2 = 0;
     int dof = 0;
     double p_value = 1;
-    int cells = 0;         ///< cells after pooling
-    int pooled_cells = 0;  ///< original cells merged into the pooled cell
+    int cells = 0;            ///< cells after pooling
+    int pooled_cells = 0;     ///< original cells merged into the pooled cell
     bool impossible = false;  ///< observations in cells whose (pooled) expectation is 0
 };
 

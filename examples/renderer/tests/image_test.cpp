@@ -131,9 +131,15 @@ TEST_CASE("EXR: round trip is bit-exact for arbitrary float bit patterns") {
         std::mt19937 rng(1234u + static_cast<unsigned>(w));
         for (float& v : im.rgb) v = std::bit_cast<float>(static_cast<std::uint32_t>(rng()));
         // Make sure the extremes are present.
-        const float specials[] = {0.0f, -0.0f, std::numeric_limits<float>::denorm_min(),
-                                  std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
-                                  -std::numeric_limits<float>::max(), 1e-30f, 3e38f, 1.0f,
+        const float specials[] = {0.0f,
+                                  -0.0f,
+                                  std::numeric_limits<float>::denorm_min(),
+                                  std::numeric_limits<float>::min(),
+                                  std::numeric_limits<float>::max(),
+                                  -std::numeric_limits<float>::max(),
+                                  1e-30f,
+                                  3e38f,
+                                  1.0f,
                                   std::numeric_limits<float>::infinity()};
         for (std::size_t i = 0; i < std::size(specials) && i < im.rgb.size(); ++i) im.rgb[i] = specials[i];
         const std::string path = tmp_path("roundtrip_" + std::to_string(w) + ".exr");
@@ -147,8 +153,7 @@ TEST_CASE("EXR: round trip is bit-exact for arbitrary float bit patterns") {
             mismatches += std::bit_cast<std::uint32_t>(im.rgb[i]) != std::bit_cast<std::uint32_t>(back.rgb[i]);
         CHECK(mismatches == 0);
         // Row order: top row first.
-        CHECK(std::bit_cast<std::uint32_t>(back.at(w - 1, h - 1, 2)) ==
-              std::bit_cast<std::uint32_t>(im.rgb.back()));
+        CHECK(std::bit_cast<std::uint32_t>(back.at(w - 1, h - 1, 2)) == std::bit_cast<std::uint32_t>(im.rgb.back()));
     }
     CHECK_THROWS_AS(lsr::write_exr(tmp_path("empty.exr"), lsr::Image(0, 3)), lsr::ImageError);
     CHECK_THROWS_AS(lsr::write_exr("/nonexistent-dir/x.exr", lsr::Image(1, 1)), lsr::ImageError);
@@ -173,8 +178,8 @@ TEST_CASE("EXR: HALF channels and an offset data window are read") {
         const Imath::Box2i dw = header.dataWindow();
         const char* names[] = {"R", "G", "B", "A"};
         for (int c = 0; c < 4; ++c)
-            fb.insert(names[c], Imf::Slice::Make(Imf::HALF, base + c * sizeof(half), dw, 4 * sizeof(half),
-                                                 12 * sizeof(half)));
+            fb.insert(names[c],
+                      Imf::Slice::Make(Imf::HALF, base + c * sizeof(half), dw, 4 * sizeof(half), 12 * sizeof(half)));
         file.setFrameBuffer(fb);
         file.writePixels(2);
     }
@@ -234,8 +239,7 @@ TEST_CASE("EXR: missing and garbage and truncated and absurd files throw ImageEr
         try {
             const lsr::Image im = lsr::read_exr(tmp_path("flip.exr"));
             CHECK(im.consistent());
-        } catch (const lsr::ImageError&) {
-        }
+        } catch (const lsr::ImageError&) {}
     }
 
     // Absurd and inverted data windows are rejected before any allocation.
@@ -376,8 +380,8 @@ TEST_CASE("CIE76: delta E between known colours") {
           Approx(std::sqrt(2.6772 * 2.6772 + 2.9734 * 2.9734)));
     // Red against blue from their published Lab values (see the previous test):
     // sqrt(20.9438² + 0.9050² + 175.0634²) = 176.31.
-    const double expected = std::sqrt(std::pow(53.2408 - 32.2970, 2) + std::pow(80.0925 - 79.1875, 2) +
-                                      std::pow(67.2032 + 107.8602, 2));
+    const double expected =
+        std::sqrt(std::pow(53.2408 - 32.2970, 2) + std::pow(80.0925 - 79.1875, 2) + std::pow(67.2032 + 107.8602, 2));
     CHECK(expected == Approx(176.31).margin(0.01));
     lsr::Image red(1, 1), blue(1, 1);
     red.set(0, 0, 1, 0, 0);
@@ -399,7 +403,7 @@ TEST_CASE("compare: identical images give zero and sizes must match") {
     CHECK_THROWS_AS(lsr::compare(a, random_image(9, 17, 3), {}), lsr::ImageError);
     CHECK_THROWS_AS(lsr::compare(a, random_image(17, 8, 3), {}), lsr::ImageError);
     CHECK_THROWS_AS(lsr::compare(lsr::Image(), lsr::Image(), {}), lsr::ImageError);
-    CHECK_THROWS_AS(lsr::compare(a, a, {0.0, 0.0}), lsr::ImageError);      // epsilon 0
+    CHECK_THROWS_AS(lsr::compare(a, a, {0.0, 0.0}), lsr::ImageError);        // epsilon 0
     CHECK_THROWS_AS(lsr::compare(a, a, {INFINITY, 0.01}), lsr::ImageError);  // exposure inf
     CHECK_THROWS_AS(lsr::delta_e_false_colour(a, a, {}, 0.0), lsr::ImageError);
     CHECK_THROWS_AS(lsr::delta_e_false_colour(a, random_image(1, 1, 1), {}, 10.0), lsr::ImageError);
@@ -415,8 +419,7 @@ TEST_CASE("compare: RMSE and relMSE equal their closed forms and delta E uses th
     test.set(1, 0, 0.25f, 0.5f, 3.0f);
     const double eps = 0.01;
     const double mse = (0.125 * 0.125 + 0.25 * 0.25 + 0.5 * 0.5 + 1.0) / 6;
-    const double relmse =
-        (0.015625 / (0.25 + eps) + 0.0625 / (0 + eps) + 0.25 / (1 + eps) + 1.0 / (4 + eps)) / 6;
+    const double relmse = (0.015625 / (0.25 + eps) + 0.0625 / (0 + eps) + 0.25 / (1 + eps) + 1.0 / (4 + eps)) / 6;
     const lsr::ImageErrors e = lsr::compare(test, ref, {0.0, eps});
     CHECK(e.rmse == Approx(std::sqrt(mse)).epsilon(1e-12));
     CHECK(e.rmse == Approx(0.4704829).epsilon(1e-6));
@@ -439,7 +442,8 @@ TEST_CASE("compare: RMSE and relMSE equal their closed forms and delta E uses th
     CHECK(lsr::compare(hi_t, hi_r, {}).mean_delta_e == 0.0);
     CHECK(lsr::compare(hi_t, hi_r, {}).rmse == Approx(1.0));
     const double de_ev = lsr::compare(hi_t, hi_r, {-2.0, eps}).mean_delta_e;
-    CHECK(de_ev == Approx(lsr::delta_e76(lsr::linear_srgb_to_lab(0.5, 0.5, 0.5), lsr::linear_srgb_to_lab(0.75, 0.75, 0.75))));
+    CHECK(de_ev ==
+          Approx(lsr::delta_e76(lsr::linear_srgb_to_lab(0.5, 0.5, 0.5), lsr::linear_srgb_to_lab(0.75, 0.75, 0.75))));
     CHECK(de_ev > 10);
 }
 

@@ -1,6 +1,6 @@
 // Geometry, camera, scene parsing and the path tracer against closed forms.
-#include "integrator.hpp"
 #include "scene.hpp"
+#include "integrator.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -125,14 +125,16 @@ TEST_CASE("the built-in scenes equal examples/scenes/*.json and parse", "[render
 
 TEST_CASE("malformed scenes give errors with the JSON path", "[renderer]") {
     const std::string cam = R"("camera": {"position": [0, 1, 3], "look_at": [0, 0, 0]})";
-    const std::string light = R"({"type": "disk", "center": [0, 2, 0], "normal": [0, -1, 0], "radius": 0.2, "emission": 5})";
+    const std::string light =
+        R"({"type": "disk", "center": [0, 2, 0], "normal": [0, -1, 0], "radius": 0.2, "emission": 5})";
     auto scene = [&](const std::string& materials, const std::string& shapes) {
         return "{" + cam + R"(, "materials": )" + materials + R"(, "shapes": )" + shapes + "}";
     };
     CHECK(scene_error(scene("{}", "[" + light + "]")).empty());
     CHECK_THAT(scene_error(scene("{}", "[]")), Catch::Contains("scene.shapes"));
     CHECK_THAT(scene_error(scene("{}", R"([{"type": "cone"}])")), Catch::Contains("scene.shapes[0].type"));
-    CHECK_THAT(scene_error(scene("{}", R"([{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "x"}, )" + light + "]")),
+    CHECK_THAT(scene_error(scene(
+                   "{}", R"([{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "x"}, )" + light + "]")),
                Catch::Contains("scene.shapes[0].material"));
     CHECK_THAT(scene_error(scene(R"({"m": {"type": "beckmann", "alpha": -1}})", "[" + light + "]")),
                Catch::Contains("scene.materials.m.alpha"));
@@ -142,11 +144,16 @@ TEST_CASE("malformed scenes give errors with the JSON path", "[renderer]") {
                Catch::Contains("scene.shapes[0].center[1]"));
     CHECK_THAT(scene_error(scene("{}", R"([{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}])")),
                Catch::Contains("scene.shapes[0].material"));
-    CHECK_THAT(scene_error(scene("{}", R"([{"type": "quad", "origin": [0, 0, 0], "edge_u": [1, 0, 0], "edge_v": [2, 0, 0], "emission": 1}])")),
-               Catch::Contains("degenerate"));
-    CHECK_THAT(scene_error(R"({"camera": {"position": [0, 0, 0], "look_at": [0, 0, 0]}, "materials": {}, "shapes": [)" + light + "]}"),
+    CHECK_THAT(
+        scene_error(scene(
+            "{}",
+            R"([{"type": "quad", "origin": [0, 0, 0], "edge_u": [1, 0, 0], "edge_v": [2, 0, 0], "emission": 1}])")),
+        Catch::Contains("degenerate"));
+    CHECK_THAT(scene_error(R"({"camera": {"position": [0, 0, 0], "look_at": [0, 0, 0]}, "materials": {}, "shapes": [)" +
+                           light + "]}"),
                Catch::Contains("scene.camera.look_at"));
-    CHECK_THAT(scene_error(scene(R"({"m": {"type": "lambert"}})", R"([{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}])")),
+    CHECK_THAT(scene_error(scene(R"({"m": {"type": "lambert"}})",
+                                 R"([{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m"}])")),
                Catch::Contains("no light"));
     CHECK_THROWS_AS(lsr::load_scene("/nonexistent/scene.json"), lsr::SceneError);
 }
@@ -156,7 +163,8 @@ TEST_CASE("path tracer and mlt match the closed-form irradiance under a disk lig
     // point below the centre E = π·Le·R²/(R² + h²), so the floor's radiance is ρ·Le·R²/(R² + h²).
     // The camera looks at that point with a narrow field of view (the pixel footprint is tiny).
     const double rho = 0.5, R = 0.5, h = 1.0, Le = 4.0;
-    const std::string text = R"({"camera": {"position": [0, 2.2, 2.0], "look_at": [0, 0, 0], "fov_y_deg": 1.0, "width": 8, "height": 8},
+    const std::string text =
+        R"({"camera": {"position": [0, 2.2, 2.0], "look_at": [0, 0, 0], "fov_y_deg": 1.0, "width": 8, "height": 8},
       "max_depth": 1,
       "materials": {"floor": {"type": "lambert", "reflectance": 0.5}},
       "shapes": [{"type": "quad", "origin": [-50, 0, 50], "edge_u": [100, 0, 0], "edge_v": [0, 0, -100], "material": "floor"},

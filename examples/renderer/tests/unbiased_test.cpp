@@ -37,12 +37,17 @@ double beta_cf(double a, double b, double x) {
     for (int m = 1; m < 1000; ++m) {
         const double m2 = 2.0 * m;
         double aa = m * (b - m) * x / ((a - 1 + m2) * (a + m2));
-        d = 1 + aa * d; if (std::abs(d) < tiny) d = tiny;
-        c = 1 + aa / c; if (std::abs(c) < tiny) c = tiny;
-        d = 1 / d; h *= d * c;
+        d = 1 + aa * d;
+        if (std::abs(d) < tiny) d = tiny;
+        c = 1 + aa / c;
+        if (std::abs(c) < tiny) c = tiny;
+        d = 1 / d;
+        h *= d * c;
         aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + 1 + m2));
-        d = 1 + aa * d; if (std::abs(d) < tiny) d = tiny;
-        c = 1 + aa / c; if (std::abs(c) < tiny) c = tiny;
+        d = 1 + aa * d;
+        if (std::abs(d) < tiny) d = tiny;
+        c = 1 + aa / c;
+        if (std::abs(c) < tiny) c = tiny;
         d = 1 / d;
         const double del = d * c;
         h *= del;
@@ -73,9 +78,10 @@ double chi2_1_of_p(double p) {
 
 const int kRuns = std::getenv("LSR_TEST_RUNS") ? std::max(2, std::atoi(std::getenv("LSR_TEST_RUNS"))) : 16;
 /// Added to every fixed seed (LSR_TEST_SEED_SHIFT; 0 in CTest): reruns a test on other seeds.
-const std::uint64_t kSeedShift = std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
-constexpr int kSize = 16;   // image side
-constexpr int kBlock = 4;   // block side → (16/4)² = 16 blocks
+const std::uint64_t kSeedShift =
+    std::getenv("LSR_TEST_SEED_SHIFT") ? std::stoull(std::getenv("LSR_TEST_SEED_SHIFT")) : 0;
+constexpr int kSize = 16;  // image side
+constexpr int kBlock = 4;  // block side → (16/4)² = 16 blocks
 
 struct BlockMeans {
     std::vector<double> mean, se;
@@ -93,7 +99,8 @@ BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t se
     for (int k = 0; k < kRuns; ++k) {
         opt.seed = seed0 + std::uint64_t(k);
         lsr::RenderStats st;
-        const lsr::Image img = opt.integrator == "pt" ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
+        const lsr::Image img =
+            opt.integrator == "pt" ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
         if (k == 0) r.first_stats = st;
         std::vector<double> blk(std::size_t(nb), 0.0);
         for (int y = 0; y < kSize; ++y)
@@ -142,7 +149,9 @@ Verdict compare(const BlockMeans& a, const BlockMeans& ref) {
     for (std::size_t b = 0; b < a.mean.size(); ++b) {
         if (ref.mean[b] < 1e-3 * mean_block && a.mean[b] < 1e-3 * mean_block) continue;
         const double s2 = a.se[b] * a.se[b] + ref.se[b] * ref.se[b];
-        if (std::getenv("LSR_TEST_VERBOSE")) std::printf("  block %2zu: %.5g ± %.2g  vs ref %.5g ± %.2g\n", b, a.mean[b], a.se[b], ref.mean[b], ref.se[b]);
+        if (std::getenv("LSR_TEST_VERBOSE"))
+            std::printf("  block %2zu: %.5g ± %.2g  vs ref %.5g ± %.2g\n", b, a.mean[b], a.se[b], ref.mean[b],
+                        ref.se[b]);
         if (!(s2 > 0)) {
             // both constant: they must agree exactly (e.g. black blocks)
             if (std::abs(a.mean[b] - ref.mean[b]) > 1e-12 * std::max(1.0, std::abs(ref.mean[b]))) v.chi2 += 1e6;
@@ -220,7 +229,10 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                 for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
                     o.sigma = mode;
                     const Verdict v = compare(run(scene, o, 2000 + kSeedShift), ref);
-                    report((name + (indirect ? " indirect" : " full") + (mode == lsr::SigmaSource::local ? " local" : " global")).c_str(), v);
+                    report((name + (indirect ? " indirect" : " full") +
+                            (mode == lsr::SigmaSource::local ? " local" : " global"))
+                               .c_str(),
+                           v);
                     CHECK(v.p > 1e-3);
                     // The averages' relMSE must be explained by their noise: ≤ 2 × the noise-only
                     // expectation. Measured when written: 0.84–1.51 over these 16 configurations
@@ -239,7 +251,8 @@ TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statist
     // camera → glossy two-lobe floor (σ from 0.05 to 0.4) → disk light (max_depth 1). Same
     // protocol, default settings: the chain with the ratio passes, the chain without it fails.
     // (Measured when written: p = 0.59 with the ratio, p = 2e-34 without.)
-    const std::string text = R"({"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "fov_y_deg": 50, "width": 16, "height": 16},
+    const std::string text =
+        R"({"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "fov_y_deg": 50, "width": 16, "height": 16},
       "max_depth": 1,
       "materials": {"floor": {"bsdf": {"type": "mix", "lobes": [
           {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.05}},
@@ -270,7 +283,8 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
     // docs/renderer.md §5.7 (film point moved through the camera connection). Same protocol and
     // significance as above. Local σ at the reflector ranges over the two lobes, so the chain
     // without T(y→x)/T(x→y) must fail.
-    const std::string text = R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
+    const std::string text =
+        R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
       "max_depth": 2,
       "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
                     "reflector": {"bsdf": {"type": "mix", "lobes": [
@@ -293,7 +307,8 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
         // every small step is a caustic move
         const lsr::RenderStats& st = m.first_stats;
         CHECK(st.caustic_steps == st.small_steps);
-        std::printf("caustic moves: %.0f %% invalid, %.0f %% accepted\n", 100.0 * double(st.small_invalid) / double(st.small_steps),
+        std::printf("caustic moves: %.0f %% invalid, %.0f %% accepted\n",
+                    100.0 * double(st.small_invalid) / double(st.small_steps),
                     100.0 * double(st.caustic_accepted) / double(st.small_steps));
         const Verdict v = compare(m, ref);
         report(mode == lsr::SigmaSource::local ? "caustic move, local" : "caustic move, global", v);

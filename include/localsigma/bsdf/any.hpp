@@ -28,8 +28,7 @@ public:
 
     AnyBsdf() = default;
     template <class M>
-        requires std::is_constructible_v<Variant, M&&>
-    AnyBsdf(M&& m) : v_(std::forward<M>(m)) {}
+    requires std::is_constructible_v<Variant, M&&> AnyBsdf(M&& m) : v_(std::forward<M>(m)) {}
 
     const Variant& variant() const { return v_; }
 

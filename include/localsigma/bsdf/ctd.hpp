@@ -1,5 +1,5 @@
 // localsigma — the CTD reflectance model of Holzschuch & Pacanowski (Cook–Torrance with an
-// exponential-power-distribution NDF + diffraction + diffuse; issue #3). Every factor, its source
+// exponential-power-distribution NDF + diffraction + diffuse). Every factor, its source
 // and its status (confirmed / derived / our choice) is in docs/ctd.md. Per RGB channel c with
 // wavelength λ_c (µm), h = normalize(i + o), μd = cos θd = i·h, κ_c = (2πσs/λ_c)²,
 // CT = D(h)·G2(i, o)/(4 cos θi cos θo):
@@ -59,14 +59,14 @@ namespace localsigma {
 template <class T = double>
 struct CtdParams {
     // micro-geometry: the Cook–Torrance lobe
-    T beta = T(0.1);     ///< EPD slope scale β, [1e-3, 2] (Beckmann α at p = 1)
-    T p = T(1);          ///< EPD shape p, [0.2, 5]; < 1 heavy tails (haze), > 1 flat-topped
-    Fresnel<T> fresnel = Fresnel<T>::none();           ///< F of the specular lobe and of the halo
-    Masking masking = Masking::height_correlated;      ///< Smith G2 form
+    T beta = T(0.1);                               ///< EPD slope scale β, [1e-3, 2] (Beckmann α at p = 1)
+    T p = T(1);                                    ///< EPD shape p, [0.2, 5]; < 1 heavy tails (haze), > 1 flat-topped
+    Fresnel<T> fresnel = Fresnel<T>::none();       ///< F of the specular lobe and of the halo
+    Masking masking = Masking::height_correlated;  ///< Smith G2 form
     // nano-geometry: diffraction by a K-correlation surface spectrum
-    T sigma_s = T(0);    ///< rms height σs of the nano-geometry, µm, [0, 0.05]; 0 = no diffraction
-    T corr_b = T(1);     ///< correlation length b, µm, [0.1, 1000]
-    T corr_c = T(2);     ///< spectrum exponent c, [1.01, 101]
+    T sigma_s = T(0);  ///< rms height σs of the nano-geometry, µm, [0, 0.05]; 0 = no diffraction
+    T corr_b = T(1);   ///< correlation length b, µm, [0.1, 1000]
+    T corr_c = T(2);   ///< spectrum exponent c, [1.01, 101]
     /// Wavelength per channel, µm, each in [0.3, 1]. Default: 630/532/465 nm, the wavelengths of
     /// the conductor presets (io/material_json.hpp, docs/materials.md). Our choice (notes §1.4: the
     /// paper's RGB wavelengths are unknown).
@@ -83,7 +83,8 @@ public:
 
     /// Throws std::invalid_argument when a parameter is outside its documented range. Builds (or
     /// reuses) the Λ table of p and, with diffraction, the L(μ) tables (≈ 5 ms).
-    explicit Ctd(const CtdParams<T>& params = CtdParams<T>()) : params_(validated(params)), dist_(params.beta, params.p) {
+    explicit Ctd(const CtdParams<T>& params = CtdParams<T>())
+        : params_(validated(params)), dist_(params.beta, params.p) {
         const double cc = double(params_.corr_c), pp = double(params_.p), bt = double(params_.beta);
         const double wd2 = 0.5 * bt * bt * std::exp(std::lgamma(2 / pp) - std::lgamma(1 / pp));  // w_D²
         spec_norm0_ = (cc - 1) / (2 * std::numbers::pi);
@@ -149,9 +150,12 @@ public:
     template <Scalar S>
     S g2(const S& lambda_i, const S& lambda_o) const {
         switch (params_.masking) {
-            case Masking::height_correlated: return S(1) / (S(1) + lambda_i + lambda_o);
-            case Masking::separable: return S(1) / ((S(1) + lambda_i) * (S(1) + lambda_o));
-            case Masking::none: return S(1);
+            case Masking::height_correlated:
+                return S(1) / (S(1) + lambda_i + lambda_o);
+            case Masking::separable:
+                return S(1) / ((S(1) + lambda_i) * (S(1) + lambda_o));
+            case Masking::none:
+                return S(1);
         }
         return S(1);
     }
@@ -537,7 +541,9 @@ private:
         if (!ok) throw std::invalid_argument(std::string("localsigma::Ctd: ") + what);
     }
     static const CtdParams<T>& validated(const CtdParams<T>& p) {
-        auto in = [](T x, double lo, double hi) { return std::isfinite(double(x)) && double(x) >= lo && double(x) <= hi; };
+        auto in = [](T x, double lo, double hi) {
+            return std::isfinite(double(x)) && double(x) >= lo && double(x) <= hi;
+        };
         check(in(p.beta, 1e-3, 2), "beta must be in [1e-3, 2]");
         check(in(p.p, 0.2, 5), "p must be in [0.2, 5]");
         check(in(p.sigma_s, 0, 0.05), "sigma_s must be in [0, 0.05] um");

@@ -118,13 +118,19 @@ inline double gamma_p_inv(double a, double xi) {
     for (int it = 0; it < 200; ++it) {
         const double r = residual(x);  // increasing in x
         if (r == 0) return x;
-        if (r > 0) hi = x; else lo = x;
+        if (r > 0)
+            hi = x;
+        else
+            lo = x;
         const double dens = std::exp(gamma_log_prefactor(a, x)) / x;  // dP/dx
         double next = x - r / dens;
         if (!(next > lo && next < hi) || !std::isfinite(next)) {
-            if (std::isinf(hi)) next = std::max(2.0 * x, 1.0);
-            else if (lo == 0.0) next = hi * 1e-3 > 0 ? std::max(hi * 1e-3, std::min(0.5 * hi, x * 0.5)) : 0.5 * hi;
-            else next = (hi / lo > 4.0) ? std::sqrt(lo * hi) : 0.5 * (lo + hi);
+            if (std::isinf(hi))
+                next = std::max(2.0 * x, 1.0);
+            else if (lo == 0.0)
+                next = hi * 1e-3 > 0 ? std::max(hi * 1e-3, std::min(0.5 * hi, x * 0.5)) : 0.5 * hi;
+            else
+                next = (hi / lo > 4.0) ? std::sqrt(lo * hi) : 0.5 * (lo + hi);
         }
         if (std::abs(next - x) <= 4e-16 * x) return next;
         if (std::isfinite(hi) && hi - lo <= 4e-16 * hi) return 0.5 * (lo + hi);
@@ -198,11 +204,11 @@ inline constexpr double kEpdSlopeFloor = 1e-100;
 /// its s-derivatives (s = ln a). `refine` multiplies the number of panels (for accuracy checks).
 struct EpdLambdaNode {
     double a = 0;
-    double g = 0;    ///< e^{A}·a·Λ(a),  A = a^{2p}
-    double c = 0;    ///< e^{A}·C(a) = e^{A}·P(slope_x > a) (1-D, unit β)
-    double p2 = 0;   ///< e^{A}·P̂2(a), the 1-D slope marginal
+    double g = 0;                           ///< e^{A}·a·Λ(a),  A = a^{2p}
+    double c = 0;                           ///< e^{A}·C(a) = e^{A}·P(slope_x > a) (1-D, unit β)
+    double p2 = 0;                          ///< e^{A}·P̂2(a), the 1-D slope marginal
     double psi = 0, psi_s = 0, psi_ss = 0;  ///< ψ = ln g(a) + A and its derivatives in s = ln a
-    double lambda = 0;  ///< Λ(a) = e^{ψ − A}/a
+    double lambda = 0;                      ///< Λ(a) = e^{ψ − A}/a
 };
 
 namespace detail {
@@ -230,7 +236,7 @@ inline EpdLambdaNode epd_lambda_quadrature(double p, double a, int refine = 1) {
         auto f = [&](double v, double wt) {
             const double r = v * v / A;
             const double e = std::expm1(std::log1p(r) / p);  // (ρ/a)² − 1 = (q/a)²
-            const double z = std::sqrt(e);                     // q/a
+            const double z = std::sqrt(e);                   // q/a
             const double q = a * z;
             const double jac = (v / p) * a_pow * std::pow(1.0 + r, 1.0 / p - 1.0);  // ρ dρ / dv
             const double base = wt * std::exp(-v * v) * jac;
@@ -252,8 +258,8 @@ inline EpdLambdaNode epd_lambda_quadrature(double p, double a, int refine = 1) {
             const double ch = std::cosh(tau), sh = std::sinh(tau);
             const double rho = a * ch;
             const double e = std::exp(-std::pow(rho, 2 * p) + A);
-            P += wt * e * a * ch;                              // e^{−ρ^{2p}} dq, dq = ρ dρ/q = a cosh τ dτ
-            C += wt * e * std::atan(sh) * a * a * ch * sh;    // atan(q/a) ρ dρ
+            P += wt * e * a * ch;                           // e^{−ρ^{2p}} dq, dq = ρ dρ/q = a cosh τ dτ
+            C += wt * e * std::atan(sh) * a * a * ch * sh;  // atan(q/a) ρ dρ
             G += wt * e * a * z_minus_atan(sh) * a * a * ch * sh;
         };
         panel(0.0, std::acosh(2.0) * 0.5, f_tau);
@@ -271,8 +277,8 @@ inline EpdLambdaNode epd_lambda_quadrature(double p, double a, int refine = 1) {
             G += wt * e * a * z_minus_atan(z) * r2;
         };
         const double eta0 = std::log(2.0 * a);
-        const double eta_cliff = -4.0 / (2 * p);                 // ρ^{2p} = e^{−4}
-        const double eta_max = std::log(115.0) / (2 * p);        // ρ^{2p} = 115
+        const double eta_cliff = -4.0 / (2 * p);           // ρ^{2p} = e^{−4}
+        const double eta_max = std::log(115.0) / (2 * p);  // ρ^{2p} = 115
         const double cliff_width = std::min(0.5, 0.5 / (2 * p));
         double lo = eta0;
         while (lo < eta_max) {
@@ -302,7 +308,7 @@ inline EpdLambdaNode epd_lambda_quadrature(double p, double a, int refine = 1) {
 /// Smith Λ of the EPD for one shape p, as a function of b² = β²tan²θ (docs/ctd.md §3).
 class EpdLambdaTable {
 public:
-    static constexpr double kAMin = 1e-5;   ///< below: three-term expansion
+    static constexpr double kAMin = 1e-5;           ///< below: three-term expansion
     static constexpr double kACutExponent = 120.0;  ///< a_cut^{2p}: above, Λ = 0
     /// Grid step in s = ln a: 1/16, narrowed as 1/(8p) for p > 2 (the EPD's edge at a ≈ 1 sharpens
     /// with p; the quintic's error scales as step⁶).
@@ -328,8 +334,8 @@ public:
             const double r0 = R.psi - c0 - c1 - c2;
             const double r1 = h * R.psi_s - c1 - 2 * c2;
             const double r2 = h * h * R.psi_ss - 2 * c2;
-            coef_[static_cast<std::size_t>(k)] = {c0, c1, c2, 10 * r0 - 4 * r1 + 0.5 * r2, -15 * r0 + 7 * r1 - r2,
-                                                  6 * r0 - 3 * r1 + 0.5 * r2};
+            coef_[static_cast<std::size_t>(k)] = {
+                c0, c1, c2, 10 * r0 - 4 * r1 + 0.5 * r2, -15 * r0 + 7 * r1 - r2, 6 * r0 - 3 * r1 + 0.5 * r2};
         }
         s_max_ = s_min_ + (n - 1) * h;
         // expansion constants: c1 = ∫_0^∞ r P̂2 dr = N Γ(3/(2p))/p, P̂2(0) = N Γ(1/(2p))/p
@@ -374,8 +380,9 @@ public:
         const std::size_t k = segment(sv);
         const S tau = (s - S(B(s_min_ + double(k) * step_))) * S(B(1.0 / step_));
         const auto& c = coef_[k];
-        const S psi = ((((S(B(c[5])) * tau + S(B(c[4]))) * tau + S(B(c[3]))) * tau + S(B(c[2]))) * tau + S(B(c[1]))) * tau +
-                      S(B(c[0]));
+        const S psi =
+            ((((S(B(c[5])) * tau + S(B(c[4]))) * tau + S(B(c[3]))) * tau + S(B(c[2]))) * tau + S(B(c[1]))) * tau +
+            S(B(c[0]));
         return exp(psi - exp(S(B(2 * p_)) * s) - s);
     }
 
@@ -391,7 +398,7 @@ public:
             const double r = std::sqrt(b2);
             const double lr = c1_ - 0.5 * p0_ / (r * r), lrr = p0_ / (r * r * r);
             l0 = c1_ * r - 0.5 + 0.5 * p0_ / r;
-            l1 = lr / (2 * r);                          // dr/db² = 1/(2r)
+            l1 = lr / (2 * r);                              // dr/db² = 1/(2r)
             l2 = lrr / (4 * r * r) - lr / (4 * r * r * r);  // d²r/db²² = −1/(4r³)
             return;
         }
@@ -451,7 +458,8 @@ public:
     explicit EpdDistribution(T beta_ = T(0.1), T p_ = T(1)) : beta(beta_), p(p_) {
         if (!(beta > 0) || !std::isfinite(double(beta)))
             throw std::invalid_argument("localsigma::EpdDistribution: beta must be finite and > 0");
-        if (!(p >= T(0.2) && p <= T(5))) throw std::invalid_argument("localsigma::EpdDistribution: p must be in [0.2, 5]");
+        if (!(p >= T(0.2) && p <= T(5)))
+            throw std::invalid_argument("localsigma::EpdDistribution: p must be in [0.2, 5]");
         norm_ = double(p) / (std::numbers::pi * std::tgamma(1.0 / double(p)));
         table_ = EpdLambdaTable::get(double(p));
     }

@@ -15,9 +15,9 @@ template <class T = double>
 struct Fresnel {
     enum class Kind { none, dielectric, conductor, schlick };
     Kind kind = Kind::none;
-    Rgb<T> eta{T(1)};   ///< dielectric: η (all channels equal); conductor: real part per channel
-    Rgb<T> k{T(0)};     ///< conductor: extinction κ per channel
-    Rgb<T> f0{T(1)};    ///< Schlick: reflectance at normal incidence
+    Rgb<T> eta{T(1)};  ///< dielectric: η (all channels equal); conductor: real part per channel
+    Rgb<T> k{T(0)};    ///< conductor: extinction κ per channel
+    Rgb<T> f0{T(1)};   ///< Schlick: reflectance at normal incidence
 
     static Fresnel none() { return {}; }
     static Fresnel dielectric(T eta_) { return {Kind::dielectric, Rgb<T>(eta_), Rgb<T>(T(0)), Rgb<T>(T(1))}; }
@@ -27,8 +27,10 @@ struct Fresnel {
     template <Scalar S>
     Rgb<S> eval(const S& cos_theta) const {
         switch (kind) {
-            case Kind::none: return Rgb<S>(S(1));
-            case Kind::dielectric: return Rgb<S>(fresnel_dielectric(cos_theta, S(eta.x)));
+            case Kind::none:
+                return Rgb<S>(S(1));
+            case Kind::dielectric:
+                return Rgb<S>(fresnel_dielectric(cos_theta, S(eta.x)));
             case Kind::conductor:
                 return {fresnel_conductor_const(cos_theta, eta.x, k.x), fresnel_conductor_const(cos_theta, eta.y, k.y),
                         fresnel_conductor_const(cos_theta, eta.z, k.z)};

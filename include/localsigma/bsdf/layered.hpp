@@ -44,8 +44,10 @@ public:
             !(thickness >= 0 && std::isfinite(thickness)))
             throw std::invalid_argument("localsigma::Layered: absorption and thickness must be finite and >= 0");
         const Fresnel<T> f = Fresnel<T>::dielectric(eta);
-        if (ggx_coat) coat_ = Ggx<T>(coat_alpha, f);
-        else coat_ = Beckmann<T>(coat_alpha, f);
+        if (ggx_coat)
+            coat_ = Ggx<T>(coat_alpha, f);
+        else
+            coat_ = Beckmann<T>(coat_alpha, f);
     }
 
     const Base& base() const { return *base_; }
@@ -125,8 +127,8 @@ private:
     template <Scalar S>
     Rgb<S> through_layer(const S& ci, const S& co, const S& cip, const S& cop) const {
         const S e = S(eta_);
-        const S t = (S(1) - Fresnel<T>::fresnel_dielectric(ci, e)) * (S(1) - Fresnel<T>::fresnel_dielectric(co, e)) /
-                    (e * e);
+        const S t =
+            (S(1) - Fresnel<T>::fresnel_dielectric(ci, e)) * (S(1) - Fresnel<T>::fresnel_dielectric(co, e)) / (e * e);
         const S path = S(thickness_) * (S(1) / cip + S(1) / cop);
         return {t * exp(-S(sigma_a_.x) * path), t * exp(-S(sigma_a_.y) * path), t * exp(-S(sigma_a_.z) * path)};
     }

@@ -162,7 +162,7 @@ MerlAngles<S> merl_angles(const Vec3<S>& i, const Vec3<S>& o) {
     const S dz = i.z * c + hx * i.x + hy * i.y;
     a.theta_d = atan2(mi::norm2(dx, dy), dz);
     S phi = (mi::all_zero(hx) && mi::all_zero(hy)) ? mi::azimuth(dy, dx)  // φh = 0 convention
-                                                    : mi::azimuth(hx * dy - hy * dx, hx * dx + hy * dy);
+                                                   : mi::azimuth(hx * dy - hy * dx, hx * dx + hy * dy);
     if (value_of(phi) < 0) phi = phi + S(std::numbers::pi_v<B>);
     a.phi_d = phi;
     return a;
@@ -216,8 +216,9 @@ public:
         const double pi = std::numbers::pi;
         S phi = phi_d - S(B(std::floor(double(value_of(phi_d)) / pi) * pi));
         if (lookup_ == MerlLookup::nearest) {
-            const std::size_t b = merl::bin(merl::theta_h_index(double(value_of(theta_h))),
-                                            merl::theta_d_index(double(value_of(theta_d))), merl::phi_d_index(double(value_of(phi))));
+            const std::size_t b =
+                merl::bin(merl::theta_h_index(double(value_of(theta_h))),
+                          merl::theta_d_index(double(value_of(theta_d))), merl::phi_d_index(double(value_of(phi))));
             return {S(positive_scaled(0, b)), S(positive_scaled(1, b)), S(positive_scaled(2, b))};
         }
         return interpolate(theta_h, theta_d, phi);
@@ -283,8 +284,10 @@ public:
         const S w00 = (S(1) - wd) * (S(1) - wp), w10 = wd * (S(1) - wp), w01 = (S(1) - wd) * wp, w11 = wd * wp;
         // the blended θh-column at node ih, channel c (no data counts as 0)
         auto column = [&](int c, int ih) {
-            return S(B(positive_raw(c, merl::bin(ih, j0, k0)))) * w00 + S(B(positive_raw(c, merl::bin(ih, j0 + 1, k0)))) * w10 +
-                   S(B(positive_raw(c, merl::bin(ih, j0, k1)))) * w01 + S(B(positive_raw(c, merl::bin(ih, j0 + 1, k1)))) * w11;
+            return S(B(positive_raw(c, merl::bin(ih, j0, k0)))) * w00 +
+                   S(B(positive_raw(c, merl::bin(ih, j0 + 1, k0)))) * w10 +
+                   S(B(positive_raw(c, merl::bin(ih, j0, k1)))) * w01 +
+                   S(B(positive_raw(c, merl::bin(ih, j0 + 1, k1)))) * w11;
         };
         // θh: interval [θ_i0, θ_i0+1] on the sample grid (θh < 0 is the mirror image)
         const S theta_h = value_of(theta_h_in) < 0 ? -theta_h_in : theta_h_in;
@@ -303,7 +306,8 @@ public:
         const double hstep = tb - ta;
         const S s = (theta_h - S(B(ta))) / S(B(hstep));
         const S s2 = s * s, s3 = s2 * s;
-        const S h00 = S(2) * s3 - S(3) * s2 + S(1), h10 = s3 - S(2) * s2 + s, h01 = S(3) * s2 - S(2) * s3, h11 = s3 - s2;
+        const S h00 = S(2) * s3 - S(3) * s2 + S(1), h10 = s3 - S(2) * s2 + s, h01 = S(3) * s2 - S(2) * s3,
+                h11 = s3 - s2;
         const B floor_v = std::numeric_limits<B>::min();
         for (int c = 0; c < 3; ++c) {
             S v[4] = {S(0), S(0), S(0), S(0)};
@@ -317,7 +321,8 @@ public:
             auto slope = [&](int k) -> S {  // node k ∈ {i0, i0 + 1}
                 if (k == 0 || k == nh - 1) return S(0);
                 const auto kk = static_cast<std::size_t>(k);
-                return mi::limited_slope(g[k - i0], g[k - i0 + 1], g[k - i0 + 2], node[kk] - node[kk - 1], node[kk + 1] - node[kk]);
+                return mi::limited_slope(g[k - i0], g[k - i0 + 1], g[k - i0 + 2], node[kk] - node[kk - 1],
+                                         node[kk + 1] - node[kk]);
             };
             const S sa = slope(i0), sb = slope(i0 + 1);
             const S gi = g[1] * h00 + sa * S(B(hstep)) * h10 + g[2] * h01 + sb * S(B(hstep)) * h11;
@@ -332,7 +337,9 @@ private:
         const double v = double(table_->raw(c, b));
         return v > 0 ? v : 0.0;
     }
-    double positive_scaled(int c, std::size_t b) const { return positive_raw(c, b) * merl::kScale[static_cast<std::size_t>(c)]; }
+    double positive_scaled(int c, std::size_t b) const {
+        return positive_raw(c, b) * merl::kScale[static_cast<std::size_t>(c)];
+    }
 
     std::shared_ptr<const MerlTable<T>> table_;
     MerlLookup lookup_ = MerlLookup::interpolated;

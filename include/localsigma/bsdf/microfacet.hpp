@@ -68,7 +68,7 @@ struct BeckmannDistribution {
         constexpr B cut2 = B(1) / B(detail::kBeckmannLambdaCutoff * detail::kBeckmannLambdaCutoff);
         const bool negligible = value_of(b2) < cut2;
         const S a = S(1) / sqrt(negligible ? S(cut2) : b2);  // guarded: finite on both branches
-        const S e = exp(-a * a);  // shared with erfc′ (for dual S)
+        const S e = exp(-a * a);                             // shared with erfc′ (for dual S)
         const S lam = (e * S(std::numbers::inv_sqrtpi_v<B>) / a - erfc_with_exp(a, e)) * S(0.5);
         return select(negligible, S(0), lam);
     }
@@ -113,8 +113,8 @@ struct BeckmannDistribution {
     /// standard 1-D Beckmann): its CDF is ∝ (1 + erf x̃) + tanθ·exp(−x̃²)/√π, inverted by
     /// bracketed Newton iteration.
     static void sample_slopes_unit(T cos_theta, T u1, T u2, T& sx, T& sy) {
-        using std::numbers::pi_v;
         using std::numbers::inv_sqrtpi_v;
+        using std::numbers::pi_v;
         sy = T(detail::erfinv(2.0 * std::clamp(double(u2), 1e-12, 1.0 - 1e-12) - 1.0));
         if (cos_theta > T(1) - T(1e-9)) {  // normal incidence: radial inversion
             const T rr = std::sqrt(-std::log1p(-std::min(u1, T(1) - T(1e-16))));
@@ -131,11 +131,17 @@ struct BeckmannDistribution {
         T lo = T(-8), hi = cot_theta, x = std::clamp(T(0), lo, hi);
         for (int it = 0; it < 60; ++it) {
             const T fx = cdf(x) - target;
-            if (fx > 0) hi = x; else lo = x;
+            if (fx > 0)
+                hi = x;
+            else
+                lo = x;
             const T pdf = T(2) * inv_sqrtpi_v<T> * std::exp(-x * x) * (T(1) - x * tan_theta);
             T next = x - fx / pdf;
             if (!(next > lo && next < hi)) next = T(0.5) * (lo + hi);
-            if (std::abs(next - x) < T(1e-13) * (T(1) + std::abs(x))) { x = next; break; }
+            if (std::abs(next - x) < T(1e-13) * (T(1) + std::abs(x))) {
+                x = next;
+                break;
+            }
             x = next;
         }
         sx = x;

@@ -59,9 +59,12 @@ public:
     template <Scalar S>
     S g2(const S& lambda_i, const S& lambda_o) const {
         switch (masking) {
-            case Masking::height_correlated: return S(1) / (S(1) + lambda_i + lambda_o);
-            case Masking::separable: return S(1) / ((S(1) + lambda_i) * (S(1) + lambda_o));
-            case Masking::none: return S(1);
+            case Masking::height_correlated:
+                return S(1) / (S(1) + lambda_i + lambda_o);
+            case Masking::separable:
+                return S(1) / ((S(1) + lambda_i) * (S(1) + lambda_o));
+            case Masking::none:
+                return S(1);
         }
         return S(1);
     }

@@ -61,7 +61,10 @@ public:
         std::size_t pick = components_.size() - 1;
         for (std::size_t k = 0; k < components_.size(); ++k) {
             acc += components_[k].weight / weight_sum_;
-            if (u_lobe < acc) { pick = k; break; }
+            if (u_lobe < acc) {
+                pick = k;
+                break;
+            }
         }
         const auto s = std::visit([&](const auto& l) { return l.sample(i, u1, u2, T(0)); }, components_[pick].lobe);
         if (!s) return std::nullopt;

@@ -57,14 +57,28 @@ struct Dual {
     /// A constant: derivative 0. Implicit so that `Dual<T>(2) * x` and mixed arithmetic read
     /// like the scalar code they replace.
     template <class U>
-        requires std::is_arithmetic_v<U> || std::same_as<U, T>
+    requires std::is_arithmetic_v<U> || std::same_as<U, T>
     constexpr Dual(U value) : v(static_cast<T>(value)), d(0) {}
     constexpr Dual(T value, T derivative) : v(value), d(derivative) {}
 
-    constexpr Dual& operator+=(const Dual& b) { v += b.v; d += b.d; return *this; }
-    constexpr Dual& operator-=(const Dual& b) { v -= b.v; d -= b.d; return *this; }
-    constexpr Dual& operator*=(const Dual& b) { *this = *this * b; return *this; }
-    constexpr Dual& operator/=(const Dual& b) { *this = *this / b; return *this; }
+    constexpr Dual& operator+=(const Dual& b) {
+        v += b.v;
+        d += b.d;
+        return *this;
+    }
+    constexpr Dual& operator-=(const Dual& b) {
+        v -= b.v;
+        d -= b.d;
+        return *this;
+    }
+    constexpr Dual& operator*=(const Dual& b) {
+        *this = *this * b;
+        return *this;
+    }
+    constexpr Dual& operator/=(const Dual& b) {
+        *this = *this / b;
+        return *this;
+    }
 
     // Arithmetic (each a one-line rule).
     // (a + b)' = a' + b'
@@ -235,7 +249,7 @@ constexpr Dual<T> pow(const Dual<T>& a, base_scalar_t<T> b) {
     // The exponent stays a plain number at every nesting level (pow(a.v, b), not pow(a.v, T(b)),
     // which would take the dual-exponent rule exp(b·ln a) and fail for a ≤ 0).
     const T p = pow(a.v, b);
-    const T dp = (b == base_scalar_t<T>(1)) ? T(1)
+    const T dp = (b == base_scalar_t<T>(1))                 ? T(1)
                  : (a.v == T(0) && b > base_scalar_t<T>(1)) ? T(0)
                                                             : T(b) * pow(a.v, b - 1);
     return {p, dp * a.d};

@@ -15,7 +15,7 @@ namespace localsigma {
 
 /// A type the models can be evaluated with.
 template <class S>
-concept Scalar = std::floating_point<S> || (is_dual_v<S> && std::floating_point<base_scalar_t<S>>);
+concept Scalar = std::floating_point<S> ||(is_dual_v<S>&& std::floating_point<base_scalar_t<S>>);
 
 using std::abs;
 using std::acos;

@@ -25,16 +25,16 @@ enum class Slice { difference, incident };
 /// The slice's geometry at ε = 0 (double precision; directions unit and above the horizon).
 struct SliceFrame {
     Vec3<double> i, o, h;
-    Vec3<double> a;        ///< rotation axis, horizontal, ⟂ h
+    Vec3<double> a;  ///< rotation axis, horizontal, ⟂ h
     Vec3<double> a_x_i, a_x_o, a_x_h;
-    double t = 0;          ///< tan θh ≥ 0
-    double cos_h = 1;      ///< cos θh
+    double t = 0;      ///< tan θh ≥ 0
+    double cos_h = 1;  ///< cos θh
 };
 
 namespace detail {
 /// |h_xy| below this counts as h = n (t = 0).
 inline constexpr double kNormalHalfVectorEpsilon = 1e-12;
-}
+}  // namespace detail
 
 /// Build the slice frame of a valid configuration (unit i, o with z > 0).
 /// At h = n the axis is undefined; we tilt h towards the azimuth of i (so φd = 0 in the
@@ -173,8 +173,8 @@ struct SliceJet {
     /// factors of cos θd (Fresnel) as constants. False for the incident slice and for derived
     /// jets such as the refracted configuration under a coating.
     bool cos_d_constant = true;
-    SlicePoint<J> p;            ///< i(ε), o(ε), h(ε)
-    J u;                        ///< tan²θh
+    SlicePoint<J> p;  ///< i(ε), o(ε), h(ε)
+    J u;              ///< tan²θh
     double cos_phi_h = 1, sin_phi_h = 0;
 };
 

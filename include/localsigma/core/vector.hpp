@@ -5,9 +5,9 @@
 // and o (towards the viewer/next vertex) are outgoing directions in this sense.
 #pragma once
 
+#include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
-#include <glm/geometric.hpp>
 
 #include "scalar.hpp"
 
@@ -65,8 +65,7 @@ struct Frame {
         const S sign = value_of(n.z) >= 0 ? S(1) : S(-1);
         const S a = S(-1) / (sign + n.z);
         const S b = n.x * n.y * a;
-        return {Vec3<S>(S(1) + sign * n.x * n.x * a, sign * b, -sign * n.x),
-                Vec3<S>(b, sign + n.y * n.y * a, -n.y), n};
+        return {Vec3<S>(S(1) + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3<S>(b, sign + n.y * n.y * a, -n.y), n};
     }
     Vec3<S> to_local(const Vec3<S>& v) const { return {dot(v, s), dot(v, t), dot(v, n)}; }
     Vec3<S> to_world(const Vec3<S>& v) const { return s * v.x + t * v.y + n * v.z; }

@@ -63,11 +63,11 @@ inline Vec3<double> normal_of_slope(const Vec2<double>& h) {
 /// Why the inverse map failed.
 enum class InverseFailure {
     none,
-    invalid_input,             ///< non-finite i or h, or |i| not ≈ 1
-    back_facing,               ///< i·m = 0: the microfacet is seen edge-on
-    total_internal_reflection, ///< refraction impossible (sin²θt ≥ 1)
-    wrong_side,                ///< o ends on the wrong side of the surface (reflection below,
-                               ///< refraction above the horizon relative to i)
+    invalid_input,              ///< non-finite i or h, or |i| not ≈ 1
+    back_facing,                ///< i·m = 0: the microfacet is seen edge-on
+    total_internal_reflection,  ///< refraction impossible (sin²θt ≥ 1)
+    wrong_side,                 ///< o ends on the wrong side of the surface (reflection below,
+                                ///< refraction above the horizon relative to i)
 };
 
 struct InverseResult {

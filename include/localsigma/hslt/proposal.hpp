@@ -5,7 +5,7 @@
 // step the proposal is asymmetric, and Metropolis–Hastings needs the ratio
 //   T(y→x)/T(x→y) = q(h_x | h_y; L(y)) / q(h_y | h_x; L(x)),
 // which for isotropic steps is (s_x²/s_y²)·exp(−|Δh|²/2·(1/s_y² − 1/s_x²))
-// (../shared/reference/hslt.md). The reverse density uses the step evaluated at the proposed
+// (Kaplanyan, Hanika and Dachsbacher 2014, and the authors' public Mitsuba 0.6 branch). The reverse density uses the step evaluated at the proposed
 // state y — this is what keeps a chain that uses local σ unbiased.
 #pragma once
 

@@ -1,7 +1,7 @@
 // localsigma — from a vertex's σ to a half-vector perturbation step (docs/hslt.md §3).
 //
 // The HSLT authors' code sets the per-vertex step to s = c·σ with c = √(2/π), clamped to
-// about [1e-8, 1.7] (../shared/reference/hslt.md, "Step size"); a Beckmann vertex uses σ = α.
+// about [1e-8, 1.7] (Kaplanyan, Hanika, Dachsbacher 2014; their public Mitsuba 0.6 branch, src/libbidir/mut_halfvector.cpp); a Beckmann vertex uses σ = α.
 // localsigma supplies σ per vertex (local) or per material (global), with one switch.
 #pragma once
 
@@ -25,17 +25,17 @@ enum class VertexClass {
 
 struct StepOptions {
     double c = std::numbers::sqrt2 / std::sqrt(std::numbers::pi);  ///< √(2/π), the authors' constant
-    double scale = 1.0;           ///< global multiplier (1 in the authors' code)
-    double s_min = 1e-8;          ///< clamp of the step
+    double scale = 1.0;                                            ///< global multiplier (1 in the authors' code)
+    double s_min = 1e-8;                                           ///< clamp of the step
     double s_max = 1.7;
-    double sigma_specular = 1e-4; ///< at or below: specular
-    double sigma_diffuse = 10.0;  ///< at or above: diffuse (the slope measure puts Lambert near 0.7–1,
-                                  ///< so diffuse is recognised by σ_max fallbacks and clamps)
+    double sigma_specular = 1e-4;  ///< at or below: specular
+    double sigma_diffuse = 10.0;   ///< at or above: diffuse (the slope measure puts Lambert near 0.7–1,
+                                   ///< so diffuse is recognised by σ_max fallbacks and clamps)
 };
 
 struct VertexStep {
-    double sigma = 0;   ///< the σ the step was made from
-    double s = 0;       ///< isotropic step (standard deviation of each component of Δh)
+    double sigma = 0;  ///< the σ the step was made from
+    double s = 0;      ///< isotropic step (standard deviation of each component of Δh)
     VertexClass kind = VertexClass::glossy;
 };
 
@@ -68,8 +68,8 @@ inline SigmaOptions incident_slice() {
 /// (the previous vertex is held, as in the perturbation), else the given per-material value.
 /// A failed local estimate (status not ok) yields its fallback σ (σ_max ⇒ diffuse).
 template <Bsdf M>
-double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o,
-                    double global_sigma, const SigmaOptions& sigma_options = incident_slice()) {
+double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o, double global_sigma,
+                    const SigmaOptions& sigma_options = incident_slice()) {
     if (mode == SigmaMode::global) return global_sigma;
     return local_sigma(model, i, o, sigma_options).sigma;
 }

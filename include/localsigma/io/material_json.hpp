@@ -138,16 +138,24 @@ inline std::string quote(std::string_view s, std::size_t max_chars = 40) {
 /// A short description of a value for "got ..." (never recursive: nesting cannot blow the stack).
 inline std::string describe(const json& v) {
     switch (v.type()) {
-        case json::value_t::null: return "null";
-        case json::value_t::boolean: return v.get<bool>() ? "true" : "false";
-        case json::value_t::number_integer: return std::to_string(v.get<std::int64_t>());
-        case json::value_t::number_unsigned: return std::to_string(v.get<std::uint64_t>());
-        case json::value_t::number_float: return format_number(v.get<double>());
-        case json::value_t::string: return quote(v.get_ref<const std::string&>());
+        case json::value_t::null:
+            return "null";
+        case json::value_t::boolean:
+            return v.get<bool>() ? "true" : "false";
+        case json::value_t::number_integer:
+            return std::to_string(v.get<std::int64_t>());
+        case json::value_t::number_unsigned:
+            return std::to_string(v.get<std::uint64_t>());
+        case json::value_t::number_float:
+            return format_number(v.get<double>());
+        case json::value_t::string:
+            return quote(v.get_ref<const std::string&>());
         case json::value_t::array:
             return v.empty() ? "an empty array" : "an array of " + std::to_string(v.size()) + " elements";
-        case json::value_t::object: return v.empty() ? "an empty object" : "an object";
-        default: return "a value of type " + std::string(v.type_name());
+        case json::value_t::object:
+            return v.empty() ? "an empty object" : "an object";
+        default:
+            return "a value of type " + std::string(v.type_name());
     }
 }
 
@@ -170,15 +178,15 @@ inline std::string index_path(const std::string& parent, std::size_t index) {
     return parent + "[" + std::to_string(index) + "]";
 }
 
-[[noreturn]] inline void fail(const std::string& path, const std::string& message) { throw MaterialError(path, message); }
+[[noreturn]] inline void fail(const std::string& path, const std::string& message) {
+    throw MaterialError(path, message);
+}
 
 /// A closed/open interval for range checks and their messages.
 struct Range {
     double lo, hi;
     bool lo_open, hi_open;
-    bool contains(double v) const {
-        return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-    }
+    bool contains(double v) const { return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi); }
     std::string str() const {
         return std::string(lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) + (hi_open ? ")" : "]");
     }
@@ -286,7 +294,8 @@ inline std::pair<double, double> alphas(const json& obj, const std::string& path
     if (!ax && !ay) fail(path, "missing key \"alpha\" (or both \"alpha_x\" and \"alpha_y\")");
     if (!ay) fail(path, "\"alpha_x\" given without \"alpha_y\"");
     if (!ax) fail(path, "\"alpha_y\" given without \"alpha_x\"");
-    return {number_in(*ax, key_path(path, "alpha_x"), kAlphaRange), number_in(*ay, key_path(path, "alpha_y"), kAlphaRange)};
+    return {number_in(*ax, key_path(path, "alpha_x"), kAlphaRange),
+            number_in(*ay, key_path(path, "alpha_y"), kAlphaRange)};
 }
 
 inline Fresnel<double> parse_fresnel(const json& v, const std::string& path) {
@@ -393,7 +402,8 @@ inline Mixture<double> parse_mix(const json& v, const std::string& path) {
         if (t && t->is_string()) {
             const std::string& s = t->get_ref<const std::string&>();
             if (s == "mix" || s == "beckmann_ndf" || s == "ggx_ndf" || s == "layered" || s == "merl" || s == "ctd")
-                fail(key_path(bp, "type"), "type " + quote(s) + " is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
+                fail(key_path(bp, "type"),
+                     "type " + quote(s) + " is not allowed in a mixture lobe (allowed: lambert, beckmann, ggx)");
         }
         const std::string type = type_of(*b, bp, {"lambert", "beckmann", "ggx"}, "mixture lobe");
         Lobe<double> lobe = type == "lambert"    ? Lobe<double>(parse_lambert(*b, bp))
@@ -430,7 +440,8 @@ inline Layered<double, AnyBsdf<double>> parse_layered(const json& v, const std::
     bool ggx = false;
     if (const json* d = find(*coat, "distribution")) {
         const std::string dist = string_of(*d, key_path(cp, "distribution"), "\"beckmann\" or \"ggx\"");
-        if (dist == "ggx") ggx = true;
+        if (dist == "ggx")
+            ggx = true;
         else if (dist != "beckmann")
             fail(key_path(cp, "distribution"), "expected \"beckmann\" or \"ggx\", got " + quote(dist));
     }
@@ -454,15 +465,20 @@ inline MerlBsdf<double> parse_merl(const json& v, const std::string& path) {
     MerlLookup lookup = MerlLookup::interpolated;
     if (const json* l = find(v, "lookup")) {
         const std::string s = string_of(*l, key_path(path, "lookup"), "\"interpolated\" or \"nearest\"");
-        if (s == "nearest") lookup = MerlLookup::nearest;
-        else if (s != "interpolated") fail(key_path(path, "lookup"), "expected \"interpolated\" or \"nearest\", got " + quote(s));
+        if (s == "nearest")
+            lookup = MerlLookup::nearest;
+        else if (s != "interpolated")
+            fail(key_path(path, "lookup"), "expected \"interpolated\" or \"nearest\", got " + quote(s));
     }
     MerlReadOptions opt;
     if (const json* n = find(v, "negative")) {
         const std::string s = string_of(*n, key_path(path, "negative"), "\"keep\", \"zero\" or \"error\"");
-        if (s == "zero") opt.negative = MerlNegative::zero;
-        else if (s == "error") opt.negative = MerlNegative::error;
-        else if (s != "keep") fail(key_path(path, "negative"), "expected \"keep\", \"zero\" or \"error\", got " + quote(s));
+        if (s == "zero")
+            opt.negative = MerlNegative::zero;
+        else if (s == "error")
+            opt.negative = MerlNegative::error;
+        else if (s != "keep")
+            fail(key_path(path, "negative"), "expected \"keep\", \"zero\" or \"error\", got " + quote(s));
     }
     try {
         return MerlBsdf<double>(read_merl<double>(file, opt), lookup);
@@ -478,8 +494,8 @@ inline MerlBsdf<double> parse_merl(const json& v, const std::string& path) {
 /// error names the JSON path (a dielectric Fresnel needs η in [1.0001, 4] here).
 inline Ctd<double> parse_ctd(const json& v, const std::string& path) {
     check_keys(v, path,
-               {"type", "name", "preset", "beta", "p", "fresnel", "masking", "sigma_s_um", "corr_length_um", "spectrum_c",
-                "wavelengths_um", "diffuse"});
+               {"type", "name", "preset", "beta", "p", "fresnel", "masking", "sigma_s_um", "corr_length_um",
+                "spectrum_c", "wavelengths_um", "diffuse"});
     check_name(v, path);
     CtdParams<double> q;
     if (const json* pr = find(v, "preset")) {
@@ -507,7 +523,8 @@ inline Ctd<double> parse_ctd(const json& v, const std::string& path) {
     if (const json* s = find(v, "sigma_s_um")) q.sigma_s = number_in(*s, key_path(path, "sigma_s_um"), kCtdSigmaSRange);
     if (const json* b = find(v, "corr_length_um"))
         q.corr_b = number_in(*b, key_path(path, "corr_length_um"), kCtdCorrLengthRange);
-    if (const json* c = find(v, "spectrum_c")) q.corr_c = number_in(*c, key_path(path, "spectrum_c"), kCtdSpectrumCRange);
+    if (const json* c = find(v, "spectrum_c"))
+        q.corr_c = number_in(*c, key_path(path, "spectrum_c"), kCtdSpectrumCRange);
     if (const json* w = find(v, "wavelengths_um"))
         q.wavelength = rgb_in(*w, key_path(path, "wavelengths_um"), kCtdWavelengthRange);
     if (const json* d = find(v, "diffuse")) q.diffuse = rgb_in(*d, key_path(path, "diffuse"), kUnitRange);
@@ -563,7 +580,8 @@ public:
     bool parse_error(std::size_t, const std::string&, const Exception& ex) {
         std::string msg = ex.what();
         // "[json.exception.parse_error.101] parse error at line 1, column 2: ..." → without the tag
-        if (const auto p = msg.find("] "); p != std::string::npos && msg.rfind("[json.exception.", 0) == 0) msg.erase(0, p + 2);
+        if (const auto p = msg.find("] "); p != std::string::npos && msg.rfind("[json.exception.", 0) == 0)
+            msg.erase(0, p + 2);
         return error(root_, "invalid JSON: " + msg);
     }
 
@@ -573,9 +591,9 @@ public:
 private:
     struct Frame {
         bool object = false;
-        std::size_t index = 0;      // arrays: number of elements started so far
-        std::string key;            // objects: the current key
-        std::set<std::string> keys; // objects: the keys seen so far
+        std::size_t index = 0;       // arrays: number of elements started so far
+        std::string key;             // objects: the current key
+        std::set<std::string> keys;  // objects: the keys seen so far
     };
 
     std::string path() const {

@@ -47,14 +47,14 @@ namespace localsigma {
 
 namespace merl {
 
-inline constexpr int kThetaHRes = 90;   ///< θh bins
-inline constexpr int kThetaDRes = 90;   ///< θd bins
-inline constexpr int kPhiDRes = 180;    ///< φd bins over [0, π)
+inline constexpr int kThetaHRes = 90;                                                  ///< θh bins
+inline constexpr int kThetaDRes = 90;                                                  ///< θd bins
+inline constexpr int kPhiDRes = 180;                                                   ///< φd bins over [0, π)
 inline constexpr std::size_t kBins = std::size_t(kThetaHRes) * kThetaDRes * kPhiDRes;  ///< per channel: 1,458,000
-inline constexpr std::size_t kValues = 3 * kBins;                                       ///< 4,374,000
+inline constexpr std::size_t kValues = 3 * kBins;                                      ///< 4,374,000
 inline constexpr std::size_t kHeaderBytes = 12;
-inline constexpr std::size_t kDataBytes = kValues * 8;                                   ///< 34,992,000
-inline constexpr std::size_t kFileBytes = kHeaderBytes + kDataBytes;                     ///< 34,992,012
+inline constexpr std::size_t kDataBytes = kValues * 8;                ///< 34,992,000
+inline constexpr std::size_t kFileBytes = kHeaderBytes + kDataBytes;  ///< 34,992,012
 /// Raw value → BRDF value (sr⁻¹), per channel R, G, B.
 inline constexpr std::array<double, 3> kScale{1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0};
 
@@ -86,7 +86,8 @@ inline int phi_d_index(double phi_d) {
 /// Bin within a channel: ip + 180·(id + 90·ih).
 constexpr std::size_t bin(int ih, int id, int ip) {
     return static_cast<std::size_t>(ip) +
-           static_cast<std::size_t>(kPhiDRes) * (static_cast<std::size_t>(id) + std::size_t(kThetaDRes) * static_cast<std::size_t>(ih));
+           static_cast<std::size_t>(kPhiDRes) *
+               (static_cast<std::size_t>(id) + std::size_t(kThetaDRes) * static_cast<std::size_t>(ih));
 }
 
 /// Sample positions of bin (ih, id, ip): its lower edge, i.e. the coordinate the reference
@@ -169,17 +170,28 @@ enum class MerlErrorKind {
 
 constexpr const char* to_string(MerlErrorKind k) {
     switch (k) {
-        case MerlErrorKind::open_failed: return "open_failed";
-        case MerlErrorKind::io_error: return "io_error";
-        case MerlErrorKind::short_header: return "short_header";
-        case MerlErrorKind::wrong_dims: return "wrong_dims";
-        case MerlErrorKind::wrong_endianness: return "wrong_endianness";
-        case MerlErrorKind::truncated: return "truncated";
-        case MerlErrorKind::trailing_data: return "trailing_data";
-        case MerlErrorKind::not_finite: return "not_finite";
-        case MerlErrorKind::negative_value: return "negative_value";
-        case MerlErrorKind::not_representable: return "not_representable";
-        case MerlErrorKind::empty_table: return "empty_table";
+        case MerlErrorKind::open_failed:
+            return "open_failed";
+        case MerlErrorKind::io_error:
+            return "io_error";
+        case MerlErrorKind::short_header:
+            return "short_header";
+        case MerlErrorKind::wrong_dims:
+            return "wrong_dims";
+        case MerlErrorKind::wrong_endianness:
+            return "wrong_endianness";
+        case MerlErrorKind::truncated:
+            return "truncated";
+        case MerlErrorKind::trailing_data:
+            return "trailing_data";
+        case MerlErrorKind::not_finite:
+            return "not_finite";
+        case MerlErrorKind::negative_value:
+            return "negative_value";
+        case MerlErrorKind::not_representable:
+            return "not_representable";
+        case MerlErrorKind::empty_table:
+            return "empty_table";
     }
     return "unknown";
 }
@@ -191,9 +203,12 @@ public:
     static constexpr std::uint64_t no_offset = std::numeric_limits<std::uint64_t>::max();
 
     MerlError(MerlErrorKind kind, const std::string& source, std::uint64_t offset, const std::string& reason)
-        : std::runtime_error(source + (offset == no_offset ? std::string() : ": byte " + std::to_string(offset)) + ": " +
-                             reason),
-          kind_(kind), source_(source), offset_(offset), reason_(reason) {}
+        : std::runtime_error(source + (offset == no_offset ? std::string() : ": byte " + std::to_string(offset)) +
+                             ": " + reason),
+          kind_(kind),
+          source_(source),
+          offset_(offset),
+          reason_(reason) {}
     MerlErrorKind kind() const noexcept { return kind_; }
     const std::string& source() const noexcept { return source_; }
     /// Byte offset in the file where the problem is (no_offset if none applies).
@@ -249,7 +264,9 @@ public:
     T raw(int c, int ih, int id, int ip) const { return raw(c, merl::bin(ih, id, ip)); }
     T& raw(int c, int ih, int id, int ip) { return raw(c, merl::bin(ih, id, ip)); }
     /// BRDF value (raw × scale; negative = no data is returned as is).
-    double value(int c, std::size_t bin) const { return double(raw(c, bin)) * merl::kScale[static_cast<std::size_t>(c)]; }
+    double value(int c, std::size_t bin) const {
+        return double(raw(c, bin)) * merl::kScale[static_cast<std::size_t>(c)];
+    }
     /// The whole channel-major array (3·n values, or none when empty).
     const std::vector<T>& data() const noexcept { return data_; }
     const T* channel(int c) const { return data_.data() + static_cast<std::size_t>(c) * merl::kBins; }
@@ -314,12 +331,18 @@ inline std::string describe_bin(std::size_t index) {
 /// Bytes left in a seekable stream from the current position, or -1 if it cannot seek.
 inline std::int64_t remaining_bytes(std::istream& in) {
     const std::streampos here = in.tellg();
-    if (here == std::streampos(-1)) { in.clear(); return -1; }
+    if (here == std::streampos(-1)) {
+        in.clear();
+        return -1;
+    }
     in.seekg(0, std::ios::end);
     const std::streampos end = in.tellg();
     in.clear();
     in.seekg(here);
-    if (end == std::streampos(-1) || !in) { in.clear(); return -1; }
+    if (end == std::streampos(-1) || !in) {
+        in.clear();
+        return -1;
+    }
     return static_cast<std::int64_t>(end - here);
 }
 
@@ -332,27 +355,30 @@ MerlTable<T> read(std::istream& in, const MerlReadOptions& opt, const std::strin
     const auto got = static_cast<std::uint64_t>(in.gcount());
     if (in.bad()) throw MerlError(MerlErrorKind::io_error, source, got, "read error in the header");
     if (got < merl::kHeaderBytes)
-        throw MerlError(MerlErrorKind::short_header, source, got,
-                        "file ends after " + std::to_string(got) + " bytes; a MERL header is 12 bytes (three int32 dims)");
+        throw MerlError(
+            MerlErrorKind::short_header, source, got,
+            "file ends after " + std::to_string(got) + " bytes; a MERL header is 12 bytes (three int32 dims)");
     std::uint32_t u[3];
     std::int32_t dims[3];
     for (int k = 0; k < 3; ++k) {
         u[k] = load_le32(header + 4 * k);
         dims[k] = static_cast<std::int32_t>(u[k]);
     }
-    const std::string dims_text = std::to_string(dims[0]) + " x " + std::to_string(dims[1]) + " x " + std::to_string(dims[2]);
+    const std::string dims_text =
+        std::to_string(dims[0]) + " x " + std::to_string(dims[1]) + " x " + std::to_string(dims[2]);
     if (dims[0] != merl::kThetaHRes || dims[1] != merl::kThetaDRes || dims[2] != merl::kPhiDRes) {
-        if (byteswap32(u[0]) == std::uint32_t(merl::kThetaHRes) && byteswap32(u[1]) == std::uint32_t(merl::kThetaDRes) &&
-            byteswap32(u[2]) == std::uint32_t(merl::kPhiDRes))
+        if (byteswap32(u[0]) == std::uint32_t(merl::kThetaHRes) &&
+            byteswap32(u[1]) == std::uint32_t(merl::kThetaDRes) && byteswap32(u[2]) == std::uint32_t(merl::kPhiDRes))
             throw MerlError(MerlErrorKind::wrong_endianness, source, 0,
                             "dims read as " + dims_text +
                                 " are 90 x 90 x 180 byte-swapped: a big-endian file (MERL files are little-endian)");
         const double claimed = static_cast<double>(dims[0]) * dims[1] * dims[2];
         char buf[48];
         std::snprintf(buf, sizeof buf, std::abs(claimed) < 1e15 ? "%.0f" : "%.6g", claimed);
-        throw MerlError(MerlErrorKind::wrong_dims, source, 0,
-                        "dims are " + dims_text + " (" + buf +
-                            " values per channel); the MERL format has 90 x 90 x 180 (theta_h, theta_d, phi_d) = 1458000");
+        throw MerlError(
+            MerlErrorKind::wrong_dims, source, 0,
+            "dims are " + dims_text + " (" + buf +
+                " values per channel); the MERL format has 90 x 90 x 180 (theta_h, theta_d, phi_d) = 1458000");
     }
     // 2. size, before any allocation (seekable streams; others are checked while streaming)
     const std::int64_t rest = remaining_bytes(in);
@@ -360,7 +386,8 @@ MerlTable<T> read(std::istream& in, const MerlReadOptions& opt, const std::strin
         const auto r = static_cast<std::uint64_t>(rest);
         if (r < merl::kDataBytes)
             throw MerlError(MerlErrorKind::truncated, source, merl::kHeaderBytes + r,
-                            "truncated: " + std::to_string(r) + " data bytes after the header, the dims 90 x 90 x 180 need " +
+                            "truncated: " + std::to_string(r) +
+                                " data bytes after the header, the dims 90 x 90 x 180 need " +
                                 std::to_string(merl::kDataBytes) + " (3 channels x 1458000 float64)");
         if (r > merl::kDataBytes)
             throw MerlError(MerlErrorKind::trailing_data, source, merl::kFileBytes,
@@ -379,7 +406,8 @@ MerlTable<T> read(std::istream& in, const MerlReadOptions& opt, const std::strin
         const std::size_t want = std::min(chunk, merl::kValues - done);
         in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(want * 8));
         const auto bytes = static_cast<std::size_t>(in.gcount());
-        if (in.bad()) throw MerlError(MerlErrorKind::io_error, source, merl::kHeaderBytes + done * 8 + bytes, "read error");
+        if (in.bad())
+            throw MerlError(MerlErrorKind::io_error, source, merl::kHeaderBytes + done * 8 + bytes, "read error");
         const std::size_t n = bytes / 8;
         for (std::size_t k = 0; k < n; ++k) {
             const double v = std::bit_cast<double>(load_le64(buf.data() + 8 * k));
@@ -391,23 +419,25 @@ MerlTable<T> read(std::istream& in, const MerlReadOptions& opt, const std::strin
             double stored = v;
             if (v < 0) {
                 if (opt.negative == MerlNegative::error)
-                    throw MerlError(MerlErrorKind::negative_value, source, offset,
-                                    "negative value " + describe_value(v) + " (" + describe_bin(index) +
-                                        "); the format uses negative values for 'no data' (MerlNegative::keep accepts them)");
+                    throw MerlError(
+                        MerlErrorKind::negative_value, source, offset,
+                        "negative value " + describe_value(v) + " (" + describe_bin(index) +
+                            "); the format uses negative values for 'no data' (MerlNegative::keep accepts them)");
                 if (opt.negative == MerlNegative::zero) stored = 0;
             }
             if constexpr (std::is_same_v<T, float>) {
                 if (std::abs(stored) > double(std::numeric_limits<float>::max()))
-                    throw MerlError(MerlErrorKind::not_representable, source, offset,
-                                    "value " + describe_value(v) + " (" + describe_bin(index) + ") overflows float storage");
+                    throw MerlError(
+                        MerlErrorKind::not_representable, source, offset,
+                        "value " + describe_value(v) + " (" + describe_bin(index) + ") overflows float storage");
             }
             data.push_back(static_cast<T>(stored));
         }
         if (n < want) {
             const std::uint64_t have = merl::kHeaderBytes + (done + n) * 8 + (bytes % 8);
             throw MerlError(MerlErrorKind::truncated, source, have,
-                            "truncated: the file ends after " + std::to_string(have) + " bytes, the dims 90 x 90 x 180 need " +
-                                std::to_string(merl::kFileBytes));
+                            "truncated: the file ends after " + std::to_string(have) +
+                                " bytes, the dims 90 x 90 x 180 need " + std::to_string(merl::kFileBytes));
         }
         done += n;
     }
@@ -418,7 +448,8 @@ MerlTable<T> read(std::istream& in, const MerlReadOptions& opt, const std::strin
 
 template <class T>
 void write(const MerlTable<T>& table, std::ostream& out, const std::string& source) {
-    if (table.empty()) throw MerlError(MerlErrorKind::empty_table, source, MerlError::no_offset, "cannot write an empty table");
+    if (table.empty())
+        throw MerlError(MerlErrorKind::empty_table, source, MerlError::no_offset, "cannot write an empty table");
     unsigned char header[merl::kHeaderBytes];
     store_le32(header + 0, std::uint32_t(merl::kThetaHRes));
     store_le32(header + 4, std::uint32_t(merl::kThetaDRes));
@@ -434,7 +465,8 @@ void write(const MerlTable<T>& table, std::ostream& out, const std::string& sour
     std::vector<unsigned char> buf(chunk * 8);
     for (std::size_t done = 0; done < data.size() && out; done += chunk) {
         const std::size_t n = std::min(chunk, data.size() - done);
-        for (std::size_t k = 0; k < n; ++k) store_le64(buf.data() + 8 * k, std::bit_cast<std::uint64_t>(double(data[done + k])));
+        for (std::size_t k = 0; k < n; ++k)
+            store_le64(buf.data() + 8 * k, std::bit_cast<std::uint64_t>(double(data[done + k])));
         out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(n * 8));
     }
     out.flush();
@@ -451,7 +483,8 @@ MerlTable<T> read_merl(std::istream& in, const MerlReadOptions& opt = {}, const 
     try {
         return detail::merl_io::read<T>(in, opt, source);
     } catch (const std::ios_base::failure& e) {
-        throw MerlError(MerlErrorKind::io_error, source, MerlError::no_offset, std::string("stream failure: ") + e.what());
+        throw MerlError(MerlErrorKind::io_error, source, MerlError::no_offset,
+                        std::string("stream failure: ") + e.what());
     }
 }
 
@@ -462,8 +495,9 @@ MerlTable<T> read_merl(const std::string& path, const MerlReadOptions& opt = {})
     std::ifstream in(path, std::ios::binary);
     if (!in) {
         const int err = errno;
-        throw MerlError(MerlErrorKind::open_failed, path, MerlError::no_offset,
-                        std::string("cannot open for reading") + (err ? std::string(": ") + std::strerror(err) : std::string()));
+        throw MerlError(
+            MerlErrorKind::open_failed, path, MerlError::no_offset,
+            std::string("cannot open for reading") + (err ? std::string(": ") + std::strerror(err) : std::string()));
     }
     return read_merl<T>(in, opt, path);
 }
@@ -477,13 +511,15 @@ void write_merl(const MerlTable<T>& table, std::ostream& out, const std::string&
 
 template <class T>
 void write_merl(const MerlTable<T>& table, const std::string& path) {
-    if (table.empty()) throw MerlError(MerlErrorKind::empty_table, path, MerlError::no_offset, "cannot write an empty table");
+    if (table.empty())
+        throw MerlError(MerlErrorKind::empty_table, path, MerlError::no_offset, "cannot write an empty table");
     errno = 0;
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     if (!out) {
         const int err = errno;
-        throw MerlError(MerlErrorKind::open_failed, path, MerlError::no_offset,
-                        std::string("cannot open for writing") + (err ? std::string(": ") + std::strerror(err) : std::string()));
+        throw MerlError(
+            MerlErrorKind::open_failed, path, MerlError::no_offset,
+            std::string("cannot open for writing") + (err ? std::string(": ") + std::strerror(err) : std::string()));
     }
     detail::merl_io::write(table, out, path);
 }

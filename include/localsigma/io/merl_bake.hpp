@@ -37,7 +37,8 @@ MerlTable<T> bake_merl(const M& model, const MerlBakeOptions& opt = {}) {
                 from_half_diff({theta_h, opt.phi_h, theta_d, merl::phi_d_sample(ip)}, i, o);
                 const std::size_t b = merl::bin(ih, id, ip);
                 if (!(i.z > 0 && o.z > 0)) {
-                    for (int c = 0; c < 3; ++c) raw[static_cast<std::size_t>(c) * merl::kBins + b] = static_cast<T>(opt.no_data);
+                    for (int c = 0; c < 3; ++c)
+                        raw[static_cast<std::size_t>(c) * merl::kBins + b] = static_cast<T>(opt.no_data);
                     continue;
                 }
                 const Rgb<double> f = model.eval(i, o);
@@ -45,8 +46,9 @@ MerlTable<T> bake_merl(const M& model, const MerlBakeOptions& opt = {}) {
                     const double v = f[c] / merl::kScale[static_cast<std::size_t>(c)];
                     const T stored = static_cast<T>(v);
                     if (!std::isfinite(v) || !std::isfinite(stored))
-                        throw std::domain_error("localsigma::bake_merl: non-finite value at bin (theta_h " + std::to_string(ih) +
-                                                ", theta_d " + std::to_string(id) + ", phi_d " + std::to_string(ip) + ")");
+                        throw std::domain_error("localsigma::bake_merl: non-finite value at bin (theta_h " +
+                                                std::to_string(ih) + ", theta_d " + std::to_string(id) + ", phi_d " +
+                                                std::to_string(ip) + ")");
                     raw[static_cast<std::size_t>(c) * merl::kBins + b] = stored;
                 }
             }

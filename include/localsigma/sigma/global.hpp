@@ -21,9 +21,9 @@ namespace localsigma {
 
 struct GlobalFitOptions {
     Measure measure = Measure::slope;
-    double theta_d = 0;   ///< fixed difference angle θd (radians, [0, π/2))
-    double t_max = 3;     ///< largest tan θh sampled
-    int samples = 512;    ///< N per azimuth
+    double theta_d = 0;  ///< fixed difference angle θd (radians, [0, π/2))
+    double t_max = 3;    ///< largest tan θh sampled
+    int samples = 512;   ///< N per azimuth
     Rgb<double> channel_weights{kLuminanceR, kLuminanceG, kLuminanceB};
     double sigma_min = 1e-5, sigma_max = 100;
 };
@@ -31,7 +31,7 @@ struct GlobalFitOptions {
 struct GlobalSigma {
     double sigma = 0;
     double ln_k = -std::numeric_limits<double>::infinity();  ///< fitted ln k at t = 0
-    Status status = Status::ok;   ///< ok, clamped_*, not_decreasing, zero_value, invalid_options
+    Status status = Status::ok;  ///< ok, clamped_*, not_decreasing, zero_value, invalid_options
     int samples_used = 0;
 };
 
@@ -47,7 +47,9 @@ GlobalSigma global_sigma(const M& model, const GlobalFitOptions& opt = {}) {
         r.sigma = 1;
         return r;
     }
-    struct Pt { double u, y, w; };
+    struct Pt {
+        double u, y, w;
+    };
     std::vector<Pt> pts;
     pts.reserve(2 * static_cast<std::size_t>(opt.samples));
     for (double phi_h : {0.0, 1.5707963267948966}) {
@@ -75,10 +77,17 @@ GlobalSigma global_sigma(const M& model, const GlobalFitOptions& opt = {}) {
     }
     // Weighted least squares y ≈ c + b·u, two-pass for stability.
     double sw = 0, su = 0, sy = 0;
-    for (const auto& p : pts) { sw += p.w; su += p.w * p.u; sy += p.w * p.y; }
+    for (const auto& p : pts) {
+        sw += p.w;
+        su += p.w * p.u;
+        sy += p.w * p.y;
+    }
     const double mu = su / sw, my = sy / sw;
     double suu = 0, suy = 0;
-    for (const auto& p : pts) { suu += p.w * (p.u - mu) * (p.u - mu); suy += p.w * (p.u - mu) * (p.y - my); }
+    for (const auto& p : pts) {
+        suu += p.w * (p.u - mu) * (p.u - mu);
+        suy += p.w * (p.u - mu) * (p.y - my);
+    }
     const double b = suu > 0 ? suy / suu : 0;
     if (!(b < 0) || !std::isfinite(b)) {
         r.status = Status::not_decreasing;
@@ -88,8 +97,14 @@ GlobalSigma global_sigma(const M& model, const GlobalFitOptions& opt = {}) {
     }
     double sigma = std::sqrt(-1 / b);
     r.status = Status::ok;
-    if (!(sigma >= opt.sigma_min)) { sigma = opt.sigma_min; r.status = Status::clamped_min; }
-    if (!(sigma <= opt.sigma_max)) { sigma = opt.sigma_max; r.status = Status::clamped_max; }
+    if (!(sigma >= opt.sigma_min)) {
+        sigma = opt.sigma_min;
+        r.status = Status::clamped_min;
+    }
+    if (!(sigma <= opt.sigma_max)) {
+        sigma = opt.sigma_max;
+        r.status = Status::clamped_max;
+    }
     r.sigma = sigma;
     r.ln_k = my - b * mu;
     return r;

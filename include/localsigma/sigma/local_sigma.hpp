@@ -32,7 +32,9 @@ J reduce(const Rgb<J>& f, const Rgb<double>& w) {
     return f.x * J(w.x) + f.y * J(w.y) + f.z * J(w.z);
 }
 
-inline bool finite_all(double a, double b, double c) { return std::isfinite(a) && std::isfinite(b) && std::isfinite(c); }
+inline bool finite_all(double a, double b, double c) {
+    return std::isfinite(a) && std::isfinite(b) && std::isfinite(c);
+}
 
 /// ln(v·c4) for v > DBL_MIN, c4 ∈ (0, 1]: one logarithm unless the product leaves the normal range.
 inline double log_scaled(double v, double c4) {
@@ -44,16 +46,28 @@ inline double log_scaled(double v, double c4) {
 /// (c4 = cos⁴θh for the slope measure, 1 for the bsdf measure).
 inline LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
     LogJet r;
-    if (!std::isfinite(f.v) || !std::isfinite(f.d)) { r.status = Status::non_finite; return r; }
-    if (!(f.v > std::numeric_limits<double>::min())) { r.status = Status::zero_value; return r; }
+    if (!std::isfinite(f.v) || !std::isfinite(f.d)) {
+        r.status = Status::non_finite;
+        return r;
+    }
+    if (!(f.v > std::numeric_limits<double>::min())) {
+        r.status = Status::zero_value;
+        return r;
+    }
     r.g0 = log_scaled(f.v, c4);
     r.g1 = f.d / f.v;
     return r;
 }
 inline LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
     LogJet r;
-    if (!finite_all(f.v.v, f.v.d, f.d.d)) { r.status = Status::non_finite; return r; }
-    if (!(f.v.v > std::numeric_limits<double>::min())) { r.status = Status::zero_value; return r; }
+    if (!finite_all(f.v.v, f.v.d, f.d.d)) {
+        r.status = Status::non_finite;
+        return r;
+    }
+    if (!(f.v.v > std::numeric_limits<double>::min())) {
+        r.status = Status::zero_value;
+        return r;
+    }
     r.g0 = log_scaled(f.v.v, c4);
     r.g1 = f.v.d / f.v.v;
     r.g2 = f.d.d / f.v.v - r.g1 * r.g1;  // (ln f)″ = f″/f − (f′/f)²
@@ -135,7 +149,10 @@ LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool
     }
     const double t = f.t, t2 = t * t;
     const double qp = cd - t * sd, qm = cd + t * sd;  // cos(θh ± δ)/cos θh
-    if (!(qp > 0)) { g.status = Status::non_finite; return g; }  // θh + δ past the horizon
+    if (!(qp > 0)) {
+        g.status = Status::non_finite;
+        return g;
+    }  // θh + δ past the horizon
     const SlicePoint<double> pp = slice_point(f, opt.slice, cd, sd);
     const double mp = reduce(m.eval(pp.i, pp.o), opt.channel_weights);
     const SlicePoint<double> pm = slice_point(f, opt.slice, cd, -sd);
@@ -171,9 +188,9 @@ LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool
 inline bool valid_options(const SigmaOptions& o) {
     const auto& w = o.channel_weights;
     return std::isfinite(o.sigma_min) && std::isfinite(o.sigma_max) && o.sigma_min > 0 && o.sigma_max >= o.sigma_min &&
-           std::isfinite(o.t_switch) && o.t_switch >= 0 && std::isfinite(o.fd_t_switch) && o.fd_t_switch >= 0 && std::isfinite(o.fd_step) && o.fd_step >= 0 &&
-           std::isfinite(w.x) && std::isfinite(w.y) && std::isfinite(w.z) && w.x >= 0 && w.y >= 0 && w.z >= 0 &&
-           (w.x + w.y + w.z) > 0;
+           std::isfinite(o.t_switch) && o.t_switch >= 0 && std::isfinite(o.fd_t_switch) && o.fd_t_switch >= 0 &&
+           std::isfinite(o.fd_step) && o.fd_step >= 0 && std::isfinite(w.x) && std::isfinite(w.y) &&
+           std::isfinite(w.z) && w.x >= 0 && w.y >= 0 && w.z >= 0 && (w.x + w.y + w.z) > 0;
 }
 
 /// Validate and normalise a direction; returns the status it earns.
@@ -223,8 +240,14 @@ inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f, con
     r.sigma2_raw = -num / den;  // > 0, possibly +inf when den underflows
     double s = std::sqrt(r.sigma2_raw);
     r.status = Status::ok;
-    if (!(s >= opt.sigma_min)) { s = opt.sigma_min; r.status = Status::clamped_min; }
-    if (!(s <= opt.sigma_max)) { s = opt.sigma_max; r.status = Status::clamped_max; }
+    if (!(s >= opt.sigma_min)) {
+        s = opt.sigma_min;
+        r.status = Status::clamped_min;
+    }
+    if (!(s <= opt.sigma_max)) {
+        s = opt.sigma_max;
+        r.status = Status::clamped_max;
+    }
     r.sigma = s;
     r.sigma2 = s * s;
     r.ln_k = g.g0 + t2 / r.sigma2;
@@ -237,17 +260,23 @@ inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f, con
 /// The best method a model supports: analytic, else dual, else finite differences.
 template <Bsdf M>
 constexpr Method best_method() {
-    if constexpr (AnalyticBsdf<M>) return Method::analytic;
-    else if constexpr (DualDifferentiableBsdf<M>) return Method::dual;
-    else return Method::finite_difference;
+    if constexpr (AnalyticBsdf<M>)
+        return Method::analytic;
+    else if constexpr (DualDifferentiableBsdf<M>)
+        return Method::dual;
+    else
+        return Method::finite_difference;
 }
 
 template <Bsdf M>
 constexpr bool supports(Method method) {
     switch (method) {
-        case Method::analytic: return AnalyticBsdf<M>;
-        case Method::dual: return DualDifferentiableBsdf<M>;
-        case Method::finite_difference: return true;
+        case Method::analytic:
+            return AnalyticBsdf<M>;
+        case Method::dual:
+            return DualDifferentiableBsdf<M>;
+        case Method::finite_difference:
+            return true;
     }
     return false;
 }
@@ -276,7 +305,9 @@ LocalSigma local_sigma(const M& model, Vec3<double> i, Vec3<double> o, Method me
         case Method::dual:
             if constexpr (DualDifferentiableBsdf<M>) g = detail::log_jet_dual(model, f, opt, second);
             break;
-        case Method::finite_difference: g = detail::log_jet_fd(model, f, opt, second); break;
+        case Method::finite_difference:
+            g = detail::log_jet_fd(model, f, opt, second);
+            break;
     }
     return detail::finish(r, g, f, opt, second);
 }

@@ -23,16 +23,16 @@ enum class Measure {
 };
 
 enum class Status {
-    ok,                 ///< σ estimated and inside [σ_min, σ_max]
-    clamped_min,        ///< estimate below σ_min, σ = σ_min
-    clamped_max,        ///< estimate above σ_max, σ = σ_max
-    not_decreasing,     ///< f grows with t or is flat: no local Gaussian; σ = σ_max (fallback)
-    invalid_direction,  ///< NaN/inf component or zero-length direction; σ = σ_max, k = 0
-    below_horizon,      ///< a direction at or below the horizon (z ≤ 0 after normalising); σ = σ_max, k = 0
-    zero_value,         ///< f = 0 (or not representable) at the configuration; σ = σ_max, k = 0
-    non_finite,         ///< the model returned NaN/inf value or derivative; σ = σ_max, k = 0
-    unsupported_method, ///< Method::analytic/dual requested for a model that lacks it; σ = σ_max, k = 0
-    invalid_options,    ///< σ_min/σ_max/weights/step not finite, not positive or not ordered; σ = σ_max or 1
+    ok,                  ///< σ estimated and inside [σ_min, σ_max]
+    clamped_min,         ///< estimate below σ_min, σ = σ_min
+    clamped_max,         ///< estimate above σ_max, σ = σ_max
+    not_decreasing,      ///< f grows with t or is flat: no local Gaussian; σ = σ_max (fallback)
+    invalid_direction,   ///< NaN/inf component or zero-length direction; σ = σ_max, k = 0
+    below_horizon,       ///< a direction at or below the horizon (z ≤ 0 after normalising); σ = σ_max, k = 0
+    zero_value,          ///< f = 0 (or not representable) at the configuration; σ = σ_max, k = 0
+    non_finite,          ///< the model returned NaN/inf value or derivative; σ = σ_max, k = 0
+    unsupported_method,  ///< Method::analytic/dual requested for a model that lacks it; σ = σ_max, k = 0
+    invalid_options,     ///< σ_min/σ_max/weights/step not finite, not positive or not ordered; σ = σ_max or 1
 };
 
 struct SigmaOptions {
@@ -60,7 +60,7 @@ struct LocalSigma {
     double sigma2_raw = 0;  ///< unclamped estimate −u′/g′ (or −u″/g″); may be ≤ 0 or ±inf, never NaN
     double k = 0;           ///< amplitude of the local Gaussian in the chosen measure (may overflow to +inf)
     double ln_k = -std::numeric_limits<double>::infinity();  ///< ln k (finite when status is ok/clamped)
-    double t = 0;           ///< tan θh of the configuration
+    double t = 0;                                            ///< tan θh of the configuration
     Method method = Method::dual;
     Status status = Status::ok;
 
@@ -70,24 +70,37 @@ struct LocalSigma {
 
 constexpr std::string_view to_string(Status s) {
     switch (s) {
-        case Status::ok: return "ok";
-        case Status::clamped_min: return "clamped_min";
-        case Status::clamped_max: return "clamped_max";
-        case Status::not_decreasing: return "not_decreasing";
-        case Status::invalid_direction: return "invalid_direction";
-        case Status::below_horizon: return "below_horizon";
-        case Status::zero_value: return "zero_value";
-        case Status::non_finite: return "non_finite";
-        case Status::unsupported_method: return "unsupported_method";
-        case Status::invalid_options: return "invalid_options";
+        case Status::ok:
+            return "ok";
+        case Status::clamped_min:
+            return "clamped_min";
+        case Status::clamped_max:
+            return "clamped_max";
+        case Status::not_decreasing:
+            return "not_decreasing";
+        case Status::invalid_direction:
+            return "invalid_direction";
+        case Status::below_horizon:
+            return "below_horizon";
+        case Status::zero_value:
+            return "zero_value";
+        case Status::non_finite:
+            return "non_finite";
+        case Status::unsupported_method:
+            return "unsupported_method";
+        case Status::invalid_options:
+            return "invalid_options";
     }
     return "unknown";
 }
 constexpr std::string_view to_string(Method m) {
     switch (m) {
-        case Method::analytic: return "analytic";
-        case Method::dual: return "dual";
-        case Method::finite_difference: return "finite_difference";
+        case Method::analytic:
+            return "analytic";
+        case Method::dual:
+            return "dual";
+        case Method::finite_difference:
+            return "finite_difference";
     }
     return "unknown";
 }
