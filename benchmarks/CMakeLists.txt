@@ -36,13 +36,13 @@ if(LOCALSIGMA_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "agreement of the methods")
 endif()
 
-# MERL lookups and sigma (issue #4; docs/merl.md).
+# MERL lookups and sigma (docs/merl.md).
 add_executable(localsigma-bench-merl merl_cost.cpp)
 target_link_libraries(localsigma-bench-merl PRIVATE
   localsigma::localsigma localsigma_project_warnings benchmark::benchmark)
 target_compile_features(localsigma-bench-merl PRIVATE cxx_std_20)
 
-# Example renderer throughput (issue #6; docs/renderer.md §8): pt paths/s and mlt mutations/s per
+# Example renderer throughput (docs/renderer.md §8): pt paths/s and mlt mutations/s per
 # core per scene, local vs global sigma side by side. Needs the renderer (LOCALSIGMA_BUILD_EXAMPLES).
 if(TARGET lsr_render)
   add_executable(localsigma-bench-renderer renderer_throughput.cpp)

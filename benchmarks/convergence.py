@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Convergence experiment: MLT with local σ vs global σ half-vector steps (issue #7).
+"""Convergence experiment: MLT with local σ vs global σ half-vector steps.
 
 A driver, not a unit test. Per scene and light setting (full / indirect-only) it renders a
 path-traced reference once (cached under OUT/ref with a JSON of its parameters and command),

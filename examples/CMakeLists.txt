@@ -51,7 +51,7 @@ if(LOCALSIGMA_BUILD_TESTS)
 endif()
 
 # ===========================================================================
-# MERL measured materials (issue #4; docs/merl.md). Appended block.
+# MERL measured materials (docs/merl.md).
 #   localsigma-merl-bake      bake a JSON material into a MERL file / --info a file
 #   localsigma-merl-nickel    data of docs/merl_nickel.png (gnuplot: docs/merl_nickel.gp)
 #   localsigma-merl-accuracy  the sigma accuracy tables of docs/merl.md

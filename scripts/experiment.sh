@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The local-σ vs global-σ convergence experiment (issue #7, docs/results.md).
+# The local-σ vs global-σ convergence experiment (docs/results.md).
 # Installs the apt dependencies (those of scripts/install_deps.sh plus python3 and
 # python3-matplotlib), builds Release into build/experiment and runs
 # benchmarks/convergence.py. Options are passed through, e.g.

@@ -3,7 +3,7 @@
 # pt, mlt, render_main) below the image-layer block.
 
 # ===========================================================================
-# BEGIN image layer: lsr_image + localsigma-imgcompare (docs/renderer_images.md)
+# Image layer: lsr_image + localsigma-imgcompare (docs/renderer_images.md)
 #   lsr_image              static library: Image, EXR/PNG I/O, tone map,
 #                          CIELAB ΔE / RMSE / relMSE comparison, Progress
 #   localsigma-imgcompare  compare two EXRs; convert EXR -> PNG
@@ -49,7 +49,6 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   endif()
 endif()
 # ===========================================================================
-# END image layer
 # ===========================================================================
 
 # ===========================================================================
