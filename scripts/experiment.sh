@@ -28,19 +28,9 @@ if [ "${#missing[@]}" -gt 0 ]; then
 fi
 
 BUILD="${EXPERIMENT_BUILD_DIR:-build/experiment}"
-GEN_ARGS=()
-command -v ninja >/dev/null 2>&1 && GEN_ARGS=(-G Ninja)
-if [ -f "$BUILD/CMakeCache.txt" ] && [ "${#GEN_ARGS[@]}" -gt 0 ] &&
-   ! grep -qx "CMAKE_GENERATOR:INTERNAL=Ninja" "$BUILD/CMakeCache.txt"; then
-  rm -rf "$BUILD"
-fi
-cmake -S . -B "$BUILD" "${GEN_ARGS[@]}" \
-  -DCMAKE_BUILD_TYPE=Release \
-  -DLOCALSIGMA_BUILD_EXAMPLES=ON \
-  -DLOCALSIGMA_BUILD_TESTS=OFF \
-  -DLOCALSIGMA_BUILD_BENCHMARKS=OFF \
-  -DLOCALSIGMA_BUILD_DOC_TOOLS=OFF >/dev/null
-cmake --build "$BUILD" --target localsigma-render localsigma-imgcompare -j2
+# shellcheck source=scripts/preset_build.sh
+source scripts/preset_build.sh
+preset_build experiment "$BUILD" localsigma-render localsigma-imgcompare
 
 # Debian's interpreter (python3-matplotlib lives there), not a pyenv/venv one earlier in PATH.
 PY=/usr/bin/python3

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # localsigma CI: install dependencies (if missing), check the formatting (.clang-format), then
-#   1. build/ci    RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
-#                  -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
-#   2. build/asan  ASan + UBSan (-O1 -g1: line tables for reports, asserts on), benchmarks off,
-#                  all tests except
-#                  the label "statistical" (the renderer's convergence tests)
-#                  (no -Werror there: GCC's sanitizer instrumentation causes
-#                  false-positive warnings; build/ci is the warning gate)
+# build, test with the CMakePresets.json presets
+#   1. ci    build/ci: RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
+#            -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
+#   2. asan  build/asan: ASan + UBSan (-O1 -g1: line tables for reports, asserts on), benchmarks
+#            off, all tests except the label "statistical" (the renderer's convergence tests)
+#            (no -Werror there: GCC's sanitizer instrumentation causes false-positive warnings;
+#            build/ci is the warning gate)
 #   3. scripts/fuzz.sh, if it exists
 # Exits non-zero on any failure; the last line is a summary.
 set -euo pipefail
@@ -32,32 +32,15 @@ bash scripts/install_deps.sh
 step="format check (scripts/format.sh --check)"
 bash scripts/format.sh --check
 
-JOBS=2
-GEN_ARGS=()
-if command -v ninja >/dev/null 2>&1; then
-  GEN_ARGS=(-G Ninja)
-  GEN_NAME="Ninja"
-else
-  GEN_NAME="Unix Makefiles"
-fi
+# shellcheck source=scripts/preset_build.sh
+source scripts/preset_build.sh
 
-# A build dir configured with another generator cannot be reused.
-prepare_build_dir() {
-  local dir=$1
-  if [ -f "$dir/CMakeCache.txt" ] &&
-     ! grep -qx "CMAKE_GENERATOR:INTERNAL=${GEN_NAME}" "$dir/CMakeCache.txt"; then
-    echo "test.sh: removing $dir (configured with another generator)"
-    rm -rf "$dir"
-  fi
-}
-
-# run_ctest <name> <build dir> [env...]: runs ctest, adds counts to the totals.
+# run_ctest <name> <build dir>: runs the test preset <name> (CMakePresets.json) on that build
+# dir and adds the counts to the totals.
 run_ctest() {
   local name=$1 dir=$2
-  shift 2
   local log="$dir/ctest.log"
-  env "$@" ctest --test-dir "$dir" --output-on-failure -j"$JOBS" \
-    --no-tests=error --timeout 900 ${CTEST_EXTRA_ARGS:-} 2>&1 | tee "$log"
+  ctest --preset "$name" --test-dir "$dir" 2>&1 | tee "$log"
   local line total failed
   line=$(grep -E '[0-9]+% tests passed, [0-9]+ tests? failed out of [0-9]+' "$log" | tail -n1 || true)
   total=$(sed -E 's/.* out of ([0-9]+).*/\1/' <<<"$line")
@@ -69,39 +52,21 @@ run_ctest() {
   summary_details+="${name}: $(( total - failed ))/${total} passed; "
 }
 
-# ---- 1. RelWithDebInfo + asserts + -Werror ---------------------------------
-step="configure build/ci"
-prepare_build_dir build/ci
-cmake -S . -B build/ci "${GEN_ARGS[@]}" \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2" \
-  -DLOCALSIGMA_WARNINGS_AS_ERRORS=ON \
-  -DLOCALSIGMA_SANITIZE=OFF \
-  -DLOCALSIGMA_BUILD_DOC_TOOLS=OFF
-step="build build/ci"
-cmake --build build/ci -j"$JOBS"
+# ---- 1. preset "ci": RelWithDebInfo flags (-O2, asserts on), -Werror ----------
+step="configure and build build/ci (preset ci)"
+preset_build ci
 step="ctest build/ci"
 run_ctest ci build/ci
 
-# ---- 2. ASan + UBSan ---------------------------------------------------------
-step="configure build/asan"
-prepare_build_dir build/asan
-cmake -S . -B build/asan "${GEN_ARGS[@]}" \
-  -DCMAKE_BUILD_TYPE=Debug \
-  -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" \
-  -DLOCALSIGMA_WARNINGS_AS_ERRORS=OFF \
-  -DLOCALSIGMA_SANITIZE=ON \
-  -DLOCALSIGMA_BUILD_BENCHMARKS=OFF \
-  -DLOCALSIGMA_BUILD_DOC_TOOLS=OFF
-step="build build/asan"
-cmake --build build/asan -j"$JOBS"
+# ---- 2. preset "asan": ASan + UBSan ------------------------------------------
+step="configure and build build/asan (preset asan)"
+preset_build asan
 step="ctest build/asan"
-# The renderer's statistical convergence tests (label "statistical", ~80 s at -O2) run in
-# build/ci only: under the sanitizers they would take most of the CI budget; the renderer's
-# other tests (closed forms, CLI, determinism) run in both builds.
-CTEST_EXTRA_ARGS="-LE statistical" run_ctest asan build/asan \
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# The renderer's statistical convergence tests (label "statistical") run in build/ci only: under
+# the sanitizers they would take most of the CI budget; the renderer's other tests (closed forms,
+# CLI, determinism) run in both builds. The test preset "asan" excludes the label and sets
+# ASAN_OPTIONS/UBSAN_OPTIONS.
+run_ctest asan build/asan
 
 # ---- 3. Fuzzing (optional hook) ---------------------------------------------
 if [ -f scripts/fuzz.sh ]; then
