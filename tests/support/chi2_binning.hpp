@@ -1,5 +1,5 @@
 // localsigma tests — cells of the outgoing hemisphere for the sampling-vs-pdf χ² tests
-// (tests/bsdf/sampling_test.cpp, tests/ctd/ctd_test.cpp, tests/layered/layered_test.cpp).
+// (tests/bsdf/sampling_test.cpp, tests/bsdf/ctd_test.cpp, tests/bsdf/layered_test.cpp).
 //
 //  * DirectionBinning: (cos θo, φo) cells, for Lambert and wide lobes.
 //  * HalfSlopeBinning: cells in the stretched slope of the half vector h = normalize(i + o),

@@ -12,7 +12,7 @@
 //   θd: j = int(θd/(π/2)·90) clamped to [0, 89]
 //   φd: φd < 0 → φd + π (reciprocity + isotropy fold); k = int(φd/π·360/2) clamped to [0, 179]
 // The functions in namespace merl reproduce that arithmetic operation for operation, so indices
-// are bit-compatible with the reference (tests/merl/lookup_test.cpp checks it).
+// are bit-compatible with the reference (tests/bsdf/merl_test.cpp checks it).
 //
 // Errors: read_merl / write_merl throw MerlError (a std::runtime_error) whose what() is
 // "<source>: byte <offset>: <reason>" and which carries kind(), source(), offset(). The reader

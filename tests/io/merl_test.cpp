@@ -6,7 +6,7 @@
 #include <sstream>
 #include <string>
 
-#include "merl_test_support.hpp"
+#include "../support/merl_test_support.hpp"
 
 using namespace localsigma;
 using namespace lsmerl;

@@ -7,7 +7,7 @@
 #include <random>
 
 #include "../support/test_support.hpp"
-#include "merl_test_support.hpp"
+#include "../support/merl_test_support.hpp"
 
 using namespace localsigma;
 using namespace lsmerl;
