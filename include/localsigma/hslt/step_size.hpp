@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <span>
 
@@ -74,22 +75,48 @@ double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const
     return local_sigma(model, i, o, sigma_options).sigma;
 }
 
-/// Path-level budget (the authors' image-space footprint): vertex j gets the share
-/// w_j = σ_j/Σσ_k of the footprint v_j mapped to its h (from ray differentials, the caller's),
-/// and its step is min(w_j·v_j, s_j). Specular vertices (s_j = 0) take no share.
-/// `steps` and `footprint` have the same length; results are written to `out`.
-inline void split_budget(std::span<const VertexStep> steps, std::span<const double> footprint, std::span<double> out) {
+namespace detail {
+
+/// Whether a vertex takes a share of the image-space budget: not specular, with a finite σ ≥ 0.
+inline bool takes_budget_share(const VertexStep& s) {
+    return s.kind != VertexClass::specular && std::isfinite(s.sigma) && s.sigma >= 0;
+}
+
+/// Σσ_k over the vertices that take a share (the HSLT authors' normaliser).
+inline double budget_total(std::span<const VertexStep> steps) {
     double total = 0;
     for (const auto& s : steps)
-        if (s.kind != VertexClass::specular && std::isfinite(s.sigma)) total += s.sigma;
-    for (std::size_t j = 0; j < steps.size() && j < footprint.size() && j < out.size(); ++j) {
-        if (steps[j].kind == VertexClass::specular || !(total > 0)) {
-            out[j] = steps[j].s;
-            continue;
-        }
-        const double w = steps[j].sigma / total;
-        out[j] = std::min(w * footprint[j], steps[j].s);
-    }
+        if (takes_budget_share(s)) total += s.sigma;
+    return total;
+}
+
+/// The vertex's share w_j = σ_j/Σσ_k, or +∞ for "no share: use the vertex's own cap"
+/// (specular, non-finite or negative σ, or Σσ_k = 0).
+inline double budget_weight(const VertexStep& s, double total) {
+    if (!takes_budget_share(s) || !(total > 0)) return std::numeric_limits<double>::infinity();
+    return s.sigma / total;
+}
+
+/// min(w·footprint, cap) for a finite share w and a footprint in [0, ∞); the cap for no share
+/// (w = ∞), a NaN or infinite footprint; a negative footprint counts as 0.
+inline double budgeted_step(double w, double footprint, double cap) {
+    if (!std::isfinite(w) || !std::isfinite(footprint)) return cap;
+    return std::min(w * std::max(footprint, 0.0), cap);
+}
+
+}  // namespace detail
+
+/// Path-level budget (the authors' image-space footprint): vertex j gets the share
+/// w_j = σ_j/Σσ_k of the footprint v_j mapped to its h (from ray differentials, the caller's),
+/// and its step is min(w_j·v_j, s_j). Specular vertices (s_j = 0) take no share; nor do
+/// vertices with a non-finite or negative σ, which keep their own step s_j (as does every
+/// vertex when Σσ_k = 0, or when v_j is NaN or infinite). budget_steps (manifold.hpp) is the
+/// 2×2 version with the same weights.
+/// `steps` and `footprint` have the same length; results are written to `out`.
+inline void split_budget(std::span<const VertexStep> steps, std::span<const double> footprint, std::span<double> out) {
+    const double total = detail::budget_total(steps);
+    for (std::size_t j = 0; j < steps.size() && j < footprint.size() && j < out.size(); ++j)
+        out[j] = detail::budgeted_step(detail::budget_weight(steps[j], total), footprint[j], steps[j].s);
 }
 
 }  // namespace localsigma::hslt
