@@ -314,7 +314,8 @@ TEST_CASE("evaluate_chain: analytic Jacobian equals central differences through 
     // Deliberately independent oracle: vertex j is moved on its surface by (u, v) = uv_j + D_j⁻¹(a, b)
     // (D_j built here from the test's own frame), p, n and their derivatives are re-evaluated
     // from the surface's closed form, and h is recomputed by oracle_h; central differences with
-    // step 1e-5 have truncation error ~1e-10 and rounding error ~1e-11 on these chains.
+    // step 1e-5 have truncation error ~1e-10 and rounding error ~1e-11 on these chains (the
+    // largest relative difference seen is 6e-9; the tolerance is 1e-7).
     std::mt19937_64 rng(34);
     const double eps = 1e-5;
     double worst = 0;
@@ -349,14 +350,14 @@ TEST_CASE("evaluate_chain: analytic Jacobian equals central differences through 
                         const double err = std::max(std::abs(an.x - fd.x), std::abs(an.y - fd.y)) /
                                            (1 + std::max(std::abs(fd.x), std::abs(fd.y)));
                         worst = std::max(worst, err);
-                        CHECK(err < 1e-6);
+                        CHECK(err < 1e-7);
                     }
                 }
             }
         }
     }
     INFO("worst relative error " << worst);
-    CHECK(worst < 1e-6);
+    CHECK(worst < 1e-7);
 }
 
 TEST_CASE("evaluate_chain and vertex_half_vector: undefined configurations", "[hslt][manifold]") {
@@ -577,6 +578,20 @@ TEST_CASE("budget_steps: film displacement within the share, caps, specular, spl
     split_budget(steps, fp, sb);
     CHECK(sb[1] == steps[1].s);  // NaN σ: its own step, not NaN
     CHECK(sb[0] == Approx(0.1 * 0.2 / 0.25).epsilon(1e-12));
+    // Negative σ (diffuse by step_from_sigma) takes no share and does not enter Σσ.
+    const std::vector<VertexStep> neg = {step_from_sigma(0.2), step_from_sigma(-1.0)};
+    std::vector<double> fp2 = {0.1, 0.1}, sb2(2);
+    split_budget(neg, fp2, sb2);
+    CHECK(sb2[0] == Approx(0.1).epsilon(1e-12));  // w = 1: the whole footprint
+    CHECK(sb2[1] == neg[1].s);
+    // NaN footprint: the caps; negative footprint: zero steps for the vertices with a share.
+    const std::vector<Mat2> unit = {Mat2(1.0), Mat2(1.0)};
+    std::vector<Step2> o2(2);
+    budget_steps(neg, unit, NAN, o2);
+    CHECK((o2[0].a == neg[0].s && o2[0].d == neg[0].s && o2[1].a == neg[1].s));
+    budget_steps(neg, unit, -3.0, o2);
+    CHECK((o2[0].a == 0 && o2[0].b == 0 && o2[0].c == 0 && o2[0].d == 0));
+    CHECK(o2[1].a == neg[1].s);
     std::vector<Step2> short_out(2);
     CHECK_THROWS_AS(budget_steps(steps, film, 5.0, short_out), std::invalid_argument);
 }

@@ -405,7 +405,8 @@ inline Svd2 svd2(const Mat2& M) {
 /// out[j] = Step2 with L = V·diag(σ_{j,1}, σ_{j,2}). Specular (s = 0) → zero step; λ_k = 0 → the
 /// cap s_j. Shares its weighting with split_budget (the scalar version).
 /// Vertices that take no share of the footprint (non-finite or negative σ, or Σσ_k = 0), a
-/// non-finite film[j] and a NaN footprint get the isotropic cap s_j·I. Throws
+/// non-finite film[j] and a NaN or infinite footprint get the isotropic cap s_j·I; a negative
+/// footprint counts as 0 (zero step for every vertex that takes a share). Throws
 /// std::invalid_argument unless steps, film and out have the same length.
 inline void budget_steps(std::span<const VertexStep> steps, std::span<const Mat2> film, double footprint_px,
                          std::span<Step2> out) {
