@@ -303,6 +303,18 @@ TEST_CASE("evaluate_chain: h equals half_vector_slope in the local frame", "[hsl
                 CHECK(std::abs(dot(cross(F.s, F.t), F.n) - 1) < 1e-12);
                 CHECK(std::abs(dot(F.t, v[i].dpdu)) < 1e-12 * length(v[i].dpdu));
                 CHECK(dot(F.s, v[i].dpdu) > 0);
+                // tangent_basis: e_a, e_b lie on the surface (span of dpdu, dpdv) and project onto
+                // s, t as the identity (property check, independent of how D⁻¹ is computed).
+                const auto B = tangent_basis(v[i]);
+                REQUIRE(B);
+                const V3 ng = cross(v[i].dpdu, v[i].dpdv);
+                const double se = 1e-12 * (1 + length(B->ea) + length(B->eb));
+                CHECK(std::abs(dot(B->ea, ng)) <= se * length(ng));
+                CHECK(std::abs(dot(B->eb, ng)) <= se * length(ng));
+                CHECK(std::abs(dot(F.s, B->ea) - 1) <= se);
+                CHECK(std::abs(dot(F.t, B->ea)) <= se);
+                CHECK(std::abs(dot(F.s, B->eb)) <= se);
+                CHECK(std::abs(dot(F.t, B->eb) - 1) <= se);
             }
             CHECK(J.lower[0] == Mat2(0.0));
             CHECK(J.upper[n - 1] == Mat2(0.0));
