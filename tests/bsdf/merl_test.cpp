@@ -6,8 +6,8 @@
 #include <numbers>
 #include <random>
 
-#include "../support/test_support.hpp"
 #include "../support/merl_test_support.hpp"
+#include "../support/test_support.hpp"
 
 using namespace localsigma;
 using namespace lsmerl;

@@ -7,8 +7,8 @@
 #include <numbers>
 #include <vector>
 
-#include "../support/test_support.hpp"
 #include "../support/merl_test_support.hpp"
+#include "../support/test_support.hpp"
 
 using namespace localsigma;
 using namespace lsmerl;
