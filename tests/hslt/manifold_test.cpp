@@ -5,11 +5,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <random>
 #include <vector>
 
+#include <glm/matrix.hpp>
 #include <localsigma/hslt.hpp>
 
 using namespace localsigma;
@@ -608,12 +610,100 @@ TEST_CASE("budget_steps: film displacement within the share, caps, specular, spl
     CHECK_THROWS_AS(budget_steps(steps, film, 5.0, short_out), std::invalid_argument);
 }
 
+namespace {
+
+// max over the entries of J⁻¹ (from the block LU's inverse rows): large near a singular chain.
+double inverse_max(const ChainJacobian& J) {
+    BlockTridiagonalLU lu;
+    if (!lu.factor(J)) return std::numeric_limits<double>::infinity();
+    double m = 0;
+    std::vector<Mat2> r(J.size());
+    for (std::size_t j = 0; j < J.size(); ++j) {
+        lu.inverse_row(j, r);
+        for (const Mat2& b : r)
+            for (int c = 0; c < 2; ++c)
+                for (int k = 0; k < 2; ++k) m = std::max(m, std::abs(b[c][k]));
+    }
+    return m;
+}
+
+// The Newton walk of the smoke tests below (test code, not library code): J·Δ = h_target − h,
+// (u, v) += D⁻¹Δ per vertex, the step halved (up to 10 times) until the max-norm error drops.
+struct Walk {
+    bool ok = false;
+    int iterations = 0;
+    double error = 0;
+    std::vector<double> history;  ///< error after each iteration
+};
+
+Walk newton_walk(Chain& c, const std::vector<V2>& target, int max_iterations = 30, double tol = 1e-12) {
+    const std::size_t n = c.surf.size();
+    auto error_of = [&](const std::vector<V2>& hh) {
+        double e = 0;
+        for (std::size_t i = 0; i < n; ++i)
+            e = std::max({e, std::abs(hh[i].x - target[i].x), std::abs(hh[i].y - target[i].y)});
+        return e;
+    };
+    Walk w;
+    auto v = c.vertices();
+    std::vector<V2> h(n);
+    ChainJacobian J;
+    BlockTridiagonalLU lu;
+    if (!evaluate_chain(c.first, v, c.last, h, &J)) return w;
+    w.error = error_of(h);
+    for (; w.iterations < max_iterations && w.error > tol; ++w.iterations) {
+        if (!lu.factor(J)) return w;
+        std::vector<V2> delta(n), res(n);
+        for (std::size_t i = 0; i < n; ++i) res[i] = target[i] - h[i];
+        lu.solve(res, delta);
+        bool improved = false;
+        double tau = 1.0;
+        for (int tries = 0; tries < 10 && !improved; ++tries, tau *= 0.5) {
+            std::vector<V2> uv = c.uv;
+            for (std::size_t i = 0; i < n; ++i) uv[i] += tangent_basis(v[i])->uv_from_ab * (delta[i] * tau);
+            std::swap(uv, c.uv);
+            auto vt = c.vertices();
+            std::vector<V2> ht(n);
+            ChainJacobian Jt;
+            if (evaluate_chain(c.first, vt, c.last, ht, &Jt) && error_of(ht) < w.error) {
+                v = vt;
+                h = ht;
+                J = Jt;
+                w.error = error_of(ht);
+                improved = true;
+            } else {
+                std::swap(uv, c.uv);
+            }
+        }
+        if (!improved) return w;
+        w.history.push_back(w.error);
+    }
+    w.ok = w.error <= tol;
+    return w;
+}
+
+// Quadratic convergence once close: e_k ≤ C·e_{k−1}² with C = 10⁴ for e_{k−1} < 10⁻⁵ (plus a
+// rounding floor of 1e-13). A Jacobian with a relative error ρ converges linearly,
+// e_k ≈ ρ·e_{k−1}, and fails this. Returns the number of steps checked.
+int check_quadratic(const std::vector<double>& history) {
+    int steps = 0;
+    for (std::size_t k = 1; k < history.size(); ++k) {
+        if (history[k - 1] < 1e-5 && history[k - 1] > 1e-12) {
+            ++steps;
+            CHECK(history[k] <= 1e4 * history[k - 1] * history[k - 1] + 1e-13);
+        }
+    }
+    return steps;
+}
+
+}  // namespace
+
 TEST_CASE("Newton walk on two spheres converges to a perturbed h", "[hslt][manifold]") {
     // A smoke test of the walk the renderer does with this API (the walk itself is not library
-    // code): x_0 → sphere A (reflection) → sphere B (refraction into it, or reflection) → x_3, both ends
-    // held. The target h is that of the same chain with its vertices moved on the spheres;
-    // Newton on J·Δ = h_target − h with (u, v) += D⁻¹Δ and step halving must find that chain.
-    // The result is checked with the deliberately independent oracle (oracle_h).
+    // code): x_0 → sphere A (reflection) → sphere B (refraction into it, or reflection) → x_3,
+    // both ends held. The target h is that of the same chain with its vertices moved on the
+    // spheres; newton_walk must find that chain. The result is checked with the deliberately
+    // independent oracle (oracle_h).
     for (int variant = 0; variant < 4; ++variant) {
         Chain c;
         c.first = V3(-2.0, 0.3, 2.5);
@@ -632,50 +722,12 @@ TEST_CASE("Newton walk on two spheres converges to a perturbed h", "[hslt][manif
         std::vector<V2> target(2);
         REQUIRE(evaluate_chain(c.first, v_target, c.last, target, nullptr));
         c.uv = uv0;
-        auto v = c.vertices();
-        std::vector<V2> h(2);
-        ChainJacobian J;
-        BlockTridiagonalLU lu;
-        auto error_of = [&](const std::vector<V2>& hh) {
-            double e = 0;
-            for (std::size_t i = 0; i < 2; ++i)
-                e = std::max({e, std::abs(hh[i].x - target[i].x), std::abs(hh[i].y - target[i].y)});
-            return e;
-        };
-        REQUIRE(evaluate_chain(c.first, v, c.last, h, &J));
-        double err = error_of(h);
-        int it = 0;
-        std::vector<double> history;
-        for (; it < 30 && err > 1e-12; ++it) {
-            REQUIRE(lu.factor(J));
-            std::vector<V2> delta(2), res = {target[0] - h[0], target[1] - h[1]};
-            lu.solve(res, delta);
-            double tau = 1.0;
-            bool improved = false;
-            for (int tries = 0; tries < 10 && !improved; ++tries, tau *= 0.5) {
-                std::vector<V2> uv = c.uv;
-                for (std::size_t i = 0; i < 2; ++i) uv[i] += tangent_basis(v[i])->uv_from_ab * (delta[i] * tau);
-                std::swap(uv, c.uv);
-                auto vt = c.vertices();
-                std::vector<V2> ht(2);
-                ChainJacobian Jt;
-                if (evaluate_chain(c.first, vt, c.last, ht, &Jt) && error_of(ht) < err) {
-                    v = vt;
-                    h = ht;
-                    J = Jt;
-                    err = error_of(ht);
-                    improved = true;
-                } else {
-                    std::swap(uv, c.uv);
-                }
-            }
-            INFO("variant " << variant << ", iteration " << it << ", error " << err);
-            REQUIRE(improved);
-            history.push_back(err);
-        }
-        INFO("variant " << variant << ", iterations " << it);
-        CHECK(err <= 1e-10);
-        CHECK(it <= 8);  // Newton with an exact Jacobian converges in a handful of steps
+        const Walk w = newton_walk(c, target);
+        INFO("variant " << variant << ", iterations " << w.iterations << ", error " << w.error);
+        REQUIRE(w.ok);
+        CHECK(w.error <= 1e-10);
+        CHECK(w.iterations <= 8);  // Newton with an exact Jacobian converges in a handful of steps
+        const auto v = c.vertices();
         const auto check = c.oracle(v);
         for (std::size_t i = 0; i < 2; ++i) {
             // The walk found the chain h came from. For the large perturbation the constraint map
@@ -685,15 +737,128 @@ TEST_CASE("Newton walk on two spheres converges to a perturbed h", "[hslt][manif
             CHECK(std::abs(check[i].x - target[i].x) <= 1e-10);
             CHECK(std::abs(check[i].y - target[i].y) <= 1e-10);
         }
-        // Quadratic convergence once close: e_k ≤ C·e_{k−1}² with C = 10⁴ for e_{k−1} < 10⁻⁵ (a
-        // Jacobian with a relative error ρ converges linearly, e_k ≈ ρ·e_{k−1}, and fails this).
-        int quadratic_steps = 0;
-        for (std::size_t k = 1; k < history.size(); ++k) {
-            if (history[k - 1] < 1e-5 && history[k - 1] > 1e-12) {
-                ++quadratic_steps;
-                CHECK(history[k] <= 1e4 * history[k - 1] * history[k - 1] + 1e-13);  // + the rounding floor
+        CHECK(check_quadratic(w.history) >= 1);
+    }
+}
+
+TEST_CASE("Newton walk on random chains with shading normals", "[hslt][manifold]") {
+    // The same walk on random chains of 1–5 vertices (spheres, planes, cylinders, the bumpy
+    // plane whose shading normal is not the geometric one; reflection and refraction) away from
+    // folds (max|J⁻¹| ≤ 20): the target is h at a nearby chain (every (u, v) moved by up to 0.02),
+    // the walk must land on that chain (positions to 1e-8) with h to 1e-10 by the independent
+    // oracle, converging quadratically.
+    std::mt19937_64 rng(314);
+    std::uniform_real_distribution<double> u(-0.02, 0.02);
+    int quadratic_steps = 0, walks = 0;
+    for (std::size_t n = 1; n <= 5; ++n) {
+        for (int rep = 0; rep < 10; ++rep) {
+            Chain c = random_chain(rng, n);
+            {
+                const auto v0 = c.vertices();
+                std::vector<V2> h0(n);
+                ChainJacobian J0;
+                REQUIRE(evaluate_chain(c.first, v0, c.last, h0, &J0));
+                if (inverse_max(J0) > 20) continue;  // near a fold: another chain may be closer
+            }
+            ++walks;
+            const std::vector<V2> uv0 = c.uv;
+            for (auto& x : c.uv) x += V2(u(rng), u(rng));
+            const auto v_target = c.vertices();
+            std::vector<V2> target(n);
+            REQUIRE(evaluate_chain(c.first, v_target, c.last, target, nullptr));
+            c.uv = uv0;
+            const Walk w = newton_walk(c, target);
+            INFO("n " << n << ", rep " << rep << ", iterations " << w.iterations << ", error " << w.error);
+            REQUIRE(w.ok);
+            CHECK(w.iterations <= 8);
+            const auto v = c.vertices();
+            const auto check = c.oracle(v);
+            for (std::size_t i = 0; i < n; ++i) {
+                CHECK(length(v[i].p - v_target[i].p) <= 1e-8);
+                CHECK(std::abs(check[i].x - target[i].x) <= 1e-10);
+                CHECK(std::abs(check[i].y - target[i].y) <= 1e-10);
+            }
+            quadratic_steps += check_quadratic(w.history);
+        }
+    }
+    CHECK(walks >= 35);
+    CHECK(quadratic_steps >= 20);
+}
+
+TEST_CASE("neighbour_jacobian and inverse_row carry a held end's motion through the chain", "[hslt][manifold]") {
+    // ∂h/∂x_end from neighbour_jacobian against central differences of oracle_h (moving x_0 or
+    // x_{n+1} along random directions); and the transfer ∂x_j/∂x_{n+1} = −[J⁻¹]_{j,n−1}·∂h_n/∂x_{n+1}
+    // against a deliberately independent oracle: move x_{n+1} by ±ε·e, walk the chain back to
+    // the original h with newton_walk, and difference the walked vertices' (a, b) coordinates.
+    std::mt19937_64 rng(2718);
+    std::normal_distribution<double> g(0, 1);
+    const double eps = 1e-5;
+    int transfers = 0;
+    for (std::size_t n = 1; n <= 4; ++n) {
+        for (int rep = 0; rep < 10; ++rep) {
+            Chain c = random_chain(rng, n);
+            const auto v = c.vertices();
+            std::vector<V2> h0(n);
+            ChainJacobian J;
+            REQUIRE(evaluate_chain(c.first, v, c.last, h0, &J));
+            const V3 ea(g(rng), g(rng), g(rng)), eb(g(rng), g(rng), g(rng));
+            // ∂h_1/∂x_0 and ∂h_n/∂x_{n+1}.
+            const V3 next0 = n == 1 ? c.last : v[1].p, prevn = n == 1 ? c.first : v[n - 2].p;
+            const auto dfirst = neighbour_jacobian(c.first, v[0], next0, Neighbour::previous, ea, eb);
+            const auto dlast = neighbour_jacobian(prevn, v[n - 1], c.last, Neighbour::next, ea, eb);
+            REQUIRE(dfirst);
+            REQUIRE(dlast);
+            for (int ax = 0; ax < 2; ++ax) {
+                const V3 e = ax == 0 ? ea : eb;
+                const V2 fd_first =
+                    (*oracle_h(c.first + e * eps, v[0], next0) - *oracle_h(c.first - e * eps, v[0], next0)) / (2 * eps);
+                const V2 fd_last =
+                    (*oracle_h(prevn, v[n - 1], c.last + e * eps) - *oracle_h(prevn, v[n - 1], c.last - e * eps)) /
+                    (2 * eps);
+                const V2 an_first = (*dfirst)[ax], an_last = (*dlast)[ax];
+                CHECK(length(Vec3<double>(an_first - fd_first, 0)) <= 1e-7 * (1 + length(Vec3<double>(fd_first, 0))));
+                CHECK(length(Vec3<double>(an_last - fd_last, 0)) <= 1e-7 * (1 + length(Vec3<double>(fd_last, 0))));
+            }
+            // Transfer of x_{n+1}'s motion along ea, on chains where it is moderate
+            // (max|J⁻¹|·max|∂h/∂x_{n+1}| ≤ 20): where it is large (near-singular chains, H almost
+            // tangent), the ε⁴ term of the walked differences is too large for these steps.
+            BlockTridiagonalLU lu;
+            REQUIRE(lu.factor(J));
+            const double inv_max = inverse_max(J);
+            const Mat2& dl = *dlast;
+            const double dlast_max =
+                std::max({std::abs(dl[0][0]), std::abs(dl[0][1]), std::abs(dl[1][0]), std::abs(dl[1][1])});
+            if (inv_max * dlast_max > 20) continue;
+            ++transfers;
+            const V3 last0 = c.last;
+            const std::vector<V2> uv0 = c.uv;
+            // Central differences at ε and ε/2, Richardson-extrapolated (the ε² term cancels:
+            // near-singular chains have large third derivatives).
+            std::vector<std::vector<V2>> walked;
+            for (double step : {eps, -eps, 0.5 * eps, -0.5 * eps}) {
+                c.last = last0 + ea * step;
+                c.uv = uv0;
+                const Walk w = newton_walk(c, h0, 30, 1e-14);
+                REQUIRE(w.error <= 1e-13);
+                walked.push_back(c.uv);
+            }
+            c.last = last0;
+            c.uv = uv0;
+            std::vector<Mat2> row(n);
+            for (std::size_t j = 0; j < n; ++j) {
+                const auto B = tangent_basis(v[j]);
+                REQUIRE(B);
+                const Mat2 D = glm::inverse(B->uv_from_ab);  // (a, b) per (u, v)
+                const V2 fd1 = D * ((walked[0][j] - walked[1][j]) / (2 * eps));
+                const V2 fd2 = D * ((walked[2][j] - walked[3][j]) / eps);
+                const V2 fd = (fd2 * 4.0 - fd1) / 3.0;
+                lu.inverse_row(j, row);
+                const V2 an = -(row[n - 1] * (*dlast)[0]);
+                INFO("n " << n << ", vertex " << j << ": walked " << fd.x << ", " << fd.y << "; analytic " << an.x
+                          << ", " << an.y);
+                CHECK(length(Vec3<double>(an - fd, 0)) <= 1e-6 * (1 + length(Vec3<double>(an, 0))));
             }
         }
-        CHECK(quadratic_steps >= 1);
     }
+    CHECK(transfers >= 20);
 }

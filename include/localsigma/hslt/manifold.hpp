@@ -155,7 +155,68 @@ inline Vec3<double> direction_variation(const Vec3<double>& w, double dist, cons
     return (dq - w * dot(w, dq)) * (1.0 / dist);
 }
 
+/// What the constraint of one vertex and its derivatives are made of.
+struct VertexTerms {
+    Frame<double> F{};
+    Vec3<double> wi{0.0}, wo{0.0}, H{0.0};
+    double li = 0, lo = 0, eta = 1;
+    Vec2<double> h{0.0};
+};
+
+/// The constraint h = (H·s, H·t)/(H·n) of x between prev and next (Kaplanyan et al. 2014, §4;
+/// H = ω_i + η ω_o, Walter et al. 2007, Eq. 16, unnormalised: the orientation flip of
+/// half_vector_slope cancels in the ratio). nullopt where vertex_half_vector is.
+inline std::optional<VertexTerms> vertex_terms(const Vec3<double>& prev, const SurfaceVertex& x,
+                                               const Vec3<double>& next) {
+    const auto F = smooth_frame(x);
+    if (!F || !finite3(prev) || !finite3(next) || !finite3(x.p)) return std::nullopt;
+    VertexTerms v;
+    v.F = *F;
+    v.eta = x.type.effective_eta();
+    const Vec3<double> di = prev - x.p, dn = next - x.p;
+    v.li = std::sqrt(dot(di, di));
+    v.lo = std::sqrt(dot(dn, dn));
+    if (!(v.li > 0) || !(v.lo > 0)) return std::nullopt;
+    v.wi = di * (1.0 / v.li);
+    v.wo = dn * (1.0 / v.lo);
+    v.H = v.wi + v.wo * v.eta;
+    const double C = dot(v.H, F->n);
+    if (!(std::abs(C) > 0) || !std::isfinite(C)) return std::nullopt;
+    v.h = Vec2<double>(dot(v.H, F->s) / C, dot(v.H, F->t) / C);
+    if (!std::isfinite(v.h.x) || !std::isfinite(v.h.y)) return std::nullopt;
+    return v;
+}
+
+/// ∂h/∂(a, b) for a neighbour moving by ea·a + eb·b (x and its frame held): only one direction
+/// moves, ∂H = (I − ω_iω_iᵀ)/d_i·e (previous) or η(I − ω_oω_oᵀ)/d_o·e (next).
+inline Mat2 neighbour_block(const VertexTerms& v, bool previous, const Vec3<double>& ea, const Vec3<double>& eb) {
+    const Vec3<double> zero(0.0);
+    auto column = [&](const Vec3<double>& e) {
+        const Vec3<double> dH =
+            previous ? direction_variation(v.wi, v.li, e) : direction_variation(v.wo, v.lo, e) * v.eta;
+        return slope_variation(v.H, v.F, v.h, dH, zero, zero, zero);
+    };
+    return Mat2(column(ea), column(eb));
+}
+
 }  // namespace detail
+
+/// Which neighbour of a vertex moves (neighbour_jacobian).
+enum class Neighbour { previous, next };
+
+/// ∂h/∂(a, b) of the constraint of x when one neighbour moves by ea·a + eb·b, x and the other
+/// neighbour held: evaluate_chain's lower/upper blocks for any displacement basis. For the
+/// held ends x_0 (previous of the first inner vertex) and x_{n+1} (next of the last) this is
+/// ∂h/∂x_end, which a walk uses to carry an end's motion through the chain:
+/// ∂x_j/∂x_end = −[J⁻¹]_{j,·}·∂h/∂x_end (BlockTridiagonalLU::inverse_row). nullopt where
+/// vertex_half_vector is.
+inline std::optional<Mat2> neighbour_jacobian(const Vec3<double>& prev, const SurfaceVertex& x,
+                                              const Vec3<double>& next, Neighbour which, const Vec3<double>& ea,
+                                              const Vec3<double>& eb) {
+    const auto v = detail::vertex_terms(prev, x, next);
+    if (!v || !detail::finite3(ea) || !detail::finite3(eb)) return std::nullopt;
+    return detail::neighbour_block(*v, which == Neighbour::previous, ea, eb);
+}
 
 /// Evaluates h at every inner vertex (h[i] for vertex i+1) and, if J is non-null, the Jacobian
 /// (analytic, including the derivatives of the normal and of the tangent frame).
@@ -195,66 +256,38 @@ inline bool evaluate_chain(const Vec3<double>& first, std::span<const SurfaceVer
         const Vec3<double>& prev = i == 0 ? first : inner[i - 1].p;
         const Vec3<double>& next = i + 1 == n ? last : inner[i + 1].p;
         h[i] = Vec2<double>(nan);
-        const auto F = detail::smooth_frame(x);
-        if (!F || !detail::finite3(prev) || !detail::finite3(next) || !detail::finite3(x.p)) {
+        const auto terms = detail::vertex_terms(prev, x, next);
+        if (!terms) {
             all_ok = false;
             continue;
         }
-        const double eta = x.type.effective_eta();
-        const Vec3<double> di = prev - x.p, dn = next - x.p;
-        const double li = std::sqrt(dot(di, di)), lo = std::sqrt(dot(dn, dn));
-        if (!(li > 0) || !(lo > 0)) {
-            all_ok = false;
-            continue;
-        }
-        const Vec3<double> wi = di * (1.0 / li), wo = dn * (1.0 / lo);
-        const Vec3<double> H = wi + wo * eta;  // Walter et al. 2007, Eq. 16 (unnormalised)
-        const double C = dot(H, F->n);
-        if (!(std::abs(C) > 0) || !std::isfinite(C)) {
-            all_ok = false;
-            continue;
-        }
-        // Kaplanyan et al. 2014, §4: slope of H in the tangent frame (the orientation flip of
-        // half_vector_slope cancels in the ratio).
-        const Vec2<double> hi(dot(H, F->s) / C, dot(H, F->t) / C);
-        if (!std::isfinite(hi.x) || !std::isfinite(hi.y)) {
-            all_ok = false;
-            continue;
-        }
-        h[i] = hi;
+        h[i] = terms->h;
         if (!J) continue;
         if (!basis[i] || (i > 0 && !basis[i - 1]) || (i + 1 < n && !basis[i + 1])) {
             all_ok = false;
             continue;
         }
-        const Vec3<double> zero(0.0);
+        const Frame<double>& F = terms->F;
+        const Vec3<double>&wi = terms->wi, &wo = terms->wo, &H = terms->H;
+        const double li = terms->li, lo = terms->lo, eta = terms->eta;
+        const Vec2<double>& hi = terms->h;
         // Neighbours: only the directions move.
-        if (i > 0) {
-            const Vec3<double> dHa = detail::direction_variation(wi, li, basis[i - 1]->ea);
-            const Vec3<double> dHb = detail::direction_variation(wi, li, basis[i - 1]->eb);
-            J->lower[i] = Mat2(detail::slope_variation(H, *F, hi, dHa, zero, zero, zero),
-                               detail::slope_variation(H, *F, hi, dHb, zero, zero, zero));
-        }
-        if (i + 1 < n) {
-            const Vec3<double> dHa = detail::direction_variation(wo, lo, basis[i + 1]->ea) * eta;
-            const Vec3<double> dHb = detail::direction_variation(wo, lo, basis[i + 1]->eb) * eta;
-            J->upper[i] = Mat2(detail::slope_variation(H, *F, hi, dHa, zero, zero, zero),
-                               detail::slope_variation(H, *F, hi, dHb, zero, zero, zero));
-        }
+        if (i > 0) J->lower[i] = detail::neighbour_block(*terms, true, basis[i - 1]->ea, basis[i - 1]->eb);
+        if (i + 1 < n) J->upper[i] = detail::neighbour_block(*terms, false, basis[i + 1]->ea, basis[i + 1]->eb);
         // The vertex itself, in (u, v): directions and frame move.
         const Vec3<double> r = detail::frame_s_unnormalised(x);
         const double rho = std::sqrt(dot(r, r));
         const double ndpdu = dot(x.n, x.dpdu);
         auto frame_s_variation = [&](const Vec3<double>& d2p, const Vec3<double>& dndx) {
             const Vec3<double> dr = d2p - dndx * ndpdu - x.n * (dot(dndx, x.dpdu) + dot(x.n, d2p));
-            return (dr - F->s * dot(F->s, dr)) * (1.0 / rho);
+            return (dr - F.s * dot(F.s, dr)) * (1.0 / rho);
         };
         auto self_variation = [&](const Vec3<double>& dp, const Vec3<double>& d2p, const Vec3<double>& dndx) {
             const Vec3<double> dH =
                 -(detail::direction_variation(wi, li, dp) + detail::direction_variation(wo, lo, dp) * eta);
             const Vec3<double> ds = frame_s_variation(d2p, dndx);
-            const Vec3<double> dt = cross(dndx, F->s) + cross(x.n, ds);
-            return detail::slope_variation(H, *F, hi, dH, ds, dt, dndx);
+            const Vec3<double> dt = cross(dndx, F.s) + cross(x.n, ds);
+            return detail::slope_variation(H, F, hi, dH, ds, dt, dndx);
         };
         const Mat2 d_uv(self_variation(x.dpdu, x.d2pdu2, x.dndu), self_variation(x.dpdv, x.d2pdudv, x.dndv));
         J->diag[i] = d_uv * basis[i]->uv_from_ab;
