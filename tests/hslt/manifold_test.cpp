@@ -387,6 +387,16 @@ TEST_CASE("evaluate_chain and vertex_half_vector: undefined configurations", "[h
     bad.dpdu = x.n;  // frame undefined
     CHECK_FALSE(vertex_half_vector(prev, bad, next));
     CHECK(std::abs(dot(tangent_frame(bad).s, bad.n)) < 1e-12);  // the documented fallback frame
+    SurfaceVertex zero_n = x;
+    zero_n.n = V3(0.0);
+    CHECK(tangent_frame(zero_n).n == V3(0, 0, 1));
+    zero_n.n = V3(NAN, 0, 1);
+    CHECK(tangent_frame(zero_n).s == V3(1, 0, 0));
+    zero_n.n = x.n * 3.0;  // not unit: the frame of normalize(n), orthonormal
+    const Frame<double> Fz = tangent_frame(zero_n);
+    CHECK(std::abs(dot(Fz.n, Fz.n) - 1) < 1e-12);
+    CHECK(std::abs(dot(Fz.s, Fz.n)) < 1e-12);
+    CHECK_FALSE(vertex_half_vector(prev, zero_n, next));
     bad = x;
     bad.p.x = NAN;
     CHECK_FALSE(vertex_half_vector(prev, bad, next));

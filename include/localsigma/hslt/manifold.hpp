@@ -70,11 +70,14 @@ inline std::optional<Frame<double>> smooth_frame(const SurfaceVertex& x) {
 /// The vertex's tangent frame: s = normalize(dpdu − n (n·dpdu)), t = n × s, n.
 /// (A smooth function of (u, v): this is the frame the slope h is measured in.)
 /// Where it is undefined (n not unit, dpdu zero, parallel to n or not finite) the result is
-/// Frame::from_normal(n) — a valid frame, but not a smooth one; vertex_half_vector and
-/// evaluate_chain report such vertices as undefined instead of using it.
+/// Frame::from_normal(normalize(n)), or the standard frame (x, y, z) when n is zero or not
+/// finite — an orthonormal frame, but not a smooth one; vertex_half_vector and evaluate_chain
+/// report such vertices as undefined instead of using it.
 inline Frame<double> tangent_frame(const SurfaceVertex& x) {
     if (const auto f = detail::smooth_frame(x)) return *f;
-    return Frame<double>::from_normal(x.n);
+    const double len = std::sqrt(dot(x.n, x.n));
+    if (!(len > 0) || !std::isfinite(len)) return {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
+    return Frame<double>::from_normal(x.n * (1.0 / len));
 }
 
 /// Half-vector constraint of an inner vertex x with neighbours at positions prev and next:
