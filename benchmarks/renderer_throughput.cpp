@@ -55,7 +55,7 @@ void pt(benchmark::State& st, std::string name) {
 void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode) {
     const lsr::Scene& s = scene(name);
     lsr::RenderOptions o = options();
-    o.integrator = "mlt";
+    o.integrator = lsr::Integrator::mlt;
     o.sigma = mode;
     double items = 0;
     for (auto _ : st) {

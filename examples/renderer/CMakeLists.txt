@@ -55,14 +55,18 @@ endif()
 # Renderer: lsr_render (scene, geometry, integrators) + localsigma-render
 # ===========================================================================
 find_package(Threads REQUIRED)
-add_library(lsr_render STATIC scene.cpp integrator.cpp)
+add_library(lsr_render STATIC
+  camera.cpp scene.cpp sampler.cpp path.cpp film.cpp render_options.cpp
+  pt.cpp mlt_state.cpp retrace_move.cpp mlt.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render
   PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
   PRIVATE localsigma_project_warnings)
 
+# The command line is parsed by CLI11 (Debian: libcli11-dev, header-only).
+find_package(CLI11 CONFIG REQUIRED)
 add_executable(localsigma-render render_main.cpp)
-target_link_libraries(localsigma-render PRIVATE lsr_render localsigma_project_warnings)
+target_link_libraries(localsigma-render PRIVATE lsr_render CLI11::CLI11 localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   foreach(_t IN ITEMS unbiased scene)

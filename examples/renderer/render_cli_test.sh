@@ -14,11 +14,11 @@ help)
   out=$("$R" --help) || fail "--help exited non-zero"
   for flag in --scene --integrator --sigma --spp --mpp --time --threads --seed --indirect-only \
               --large-step --bootstrap --pixel-step --step-scale --s-min --s-max --slice --measure \
-              --sigma-method --out --exposure --stats --no-progress --write-scene; do
+              --sigma-method --small-step --caustic-prob --out --exposure --stats --no-progress --write-scene; do
     grep -q -- "$flag" <<<"$out" || fail "--help does not document $flag"
   done ;;
 bad_args)
-  for args in "--integrator bdpt" "--spp -3" "--spp abc" "--sigma medium" "--frobnicate" "--time" \
+  for args in "--integrator bdpt" "--spp -3" "--spp abc" "--spp nan" "--sigma medium" "--small-step bogus" "--frobnicate" "--time" \
               "--s-min 1 --s-max 0.5"; do
     # shellcheck disable=SC2086
     "$R" $args --out "$T/x" >"$T/out" 2>"$T/err"

@@ -3,8 +3,11 @@
 #include "integrator.hpp"
 #include "scene.hpp"
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <array>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -12,7 +15,9 @@
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
+#include <utility>
 
 namespace {
 
@@ -23,69 +28,73 @@ extern "C" void on_sigint(int) {
     std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the program at once
 }
 
-const char* kHelp = R"(localsigma-render — path tracer and Metropolis light transport with local-σ
-half-vector perturbations (docs/renderer.md).
+template <class E, std::size_t N>
+using NameTable = std::array<std::pair<E, std::string_view>, N>;
 
-Usage: localsigma-render [options]
+// The command line's spellings of the library's σ options.
+constexpr NameTable<localsigma::Slice, 2> kSliceNames{
+    {{localsigma::Slice::incident, "incident"}, {localsigma::Slice::difference, "difference"}}};
+constexpr NameTable<localsigma::Measure, 2> kMeasureNames{
+    {{localsigma::Measure::slope, "slope"}, {localsigma::Measure::bsdf, "bsdf"}}};
+constexpr NameTable<localsigma::Method, 3> kMethodNames{{{localsigma::Method::analytic, "analytic"},
+                                                         {localsigma::Method::dual, "dual"},
+                                                         {localsigma::Method::finite_difference, "fd"}}};
 
-Scene
-  --scene NAME|FILE       built-in scene (ring, coated, ctd, null) or a JSON scene file [ring]
-  --width W, --height H   override the camera's resolution (pixels)
-  --max-depth N           maximum number of scattering vertices [the scene's max_depth]
-  --indirect-only         count only paths with at least two scattering vertices
-  --write-scene FILE      write the scene's JSON text (built-in scenes) to FILE and exit
-Integrator
-  --integrator pt|mlt     path tracer with NEE + MIS (reference) or MLT [pt]
-  --spp N                 pt: samples per pixel [16; unlimited when only --time is given]
-  --mpp N                 mlt: mutations per pixel, all chains together [64; unlimited when only
-                          --time is given]
-  --time SECONDS          stop after this wall time (including set-up); 0 = no limit [0]
-  --threads N             worker threads; mlt runs one chain per thread [hardware threads]
-  --seed N                random seed; results are deterministic per seed and thread count
-                          when no time limit stops the run [1]
-MLT (--integrator mlt)
-  --sigma local|global    half-vector step from local σ per vertex or one global σ per
-                          material [local]
-  --large-step P          probability of an independent (large) step [0.3]
-  --bootstrap N           independent samples for the normalisation and chain seeds [100000]
-  --pixel-step F          film-point step: std. deviation F·max(W, H) pixels [0.01]
-  --caustic-prob P        probability that a small step is the light-side (caustic) move
-                          when the path ends in diffuse–glossy…–light; 0 = eye side only [0.5]
-  --step-scale C          multiplier of the half-vector step s = C·√(2/π)·σ [1]
-  --s-min S, --s-max S    clamps of the step [1e-8, 1.7]
-  --slice incident|difference   σ slice [incident]
-  --measure slope|bsdf    σ measure [slope]
-  --sigma-method analytic|dual|fd   σ estimator [analytic]
-  --drop-proposal-ratio   TESTS ONLY: leave out T(y→x)/T(x→y); the result is biased
-Output
-  --out PREFIX            write PREFIX.exr (linear) and PREFIX.png (sRGB) [render]
-  --exposure EV           exposure of the PNG [0]
-  --stats FILE            write run statistics as JSON
-  --no-progress           no progress bar (it is shown only when stderr is a terminal)
-  --help                  this text
+/// A validator: the whole text is a finite number in [lo, hi].
+CLI::Validator number_in(double lo, double hi) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    return CLI::Validator(
+        [lo, hi, range = range.str()](std::string& v) -> std::string {
+            std::size_t pos = 0;
+            double x = 0;
+            try {
+                x = std::stod(v, &pos);
+            } catch (...) {
+                pos = 0;
+            }
+            if (pos == v.size() && std::isfinite(x) && x >= lo && x <= hi) return {};
+            return "expected a number in " + range + ", got \"" + v + "\"";
+        },
+        "");
+}
 
-Ctrl-C stops the render and writes what it has (a second Ctrl-C exits at once).
-Exit status: 0 success, 2 bad arguments or scene, 1 other errors.
-)";
+/// A numeric option: the value (a finite number in [lo, hi]) is handed to set.
+template <class Set>
+CLI::Option* add_number(CLI::App& app, const std::string& name, double lo, double hi, Set set, const std::string& help,
+                        const std::string& type = "N") {
+    return app.add_option_function<double>(name, set, help)->check(number_in(lo, hi))->type_name(type);
+}
 
-struct UsageError : std::runtime_error {
-    using std::runtime_error::runtime_error;
-};
-
-double parse_number(const std::string& flag, const std::string& v, double lo, double hi) {
-    std::size_t pos = 0;
-    double x = 0;
-    try {
-        x = std::stod(v, &pos);
-    } catch (...) {
-        pos = 0;
+/// An option naming one value of an enum (table: its names).
+template <class E, std::size_t N>
+CLI::Option* add_choice(CLI::App& app, const std::string& name, E& target, const NameTable<E, N>& table,
+                        const std::string& help) {
+    std::string list, type;
+    for (const auto& [v, n] : table) {
+        list += (list.empty() ? "" : ", ") + std::string(n);
+        type += (type.empty() ? "" : "|") + std::string(n);
     }
-    if (pos != v.size() || !std::isfinite(x) || x < lo || x > hi) {
-        std::ostringstream s;
-        s << flag << ": expected a number in [" << lo << ", " << hi << "], got \"" << v << "\"";
-        throw UsageError(s.str());
-    }
-    return x;
+    const auto find = [table](const std::string& v) -> const E* {
+        for (const auto& [e, n] : table)
+            if (n == v) return &e;
+        return nullptr;
+    };
+    CLI::Validator one_of(
+        [find, list](std::string& v) -> std::string {
+            return find(v) ? std::string() : "expected one of " + list + ", got \"" + v + "\"";
+        },
+        "");
+    return app
+        .add_option_function<std::string>(
+            name, [&target, find](const std::string& v) { target = *find(v); }, help)
+        ->check(one_of)
+        ->type_name(type);
+}
+
+template <lsr::NamedEnum E>
+CLI::Option* add_choice(CLI::App& app, const std::string& name, E& target, const std::string& help) {
+    return add_choice(app, name, target, lsr::EnumNames<E>::values, help);
 }
 
 }  // namespace
@@ -95,97 +104,100 @@ int main(int argc, char** argv) {
     std::string scene_name = "ring", out = "render", stats_file, write_scene;
     double exposure = 0;
     int width = 0, height = 0;
-    bool count_given = false;  // --spp or --mpp on the command line
+
+    CLI::App app(
+        "localsigma-render — path tracer and Metropolis light transport with local-σ half-vector\n"
+        "perturbations (docs/renderer.md).",
+        "localsigma-render");
+    app.footer(
+        "Ctrl-C stops the render and writes what it has (a second Ctrl-C exits at once).\n"
+        "Exit status: 0 success, 2 bad arguments or scene, 1 other errors.");
+    app.get_formatter()->column_width(34);
+    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // a repeated option: the last wins
+    app.set_help_flag();                                                           // added last, in the Output group
+
+    const auto group = [&app](const char* g) { app.option_defaults()->group(g); };
+    group("Scene");
+    app.add_option("--scene", scene_name, "built-in scene (ring, coated, ctd, null) or a JSON scene file [ring]")
+        ->type_name("NAME|FILE");
+    add_number(
+        app, "--width", 1, 16384, [&](double v) { width = int(v); }, "override the camera's width (pixels)", "W");
+    add_number(
+        app, "--height", 1, 16384, [&](double v) { height = int(v); }, "override the camera's height (pixels)", "H");
+    add_number(
+        app, "--max-depth", 1, 64, [&](double v) { opt.max_depth = int(v); },
+        "maximum number of scattering vertices [the scene's max_depth]");
+    app.add_flag("--indirect-only", opt.indirect_only, "count only paths with at least two scattering vertices");
+    app.add_option("--write-scene", write_scene, "write the scene's JSON text (built-in scenes) to FILE and exit")
+        ->type_name("FILE");
+
+    group("Integrator");
+    add_choice(app, "--integrator", opt.integrator, "path tracer with NEE + MIS (reference) or MLT [pt]");
+    auto* spp = add_number(
+        app, "--spp", 1, 1e9, [&](double v) { opt.spp = v; }, "pt: samples per pixel [16; unlimited if only --time]");
+    auto* mpp = add_number(
+        app, "--mpp", 1e-6, 1e9, [&](double v) { opt.mutations_per_pixel = v; },
+        "mlt: mutations per pixel, all chains [64; unlimited if only --time]");
+    add_number(
+        app, "--time", 0, 1e7, [&](double v) { opt.time_budget = v; },
+        "stop after this wall time (including set-up); 0 = no limit [0]", "SECONDS");
+    add_number(
+        app, "--threads", 1, 1024, [&](double v) { opt.threads = int(v); },
+        "worker threads; mlt runs one chain per thread [hardware threads]");
+    add_number(
+        app, "--seed", 0, 9e15, [&](double v) { opt.seed = std::uint64_t(v); },
+        "random seed; deterministic per seed and thread count without --time [1]");
+
+    group("MLT (--integrator mlt)");
+    add_choice(app, "--sigma", opt.sigma, "step from local σ per vertex or one global σ per material [local]");
+    add_choice(app, "--small-step", opt.small_step,
+               "small-step move: retrace (eye side or caustic, docs/renderer.md §5.2) [retrace]");
+    add_number(
+        app, "--large-step", 0, 1, [&](double v) { opt.large_step_prob = v; },
+        "probability of an independent (large) step [0.3]", "P");
+    add_number(
+        app, "--bootstrap", 1, 1e9, [&](double v) { opt.bootstrap = std::size_t(v); },
+        "independent samples for the normalisation and chain seeds [100000]");
+    add_number(
+        app, "--pixel-step", 1e-6, 1, [&](double v) { opt.pixel_step = v; },
+        "film-point step: std. deviation F·max(W, H) pixels [0.01]", "F");
+    add_number(
+        app, "--caustic-prob", 0, 1, [&](double v) { opt.caustic_prob = v; },
+        "P(caustic move | small step), paths diffuse–glossy…–light; 0: eye side only [0.5]", "P");
+    add_number(
+        app, "--step-scale", 1e-6, 1e6, [&](double v) { opt.step.scale = v; },
+        "multiplier of the half-vector step s = C·√(2/π)·σ [1]", "C");
+    add_number(
+        app, "--s-min", 1e-12, 10, [&](double v) { opt.step.s_min = v; }, "lower clamp of the step [1e-8]", "S");
+    add_number(
+        app, "--s-max", 1e-12, 10, [&](double v) { opt.step.s_max = v; }, "upper clamp of the step [1.7]", "S");
+    add_choice(app, "--slice", opt.sigma_options.slice, kSliceNames, "σ slice [incident]");
+    add_choice(app, "--measure", opt.sigma_options.measure, kMeasureNames, "σ measure [slope]");
+    add_choice(app, "--sigma-method", opt.sigma_method, kMethodNames, "σ estimator [analytic]");
+    app.add_flag("--drop-proposal-ratio", opt.drop_proposal_ratio,
+                 "TESTS ONLY: leave out T(y→x)/T(x→y); the result is biased");
+
+    group("Output");
+    app.add_option("--out", out, "write PREFIX.exr (linear) and PREFIX.png (sRGB) [render]")->type_name("PREFIX");
+    add_number(
+        app, "--exposure", -64, 64, [&](double v) { exposure = v; }, "exposure of the PNG [0]", "EV");
+    app.add_option("--stats", stats_file, "write run statistics as JSON")->type_name("FILE");
+    app.add_flag_callback(
+        "--no-progress", [&] { opt.progress = false; }, "no progress bar (it is shown only when stderr is a terminal)");
+    app.set_help_flag("-h,--help", "this text");
+
     try {
-        for (int a = 1; a < argc; ++a) {
-            const std::string f = argv[a];
-            auto value = [&]() -> std::string {
-                if (a + 1 >= argc) throw UsageError(f + ": missing value");
-                return argv[++a];
-            };
-            auto choice = [&](std::initializer_list<const char*> allowed) {
-                const std::string v = value();
-                for (const char* c : allowed)
-                    if (v == c) return v;
-                std::string list;
-                for (const char* c : allowed) list += (list.empty() ? "" : ", ") + std::string(c);
-                throw UsageError(f + ": expected one of " + list + ", got \"" + v + "\"");
-            };
-            if (f == "--help" || f == "-h") {
-                std::cout << kHelp;
-                return 0;
-            } else if (f == "--scene")
-                scene_name = value();
-            else if (f == "--width")
-                width = int(parse_number(f, value(), 1, 16384));
-            else if (f == "--height")
-                height = int(parse_number(f, value(), 1, 16384));
-            else if (f == "--max-depth")
-                opt.max_depth = int(parse_number(f, value(), 1, 64));
-            else if (f == "--indirect-only")
-                opt.indirect_only = true;
-            else if (f == "--write-scene")
-                write_scene = value();
-            else if (f == "--integrator")
-                opt.integrator = choice({"pt", "mlt"});
-            else if (f == "--spp")
-                opt.spp = parse_number(f, value(), 1, 1e9), count_given = true;
-            else if (f == "--mpp")
-                opt.mutations_per_pixel = parse_number(f, value(), 1e-6, 1e9), count_given = true;
-            else if (f == "--time")
-                opt.time_budget = parse_number(f, value(), 0, 1e7);
-            else if (f == "--threads")
-                opt.threads = int(parse_number(f, value(), 1, 1024));
-            else if (f == "--seed")
-                opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
-            else if (f == "--sigma")
-                opt.sigma = choice({"local", "global"}) == "local" ? lsr::SigmaSource::local : lsr::SigmaSource::global;
-            else if (f == "--large-step")
-                opt.large_step_prob = parse_number(f, value(), 0, 1);
-            else if (f == "--bootstrap")
-                opt.bootstrap = std::size_t(parse_number(f, value(), 1, 1e9));
-            else if (f == "--pixel-step")
-                opt.pixel_step = parse_number(f, value(), 1e-6, 1);
-            else if (f == "--caustic-prob")
-                opt.caustic_prob = parse_number(f, value(), 0, 1);
-            else if (f == "--step-scale")
-                opt.step.scale = parse_number(f, value(), 1e-6, 1e6);
-            else if (f == "--s-min")
-                opt.step.s_min = parse_number(f, value(), 1e-12, 10);
-            else if (f == "--s-max")
-                opt.step.s_max = parse_number(f, value(), 1e-12, 10);
-            else if (f == "--slice")
-                opt.sigma_options.slice = choice({"incident", "difference"}) == "incident"
-                                              ? localsigma::Slice::incident
-                                              : localsigma::Slice::difference;
-            else if (f == "--measure")
-                opt.sigma_options.measure =
-                    choice({"slope", "bsdf"}) == "slope" ? localsigma::Measure::slope : localsigma::Measure::bsdf;
-            else if (f == "--sigma-method") {
-                const std::string m = choice({"analytic", "dual", "fd"});
-                opt.sigma_method = m == "analytic" ? localsigma::Method::analytic
-                                   : m == "dual"   ? localsigma::Method::dual
-                                                   : localsigma::Method::finite_difference;
-            } else if (f == "--drop-proposal-ratio")
-                opt.drop_proposal_ratio = true;
-            else if (f == "--out")
-                out = value();
-            else if (f == "--exposure")
-                exposure = parse_number(f, value(), -64, 64);
-            else if (f == "--stats")
-                stats_file = value();
-            else if (f == "--no-progress")
-                opt.progress = false;
-            else
-                throw UsageError("unknown option \"" + f + "\" (see --help)");
-        }
-        if (opt.step.s_min > opt.step.s_max) throw UsageError("--s-min must not exceed --s-max");
-        // --time without --spp/--mpp: the time budget alone ends the run
-        if (opt.time_budget > 0 && !count_given) opt.spp = opt.mutations_per_pixel = 1e9;
-    } catch (const UsageError& e) {
-        std::cerr << "localsigma-render: " << e.what() << "\n";
+        app.parse(argc, argv);
+        if (opt.step.s_min > opt.step.s_max) throw CLI::ValidationError("--s-min must not exceed --s-max");
+    } catch (const CLI::CallForHelp&) {
+        std::cout << app.help();
+        return 0;
+    } catch (const CLI::ParseError& e) {
+        std::cerr << "localsigma-render: " << e.what() << " (see --help)\n";
         return 2;
     }
+    // --time without --spp/--mpp: the time budget alone ends the run
+    if (opt.time_budget > 0 && spp->count() == 0 && mpp->count() == 0) opt.spp = opt.mutations_per_pixel = 1e9;
 
     lsr::Scene scene;
     try {
@@ -210,15 +222,15 @@ int main(int argc, char** argv) {
     opt.interrupt = &g_interrupt;
     try {
         lsr::RenderStats stats;
-        const lsr::Image img =
-            opt.integrator == "pt" ? lsr::render_pt(scene, opt, stats) : lsr::render_mlt(scene, opt, stats);
+        const lsr::Image img = opt.integrator == lsr::Integrator::pt ? lsr::render_pt(scene, opt, stats)
+                                                                     : lsr::render_mlt(scene, opt, stats);
         lsr::write_exr(out + ".exr", img);
         const std::size_t bad = lsr::write_png(out + ".png", img, lsr::ToneMap{exposure});
         const int threads = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
         nlohmann::json js;
         js["scene"] = scene.name;
-        js["integrator"] = opt.integrator;
-        js["sigma"] = opt.sigma == lsr::SigmaSource::local ? "local" : "global";
+        js["integrator"] = std::string(lsr::to_string(opt.integrator));
+        js["sigma"] = std::string(lsr::to_string(opt.sigma));
         js["seed"] = opt.seed;
         js["threads"] = threads;
         js["width"] = scene.camera.width;
@@ -227,11 +239,12 @@ int main(int argc, char** argv) {
         js["seconds"] = stats.seconds;
         js["interrupted"] = stats.interrupted;
         js["nonfinite_pixels"] = bad;
-        if (opt.integrator == "pt") {
+        if (opt.integrator == lsr::Integrator::pt) {
             js["paths"] = stats.samples;
             js["paths_per_second_per_thread"] = stats.samples / std::max(1e-9, stats.seconds) / threads;
         } else {
             const double mut_s = std::max(1e-9, stats.seconds - stats.bootstrap_seconds);
+            js["small_step"] = std::string(lsr::to_string(opt.small_step));
             js["mutations"] = stats.samples;
             js["mutations_per_second_per_thread"] = stats.samples / mut_s / threads;
             js["bootstrap_seconds"] = stats.bootstrap_seconds;
@@ -254,9 +267,9 @@ int main(int argc, char** argv) {
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];
                 nlohmann::json jm{{"name", mat.name},
-                                  {"vertex", mat.kind == lsr::VertexKind::glossy ? "glossy" : "diffuse"},
+                                  {"vertex", std::string(lsr::to_string(mat.kind))},
                                   {"global_sigma", mat.global_sigma},
-                                  {"global_sigma_source", mat.global_sigma_source}};
+                                  {"global_sigma_source", std::string(lsr::to_string(mat.global_sigma_source))}};
                 if (m < stats.sigma.size() && stats.sigma[m].count > 0) {
                     const auto& ss = stats.sigma[m];
                     jm["local_sigma_count"] = ss.count;
@@ -273,10 +286,11 @@ int main(int argc, char** argv) {
             o << js.dump(2) << "\n";
             if (!o) throw std::runtime_error(stats_file + ": cannot write the statistics");
         }
-        std::cerr << "localsigma-render: " << opt.integrator << " " << scene.name << " " << scene.camera.width << "x"
-                  << scene.camera.height << ": " << stats.samples << (opt.integrator == "pt" ? " paths" : " mutations")
-                  << " in " << stats.seconds << " s" << (stats.interrupted ? " (interrupted)" : "") << "; wrote " << out
-                  << ".exr, " << out << ".png\n";
+        std::cerr << "localsigma-render: " << lsr::to_string(opt.integrator) << " " << scene.name << " "
+                  << scene.camera.width << "x" << scene.camera.height << ": " << stats.samples
+                  << (opt.integrator == lsr::Integrator::pt ? " paths" : " mutations") << " in " << stats.seconds
+                  << " s" << (stats.interrupted ? " (interrupted)" : "") << "; wrote " << out << ".exr, " << out
+                  << ".png\n";
         if (bad > 0) std::cerr << "localsigma-render: warning: " << bad << " non-finite pixels (magenta in the PNG)\n";
     } catch (const std::exception& e) {
         std::cerr << "localsigma-render: " << e.what() << "\n";

@@ -27,30 +27,6 @@ std::optional<ls::BsdfSample> Material::sample(const V3& i, double u1, double u2
 }
 
 // ---------------------------------------------------------------------------------------------
-// Camera
-// ---------------------------------------------------------------------------------------------
-void Camera::finalize() {
-    tan_half = std::tan(fov_y_deg * std::numbers::pi / 360.0);
-    focal_px = height / (2.0 * tan_half);
-}
-V3 Camera::direction(double x, double y) const {
-    const V3 d = forward * focal_px + right * (x - 0.5 * width) + up * (0.5 * height - y);
-    return glm::normalize(d);
-}
-bool Camera::film_point(const V3& d, double& x, double& y) const {
-    const double c = glm::dot(d, forward);
-    if (!(c > 0)) return false;
-    const double s = focal_px / c;
-    x = 0.5 * width + glm::dot(d, right) * s;
-    y = 0.5 * height - glm::dot(d, up) * s;
-    return true;
-}
-double Camera::film_per_solid_angle(const V3& d) const {
-    const double c = glm::dot(d, forward);
-    return focal_px * focal_px / (c * c * c);
-}
-
-// ---------------------------------------------------------------------------------------------
 // Queries
 // ---------------------------------------------------------------------------------------------
 std::optional<Scene::Hit> Scene::intersect(const Ray& r, double tmax) const {
@@ -210,13 +186,8 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
         desc = has_bsdf ? &v["bsdf"] : &v["bake_merl"];
         bake = has_bake;
         if (v.contains("vertex")) {
-            const std::string k = string_at(v["vertex"], path + ".vertex");
-            if (k == "glossy")
-                kind = VertexKind::glossy;
-            else if (k == "diffuse")
-                kind = VertexKind::diffuse;
-            else
-                fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
+            kind = parse<VertexKind>(string_at(v["vertex"], path + ".vertex"));
+            if (!kind) fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
         }
         if (v.contains("global_sigma")) given_sigma = number(v["global_sigma"], path + ".global_sigma", 1e-5, 100);
     }
@@ -236,11 +207,11 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
     m.kind = kind.value_or(lambert ? VertexKind::diffuse : VertexKind::glossy);
     if (given_sigma) {
         m.global_sigma = *given_sigma;
-        m.global_sigma_source = "scene";
+        m.global_sigma_source = GlobalSigmaSource::scene;
     } else {
         const auto g = ls::global_sigma(m.bsdf);
         m.global_sigma = g.sigma;
-        m.global_sigma_source = "fit";
+        m.global_sigma_source = GlobalSigmaSource::fit;
     }
     return m;
 }

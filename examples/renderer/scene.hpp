@@ -8,6 +8,8 @@
 // the source description only serves as the sampling proposal).
 #pragma once
 
+#include "camera.hpp"
+#include "enum_names.hpp"
 #include "geometry.hpp"
 
 #include <localsigma/bsdf/any.hpp>
@@ -31,15 +33,33 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+/// The vertex class of a material for the HSLT perturbation (glossy: perturbed; diffuse: the
+/// perturbation ends and reconnects there).
 enum class VertexKind { glossy, diffuse };
+/// Where a material's `--sigma global` value comes from.
+enum class GlobalSigmaSource {
+    fit,    ///< localsigma::global_sigma of the BSDF
+    scene,  ///< the scene file's "global_sigma"
+};
+
+template <>
+struct EnumNames<VertexKind> {
+    static constexpr std::array<std::pair<VertexKind, std::string_view>, 2> values{
+        {{VertexKind::glossy, "glossy"}, {VertexKind::diffuse, "diffuse"}}};
+};
+template <>
+struct EnumNames<GlobalSigmaSource> {
+    static constexpr std::array<std::pair<GlobalSigmaSource, std::string_view>, 2> values{
+        {{GlobalSigmaSource::fit, "fit"}, {GlobalSigmaSource::scene, "scene"}}};
+};
 
 struct Material {
     std::string name;
     localsigma::AnyBsdf<double> bsdf;                    ///< evaluated (no cosine; local frame, z = normal)
     std::optional<localsigma::AnyBsdf<double>> sampler;  ///< sampling proposal if not bsdf itself
     VertexKind kind = VertexKind::glossy;
-    double global_sigma = 1;                  ///< σ of `--sigma global`
-    std::string global_sigma_source = "fit";  ///< "fit" (localsigma::global_sigma) or "scene"
+    double global_sigma = 1;  ///< σ of `--sigma global`
+    GlobalSigmaSource global_sigma_source = GlobalSigmaSource::fit;
 
     Rgb eval(const V3& i, const V3& o) const { return bsdf.eval(i, o); }
     /// Solid-angle pdf of sample().
@@ -54,23 +74,6 @@ struct Shape {
     int material = -1;  ///< index into Scene::materials; -1 for a light
     Rgb emission{0};    ///< radiance leaving the outside (lights only)
     bool is_light() const { return material < 0; }
-};
-
-/// Pinhole camera. Film coordinates (x, y) ∈ [0, W) × [0, H) pixels, y down.
-struct Camera {
-    V3 position{0}, forward{0, 0, -1}, right{1, 0, 0}, up{0, 1, 0};
-    double fov_y_deg = 40;
-    int width = 256, height = 256;
-    double tan_half = 0;  ///< tan(fov_y/2)
-    double focal_px = 0;  ///< film distance in pixels: H/(2 tan(fov_y/2))
-
-    void finalize();
-    /// Unit direction through film point (x, y).
-    V3 direction(double x, double y) const;
-    /// Film point of a direction (false if behind the camera).
-    bool film_point(const V3& d, double& x, double& y) const;
-    /// dA_film/dω at direction d: focal_px²/cos³θ (pixels per steradian).
-    double film_per_solid_angle(const V3& d) const;
 };
 
 struct Scene {

@@ -177,7 +177,7 @@ TEST_CASE("path tracer and mlt match the closed-form irradiance under a disk lig
     o.spp = 4096;
     lsr::RenderStats st;
     const lsr::Image pt = lsr::render_pt(s, o, st);
-    o.integrator = "mlt";
+    o.integrator = lsr::Integrator::mlt;
     o.mutations_per_pixel = 4096;
     o.bootstrap = 100000;
     const lsr::Image mlt = lsr::render_mlt(s, o, st);

@@ -100,7 +100,7 @@ BlockMeans run(const lsr::Scene& scene, lsr::RenderOptions opt, std::uint64_t se
         opt.seed = seed0 + std::uint64_t(k);
         lsr::RenderStats st;
         const lsr::Image img =
-            opt.integrator == "pt" ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
+            opt.integrator == lsr::Integrator::pt ? lsr::render_pt(scene, opt, st) : lsr::render_mlt(scene, opt, st);
         if (k == 0) r.first_stats = st;
         std::vector<double> blk(std::size_t(nb), 0.0);
         for (int y = 0; y < kSize; ++y)
@@ -223,9 +223,9 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                 // p = 3e-4 … 0.016 with the caustic move and 9e-4 … 0.045 without it; at 4096,
                 // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
                 if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
-                o.integrator = "pt";
+                o.integrator = lsr::Integrator::pt;
                 const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-                o.integrator = "mlt";
+                o.integrator = lsr::Integrator::mlt;
                 for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
                     o.sigma = mode;
                     const Verdict v = compare(run(scene, o, 2000 + kSeedShift), ref);
@@ -261,9 +261,9 @@ TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statist
                  {"type": "disk", "center": [0, 2.2, -2.6], "normal": [0, -0.5, 1], "radius": 0.5, "emission": 5}]})";
     const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
     lsr::RenderOptions o = base_options();
-    o.integrator = "pt";
+    o.integrator = lsr::Integrator::pt;
     const BlockMeans ref = run(scene, o, 1000);
-    o.integrator = "mlt";
+    o.integrator = lsr::Integrator::mlt;
     o.sigma = lsr::SigmaSource::local;
     const Verdict with_ratio = compare(run(scene, o, 2000), ref);
     report("glossy floor, local, with the ratio", with_ratio);
@@ -298,9 +298,9 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
     o.indirect_only = true;
     o.caustic_prob = 1;
     o.mutations_per_pixel = 2048;
-    o.integrator = "pt";
+    o.integrator = lsr::Integrator::pt;
     const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-    o.integrator = "mlt";
+    o.integrator = lsr::Integrator::mlt;
     for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
         o.sigma = mode;
         const BlockMeans m = run(scene, o, 2000 + kSeedShift);

@@ -1,0 +1,269 @@
+// localsigma example renderer — the MLT driver: bootstrap, chains, the large step, acceptance and
+// expected-value splatting (docs/renderer.md §5).
+#include "mlt.hpp"
+
+#include "film.hpp"
+#include "mlt_state.hpp"
+#include "retrace_move.hpp"
+#include "run_control.hpp"
+#include "sampler.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace lsr {
+
+namespace hs = localsigma::hslt;
+using namespace detail;
+
+namespace {
+
+/// Density of the independent sampler (large step) at path p, in the path measure:
+/// q_k · (1/(W·H)) · Π_{j=1}^{k−2} p_A(x_{j+1}) · (½ p_A^bsdf(x_k) + ½ p_A^light(x_k)).
+double independent_pdf(const MltContext& c, const Path& p) {
+    const Scene& s = c.s;
+    const int k = p.k();
+    if (k < c.dr.k_min || k > c.dr.k_max) return 0;
+    double pdf = 1.0 / double(c.dr.k_max - c.dr.k_min + 1) / (double(s.camera.width) * double(s.camera.height));
+    if (k == 1) return pdf;
+    auto bsdf_area = [&](int j) {
+        const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
+        if (!m) return 0.0;
+        const VertexLocal L = vertex_local(s, p, j);
+        if (!(L.i.z > 0 && L.o.z > 0 && L.d2 > 0)) return 0.0;
+        return m->pdf(L.i, L.o) * std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo)) / L.d2;
+    };
+    for (int j = 1; j <= k - 2; ++j) pdf *= bsdf_area(j);
+    pdf *= 0.5 * bsdf_area(k - 1) + 0.5 * s.light_pdf_area(p.v.back().shape);
+    return std::isfinite(pdf) ? pdf : 0.0;
+}
+
+/// One independent path (the large step); the returned path may be invalid (f = 0).
+Path independent_path(const MltContext& c, Rng& rng) {
+    const Scene& s = c.s;
+    Path p;
+    const int nk = c.dr.k_max - c.dr.k_min + 1;
+    const int k = c.dr.k_min + std::min(nk - 1, int(rng.uniform() * nk));
+    p.x = rng.uniform() * s.camera.width;
+    p.y = rng.uniform() * s.camera.height;
+    Ray r{s.camera.position, s.camera.direction(p.x, p.y)};
+    auto hit = s.intersect(r);
+    if (!hit) return p;
+    p.v.push_back({hit->p, hit->n, hit->shape});
+    if (k == 1) return p;
+    V3 wi = -r.d;
+    for (int j = 1; j <= k - 1; ++j) {
+        const Material* m = material_of(s, hit->shape);
+        if (!m) {
+            p.v.clear();
+            return p;
+        }
+        const Frame fr = facing_frame(hit->n, wi);
+        const V3 i = fr.to_local(wi);
+        const bool last = j == k - 1;
+        if (last && rng.uniform() >= 0.5) {  // light-sampling technique
+            const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+            const auto ls_ = s.sample_light(u0, u1, u2);
+            if (!ls_ || !s.visible(hit->p, ls_->p)) {
+                p.v.clear();
+                return p;
+            }
+            p.v.push_back({ls_->p, ls_->n, ls_->shape});
+            return p;
+        }
+        const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
+        const auto smp = m->sample(i, u0, u1, u2);
+        if (!smp || !(smp->o.z > 0)) {
+            p.v.clear();
+            return p;
+        }
+        const V3 wo = fr.to_world(smp->o);
+        r = Ray{hit->p, wo};
+        hit = s.intersect(r);
+        if (!hit) {
+            p.v.clear();
+            return p;
+        }
+        p.v.push_back({hit->p, hit->n, hit->shape});
+        const bool is_light = s.shapes[std::size_t(hit->shape)].is_light();
+        if (is_light != last) {
+            p.v.clear();
+            return p;
+        }
+        wi = -wo;
+    }
+    return p;
+}
+
+/// Adds w·rgb/f of st to its pixel: the chain visits states ∝ f, so rgb/f, scaled by b/N at the
+/// end, estimates the pixel (Veach 1997, §11.3).
+void splat(Film& film, const State& st, double w) {
+    if (!(w > 0) || !(st.f > 0)) return;
+    film.splat(st.path.x, st.path.y, st.rgb, w / st.f);
+}
+
+/// The small step opt.small_step from x (the single place a move is chosen).
+SmallStepResult small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch& scratch,
+                           RenderStats& stats) {
+    switch (c.opt.small_step) {
+        case SmallStep::retrace:
+            return retrace_small_step(c, x, y, rng, scratch, stats);
+    }
+    return {};
+}
+
+struct ChainResult {
+    Film film;
+    std::uint64_t steps = 0;
+    RenderStats stats;
+};
+
+}  // namespace
+
+Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stats) {
+    const auto t0 = Clock::now();
+    const int W = scene.camera.width, H = scene.camera.height;
+    const std::size_t npix = std::size_t(W) * std::size_t(H);
+    const int threads = resolve_threads(opt.threads);
+    MltContext ctx{scene, opt, depth_range(scene, opt), opt.pixel_step * std::max(W, H), opt.step};
+    // Steps are used as given: no specular/diffuse classification by σ (the material decides).
+    ctx.step.sigma_specular = 0;
+    ctx.step.sigma_diffuse = std::numeric_limits<double>::infinity();
+
+    // ---- bootstrap: independent samples estimate b = E[f/p]; chains are seeded from them ----
+    const std::size_t nb = std::max<std::size_t>(opt.bootstrap, 1);
+    std::vector<double> weights(nb, 0.0);
+    {
+        std::atomic<std::size_t> next{0};
+        auto worker = [&] {
+            for (;;) {
+                const std::size_t i0 = next.fetch_add(4096);
+                if (i0 >= nb) return;
+                for (std::size_t i = i0; i < std::min(nb, i0 + 4096); ++i) {
+                    Rng rng(opt.seed, 0x8000000000000000ULL | i);
+                    const Path p = independent_path(ctx, rng);
+                    Rgb rgb;
+                    const double f = path_contribution(scene, p, rgb);
+                    const double pdf = f > 0 ? independent_pdf(ctx, p) : 0;
+                    weights[i] = pdf > 0 ? f / pdf : 0;
+                }
+            }
+        };
+        run_threads(threads, [&](int) { worker(); });
+    }
+    std::vector<double> cdf(nb);
+    std::partial_sum(weights.begin(), weights.end(), cdf.begin());
+    const double b = cdf.back() / double(nb);
+    stats.normalisation = b;
+    stats.bootstrap_seconds = seconds_since(t0);
+    if (!(b > 0)) return Image(W, H);  // no light reaches the camera with these options
+
+    // ---- chains: one per thread ----
+    const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(npix)));
+    std::vector<ChainResult> results(static_cast<std::size_t>(threads), ChainResult{Film(W, H), 0, {}});
+    std::atomic<std::uint64_t> done{0};
+    Progress progress("mlt", total, opt.progress);
+    auto chain = [&](int t) {
+        ChainResult& res = results[std::size_t(t)];
+        res.stats.sigma.resize(scene.materials.size());
+        for (std::size_t m = 0; m < scene.materials.size(); ++m) {
+            res.stats.sigma[m].material = scene.materials[m].name;
+            res.stats.sigma[m].global_sigma = scene.materials[m].global_sigma;
+            res.stats.sigma[m].log_hist.assign(200, 0);
+        }
+        Rng rng(opt.seed, std::uint64_t(t) + 1);
+        // seed: resample the bootstrap pool ∝ weight, regenerate that path from its stream
+        State x;
+        for (int attempt = 0; attempt < 64 && !(x.f > 0); ++attempt) {
+            const double u = rng.uniform() * cdf.back();
+            const std::size_t i =
+                std::min<std::size_t>(nb - 1, std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()));
+            Rng r0(opt.seed, 0x8000000000000000ULL | i);
+            x.path = independent_path(ctx, r0);
+            x.f = path_contribution(scene, x.path, x.rgb);
+            x.pdf_ind = independent_pdf(ctx, x.path);
+            if (!annotate(ctx, x)) x.f = 0;
+        }
+        if (!(x.f > 0)) return;
+        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(threads) +
+                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(threads) ? 1 : 0);
+        State y;
+        MoveScratch scratch;
+        for (std::uint64_t n = 0; n < quota; ++n) {
+            if ((n & 255) == 0) {
+                if (out_of_time(opt, t0)) break;
+                if (t == 0) progress.update(double(done.load()));
+            }
+            const bool large = rng.uniform() < opt.large_step_prob;
+            double a = 0;
+            bool valid = false, caustic = false;
+            if (large) {
+                ++res.stats.large_steps;
+                y.path = independent_path(ctx, rng);
+                y.f = path_contribution(scene, y.path, y.rgb);
+                if (y.f > 0) {
+                    y.pdf_ind = independent_pdf(ctx, y.path);
+                    valid = y.pdf_ind > 0 && annotate(ctx, y);
+                    if (valid) {
+                        // independence sampler: a = min(1, f(y)·p(x) / (f(x)·p(y)))
+                        a = std::min(1.0, (y.f * x.pdf_ind) / (x.f * y.pdf_ind));
+                    }
+                }
+            } else {
+                ++res.stats.small_steps;
+                const SmallStepResult r = small_step(ctx, x, y, rng, scratch, res.stats);
+                valid = r.valid;
+                caustic = r.caustic;
+                if (valid)
+                    a = hs::acceptance(r.log_ratio);
+                else
+                    ++res.stats.small_invalid;
+            }
+            // expected-value splatting (Veach 1997, §11.5): current with 1 − a, proposal with a
+            splat(res.film, x, 1.0 - a);
+            if (valid) splat(res.film, y, a);
+            if (valid && rng.uniform() < a) {
+                if (!large) y.pdf_ind = independent_pdf(ctx, y.path);
+                std::swap(x, y);
+                ++(large ? res.stats.large_accepted : res.stats.small_accepted);
+                if (caustic) ++res.stats.caustic_accepted;
+            }
+            ++res.steps;
+            if ((n & 255) == 255) done += 256;
+        }
+    };
+    run_threads(threads, chain);
+    progress.finish();
+
+    Film film(W, H);
+    std::uint64_t steps = 0;
+    stats.sigma.clear();
+    for (auto& r : results) {
+        film.add(r.film);
+        steps += r.steps;
+        stats.large_steps += r.stats.large_steps;
+        stats.large_accepted += r.stats.large_accepted;
+        stats.small_steps += r.stats.small_steps;
+        stats.small_accepted += r.stats.small_accepted;
+        stats.small_invalid += r.stats.small_invalid;
+        stats.caustic_steps += r.stats.caustic_steps;
+        stats.caustic_accepted += r.stats.caustic_accepted;
+        stats.perturbed_vertices += r.stats.perturbed_vertices;
+        if (stats.sigma.empty())
+            stats.sigma = r.stats.sigma;
+        else
+            for (std::size_t m = 0; m < stats.sigma.size() && m < r.stats.sigma.size(); ++m) {
+                stats.sigma[m].count += r.stats.sigma[m].count;
+                for (std::size_t k = 0; k < stats.sigma[m].log_hist.size(); ++k)
+                    stats.sigma[m].log_hist[k] += r.stats.sigma[m].log_hist[k];
+            }
+    }
+    stats.samples = double(steps);
+    stats.seconds = seconds_since(t0);
+    stats.interrupted = stop_requested(opt);
+    return film.to_image(steps > 0 ? b / double(steps) : 0.0);
+}
+
+}  // namespace lsr

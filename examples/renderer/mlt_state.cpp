@@ -1,0 +1,148 @@
+// localsigma example renderer — the MLT chain state (docs/renderer.md §5).
+#include "mlt_state.hpp"
+
+#include <localsigma/sigma/local_sigma.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace lsr {
+
+namespace ls = localsigma;
+namespace hs = localsigma::hslt;
+
+int first_break(const Scene& s, const Path& p) {
+    for (int j = 1; j < p.k(); ++j) {
+        const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
+        if (!m || m->kind == VertexKind::diffuse) return j;
+    }
+    return p.k();
+}
+
+int last_break(const Scene& s, const Path& p) {
+    for (int j = p.k() - 1; j >= 1; --j) {
+        const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
+        if (!m) return 0;
+        if (m->kind == VertexKind::diffuse) return j < p.k() - 1 ? j : 0;
+    }
+    return 0;
+}
+
+double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
+    return c.opt.sigma == SigmaSource::global
+               ? m.global_sigma
+               : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+}
+
+namespace {
+
+/// The light-side chain of a state: c, hl and the Jacobian (σ and the steps come from
+/// ensure_sigma). A chain whose geometry is degenerate is dropped (c = 0): the move is then not
+/// offered, and the selection ratio accounts for it.
+void annotate_light(const MltContext& c, State& st) {
+    const Scene& s = c.s;
+    const Path& p = st.path;
+    st.hl.clear();
+    st.log_jacobian_light = 0;
+    st.sigma_light = false;
+    st.c = c.opt.caustic_prob > 0 ? last_break(s, p) : 0;
+    if (st.c == 0) return;
+    const int k = p.k();
+    for (int j = k - 1; j > st.c; --j) {
+        const Vertex& x = p.v[std::size_t(j - 1)];
+        const Vertex& xp = p.v[std::size_t(j - 2)];  // x_{j−1}, traced to by the move
+        V3 i, o, wo;
+        light_side_local(p, j, i, o, wo);
+        const double d2 = glm::dot(xp.p - x.p, xp.p - x.p);
+        const auto hslope = hs::half_vector_slope(i, o, hs::VertexType{});
+        double jac = hs::jacobian_solid_angle(i, o, hs::VertexType{}) * d2 / std::abs(glm::dot(xp.n, wo));
+        if (j - 1 == 1) {  // x1 is fixed by the film point: the density is in du
+            const V3 e = s.camera.position - xp.p;
+            const double e2 = glm::dot(e, e);
+            jac *=
+                s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
+        }
+        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(i.z > 0 && o.z > 0)) {
+            st.c = 0;
+            st.hl.clear();
+            st.log_jacobian_light = 0;
+            return;
+        }
+        st.hl.push_back(V3(hslope->x, hslope->y, 0));
+        st.log_jacobian_light += std::log(jac);
+    }
+}
+
+}  // namespace
+
+bool annotate(const MltContext& c, State& st) {
+    const Scene& s = c.s;
+    st.b = first_break(s, st.path);
+    st.h.clear();
+    st.log_jacobian = 0;
+    st.sigma_eye = false;
+    for (int j = 1; j < st.b; ++j) {
+        const Vertex& xn = st.path.v[std::size_t(j)];
+        const VertexLocal L = vertex_local(s, st.path, j);
+        const auto hslope = hs::half_vector_slope(L.i, L.o, hs::VertexType{});
+        if (!hslope) return false;
+        const double jac = hs::jacobian_solid_angle(L.i, L.o, hs::VertexType{}) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
+        if (!(jac > 0) || !std::isfinite(jac)) return false;
+        st.h.push_back(V3(hslope->x, hslope->y, 0));
+        st.log_jacobian += std::log(jac);
+    }
+    annotate_light(c, st);
+    return true;
+}
+
+void ensure_sigma(const MltContext& c, State& st, bool light_side) {
+    bool& ready = light_side ? st.sigma_light : st.sigma_eye;
+    if (ready) return;
+    ready = true;
+    std::vector<double>& sig = light_side ? st.sigmal : st.sigma;
+    std::vector<double>& step = light_side ? st.sl : st.s;
+    sig.clear();
+    step.clear();
+    const int n = light_side ? int(st.hl.size()) : st.b - 1;
+    for (int q = 0; q < n; ++q) {
+        const int j = light_side ? st.path.k() - 1 - q : q + 1;
+        const Material& m = *material_of(c.s, st.path.v[std::size_t(j - 1)].shape);
+        V3 i, o, wo;
+        if (light_side) {
+            light_side_local(st.path, j, i, o, wo);
+        } else {
+            const VertexLocal L = vertex_local(c.s, st.path, j);
+            i = L.i;
+            o = L.o;
+        }
+        sig.push_back(vertex_sigma(c, m, i, o));
+        step.push_back(hs::step_from_sigma(sig.back(), c.step).s);
+    }
+}
+
+double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy, const std::vector<double>& sx,
+                            const std::vector<double>& sy) {
+    double r = 0;
+    for (std::size_t j = 0; j < hx.size(); ++j)
+        r += hs::log_proposal_ratio(ls::Vec2<double>(hx[j].x, hx[j].y), ls::Vec2<double>(hy[j].x, hy[j].y), sx[j],
+                                    sy[j]);
+    return r;
+}
+
+void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats& rs) {
+    const auto record = [&](int j, double sigma) {
+        const int mat = s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material;
+        SigmaStats& ss = rs.sigma[std::size_t(mat)];
+        const double lg = std::log10(std::max(sigma, 1e-5));
+        const auto bin =
+            std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
+        ++ss.log_hist[bin];
+        ++ss.count;
+    };
+    if (light_side)
+        for (std::size_t q = 0; q < st.sigmal.size(); ++q) record(st.path.k() - 1 - int(q), st.sigmal[q]);
+    else
+        for (int j = 1; j < st.b; ++j) record(j, st.sigma[std::size_t(j - 1)]);
+}
+
+}  // namespace lsr

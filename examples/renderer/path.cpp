@@ -1,0 +1,56 @@
+// localsigma example renderer — path contribution and vertex-local geometry (docs/renderer.md §4).
+#include "path.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lsr {
+
+VertexLocal vertex_local(const Scene& s, const Path& p, int j) {
+    const Vertex& x = p.v[std::size_t(j - 1)];
+    const V3 prev = j == 1 ? s.camera.position : p.v[std::size_t(j - 2)].p;
+    const V3 wi = unit_or_zero(prev - x.p);
+    const V3 d = p.v[std::size_t(j)].p - x.p;
+    VertexLocal r;
+    r.d2 = glm::dot(d, d);
+    r.wo = r.d2 > 0 ? d / std::sqrt(r.d2) : V3(0);
+    r.frame = facing_frame(x.n, wi);
+    r.i = r.frame.to_local(wi);
+    r.o = r.frame.to_local(r.wo);
+    return r;
+}
+
+void light_side_local(const Path& p, int j, V3& i, V3& o, V3& wo) {
+    const Vertex& x = p.v[std::size_t(j - 1)];
+    const V3 held = unit_or_zero(p.v[std::size_t(j)].p - x.p);
+    wo = unit_or_zero(p.v[std::size_t(j - 2)].p - x.p);
+    const Frame fr = facing_frame(x.n, held);
+    i = fr.to_local(held);
+    o = fr.to_local(wo);
+}
+
+double path_contribution(const Scene& s, const Path& p, Rgb& rgb) {
+    rgb = Rgb(0);
+    const int k = p.k();
+    if (k < 1) return 0;
+    Rgb f(1);
+    for (int j = 1; j < k; ++j) {
+        const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
+        if (!m) return 0;
+        const VertexLocal L = vertex_local(s, p, j);
+        if (!(L.i.z > 0 && L.o.z > 0 && L.d2 > 0)) return 0;
+        const double cos_next = std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo));
+        f *= m->eval(L.i, L.o) * (L.o.z * cos_next / L.d2);
+    }
+    const Vertex& xl = p.v.back();
+    const Shape& light = s.shapes[std::size_t(xl.shape)];
+    if (!light.is_light()) return 0;
+    const V3 prev = k == 1 ? s.camera.position : p.v[std::size_t(k - 2)].p;
+    if (!(glm::dot(xl.n, prev - xl.p) > 0)) return 0;
+    f *= light.emission;
+    if (!finite3(f)) return 0;
+    rgb = f;
+    return std::max(0.0, luminance(f));
+}
+
+}  // namespace lsr

@@ -1,0 +1,72 @@
+// localsigma example renderer — paths, their contribution, and the local geometry at a vertex
+// (docs/renderer.md §4).
+//
+// Path measure (the same for both integrators): a path x = (u; x1, …, xk) is a film point u
+// (pixels, measure du) followed by k surface points (area measure dA); x1 is the first hit of the
+// camera ray through u, xk lies on a light. Its contribution in that measure is
+//   f(x) = Le(xk → xk−1) · Π_{j=1}^{k−1} fs(xj) · G(xj, xj+1),   G = |cos θj||cos θj+1|/d²,
+// and pixel p measures I_p = ∫ 1_p(u) f(x) dμ(x): the radiance averaged over the pixel's area.
+#pragma once
+
+#include "scene.hpp"
+
+#include <localsigma/core/vector.hpp>
+
+#include <cmath>
+
+#include <vector>
+
+namespace lsr {
+
+struct Vertex {
+    V3 p;       ///< position
+    V3 n;       ///< geometric normal (outside)
+    int shape;  ///< index into Scene::shapes
+};
+
+struct Path {
+    double x = 0, y = 0;    ///< film point (pixels)
+    std::vector<Vertex> v;  ///< x1 … xk (v.back() on a light)
+    int k() const { return int(v.size()); }
+};
+
+/// Luminance f of a path (0 if invalid); the RGB contribution in `rgb`.
+double path_contribution(const Scene& s, const Path& p, Rgb& rgb);
+
+using Frame = localsigma::Frame<double>;
+
+/// The shading frame at a point with geometric normal n, seen from direction wi (unit, away
+/// from the surface): the normal is flipped to wi's side (two-sided materials).
+inline Frame facing_frame(const V3& n, const V3& wi) { return Frame::from_normal(glm::dot(n, wi) >= 0 ? n : -n); }
+
+/// v / |v|, or 0 for the zero vector.
+inline V3 unit_or_zero(const V3& v) {
+    const double l = glm::length(v);
+    return l > 0 ? v / l : V3(0);
+}
+
+inline bool finite3(const Rgb& c) { return std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z); }
+
+/// The material of a shape; nullptr for a light.
+inline const Material* material_of(const Scene& s, int shape) {
+    const Shape& sh = s.shapes[std::size_t(shape)];
+    return sh.is_light() ? nullptr : &s.materials[std::size_t(sh.material)];
+}
+
+/// Local directions at an inner vertex, seen from the camera side.
+struct VertexLocal {
+    Frame frame;
+    V3 i, o;        ///< local directions
+    double d2 = 0;  ///< squared distance to the next vertex
+    V3 wo;          ///< world direction to the next vertex
+};
+
+/// Local directions at inner vertex j (1-based, 1 ≤ j ≤ k−1) of path p: i towards x_{j−1} (the
+/// camera for j = 1), o towards x_{j+1}, in the frame facing i.
+VertexLocal vertex_local(const Scene& s, const Path& p, int j);
+
+/// Local directions at vertex j seen from the light side (the caustic move): i is held (towards
+/// x_{j+1}), o points to x_{j−1}, both in the frame facing i; wo is o in world space.
+void light_side_local(const Path& p, int j, V3& i, V3& o, V3& wo);
+
+}  // namespace lsr

@@ -1,0 +1,83 @@
+// localsigma example renderer — the modes (enums with their names), the options and the
+// statistics of a render (docs/renderer.md §3).
+#pragma once
+
+#include "enum_names.hpp"
+
+#include <localsigma/hslt.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace lsr {
+
+enum class Integrator { pt, mlt };
+/// Where the half-vector step of the MLT small step gets its σ.
+enum class SigmaSource { local, global };
+/// The MLT small-step move (docs/renderer.md §5.2, §5.7).
+enum class SmallStep { retrace };
+
+template <>
+struct EnumNames<Integrator> {
+    static constexpr std::array<std::pair<Integrator, std::string_view>, 2> values{
+        {{Integrator::pt, "pt"}, {Integrator::mlt, "mlt"}}};
+};
+template <>
+struct EnumNames<SigmaSource> {
+    static constexpr std::array<std::pair<SigmaSource, std::string_view>, 2> values{
+        {{SigmaSource::local, "local"}, {SigmaSource::global, "global"}}};
+};
+template <>
+struct EnumNames<SmallStep> {
+    static constexpr std::array<std::pair<SmallStep, std::string_view>, 1> values{{{SmallStep::retrace, "retrace"}}};
+};
+
+struct RenderOptions {
+    Integrator integrator = Integrator::pt;
+    SigmaSource sigma = SigmaSource::local;
+    std::uint64_t seed = 1;
+    int threads = 0;                  ///< 0: std::thread::hardware_concurrency()
+    double spp = 16;                  ///< pt: samples per pixel
+    double mutations_per_pixel = 64;  ///< mlt: mutations per pixel (all chains)
+    double time_budget = 0;           ///< seconds; 0 = none (stop at spp / mutations)
+    bool indirect_only = false;       ///< only paths with ≥ 2 scattering vertices (k ≥ 3)
+    int max_depth = -1;               ///< max scattering vertices; −1: the scene's
+    // MLT
+    SmallStep small_step = SmallStep::retrace;
+    double large_step_prob = 0.3;
+    std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds
+    double pixel_step = 0.01;              ///< std. deviation of the film-point step, × max(W, H)
+    double caustic_prob = 0.5;             ///< P(caustic move | small step, the path has a light-side chain)
+    localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
+    localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
+    localsigma::Method sigma_method = localsigma::Method::analytic;
+    bool drop_proposal_ratio = false;  ///< TESTS ONLY: omits T(y→x)/T(x→y) (biased on purpose)
+    bool progress = true;
+    const std::atomic<bool>* interrupt = nullptr;  ///< set → stop early and keep what was done
+};
+
+/// Per-material record of the σ the small steps used (forward step at glossy vertices).
+struct SigmaStats {
+    std::string material;
+    double global_sigma = 0;
+    std::uint64_t count = 0;
+    std::vector<std::uint64_t> log_hist;  ///< 200 bins of log10 σ over [−5, 2)
+    double quantile(double q) const;
+};
+
+struct RenderStats {
+    double seconds = 0;
+    double samples = 0;  ///< pt: path samples; mlt: mutations
+    std::uint64_t large_steps = 0, large_accepted = 0;
+    std::uint64_t small_steps = 0, small_accepted = 0, small_invalid = 0;
+    std::uint64_t caustic_steps = 0, caustic_accepted = 0;  ///< the small steps that were caustic moves
+    std::uint64_t perturbed_vertices = 0;                   ///< Σ over small steps of glossy vertices perturbed
+    double normalisation = 0;                               ///< mlt: b = E[L(f)/p] from the bootstrap
+    double bootstrap_seconds = 0;
+    bool interrupted = false;
+    std::vector<SigmaStats> sigma;  ///< mlt, per material
+};
+
+}  // namespace lsr
