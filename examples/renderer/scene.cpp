@@ -70,75 +70,48 @@ double Scene::light_pdf_area(int shape) const {
 // ---------------------------------------------------------------------------------------------
 namespace {
 
-[[noreturn]] void fail(const std::string& path, const std::string& msg) { throw SceneError(path + ": " + msg); }
-
-std::string describe(const json& v) {
-    std::string s = v.dump();
-    if (s.size() > 40) s = s.substr(0, 37) + "...";
-    return s;
-}
-
-const json& object_at(const json& v, const std::string& path) {
-    if (!v.is_object()) fail(path, "expected an object, got " + describe(v));
-    return v;
-}
-
-void check_keys(const json& obj, const std::string& path, std::initializer_list<const char*> allowed) {
-    for (auto it = obj.begin(); it != obj.end(); ++it) {
-        bool ok = false;
-        for (const char* a : allowed) ok = ok || it.key() == a;
-        if (!ok) {
-            std::string list;
-            for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-            fail(path + "." + it.key(), "unknown key (allowed here: " + list + ")");
-        }
-    }
-}
-
-const json& required(const json& obj, const std::string& path, const char* key) {
-    const auto it = obj.find(key);
-    if (it == obj.end()) fail(path, std::string("missing key \"") + key + "\"");
-    return *it;
-}
-
-double number(const json& v, const std::string& path, double lo, double hi, bool open_lo = false) {
-    if (!v.is_number()) fail(path, "expected a number, got " + describe(v));
-    const double x = v.get<double>();
-    if (!std::isfinite(x) || x < lo || x > hi || (open_lo && x == lo)) {
-        std::ostringstream s;
-        s << "expected a number in " << (open_lo ? "(" : "[") << lo << ", " << hi << "], got " << describe(v);
-        fail(path, s.str());
-    }
-    return x;
-}
-
-int integer(const json& v, const std::string& path, int lo, int hi) {
-    if (!v.is_number_integer()) fail(path, "expected an integer, got " + describe(v));
-    const auto x = v.get<long long>();
-    if (x < lo || x > hi)
-        fail(path,
-             "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
-    return int(x);
-}
+// The checked readers of the material descriptions (io/material_json.hpp): their errors are
+// MaterialError "<path>: <message>", turned into SceneError by parse_scene.
+using ls::json_check::check_keys;
+using ls::json_check::describe;
+using ls::json_check::fail;
+using ls::json_check::integer_in;
+using ls::json_check::key_path;
+using ls::json_check::number_in;
+using ls::json_check::Range;
+using ls::json_check::require_object;
+using ls::json_check::required;
+using ls::json_check::vec3_in;
 
 constexpr double kCoordMax = 1e6;
+constexpr Range kCoordRange{-kCoordMax, kCoordMax, false, false};
+constexpr Range kLengthRange{0, kCoordMax, true, false};
+constexpr Range kEmissionRange{0, 1e9, false, false};
 
-V3 vec3(const json& v, const std::string& path, double lo = -kCoordMax, double hi = kCoordMax) {
-    if (!v.is_array() || v.size() != 3) fail(path, "expected an array of 3 numbers, got " + describe(v));
-    return {number(v[0], path + "[0]", lo, hi), number(v[1], path + "[1]", lo, hi), number(v[2], path + "[2]", lo, hi)};
-}
-
+/// A non-zero vector, normalised.
 V3 unit(const json& v, const std::string& path) {
-    const V3 d = vec3(v, path);
+    const V3 d = vec3_in(v, path, kCoordRange);
     const double l = glm::length(d);
     if (!(l > 1e-12)) fail(path, "expected a non-zero vector");
     return d / l;
 }
 
-std::string string_at(const json& v, const std::string& path) {
-    if (!v.is_string()) fail(path, "expected a string, got " + describe(v));
-    return v.get<std::string>();
+/// obj[key]: a non-zero vector, normalised.
+V3 direction(const json& obj, const std::string& path, const char* key) {
+    return unit(required(obj, path, key), key_path(path, key));
 }
+
+/// obj[key]: a point (coordinates in [−1e6, 1e6]).
+V3 point(const json& obj, const std::string& path, const char* key) {
+    return vec3_in(required(obj, path, key), key_path(path, key), kCoordRange);
+}
+
+/// obj[key]: a length in (0, 1e6].
+double positive_length(const json& obj, const std::string& path, const char* key) {
+    return number_in(required(obj, path, key), key_path(path, key), kLengthRange);
+}
+
+std::string string_at(const json& v, const std::string& path) { return ls::json_check::string_of(v, path, "a string"); }
 
 /// Rewrites relative "path" values of merl descriptions (anywhere in the tree) against base.
 void resolve_merl_paths(json& j, const std::filesystem::path& base) {
@@ -160,16 +133,12 @@ void resolve_merl_paths(json& j, const std::filesystem::path& base) {
 ls::AnyBsdf<double> parse_bsdf(const json& v, const std::string& path, const std::filesystem::path& base) {
     json copy = v;
     resolve_merl_paths(copy, base);
-    try {
-        return ls::parse_material(copy, path);
-    } catch (const ls::MaterialError& e) {
-        throw SceneError(e.what());
-    }
+    return ls::parse_material(copy, path);
 }
 
 Material parse_material_entry(const std::string& name, const json& v, const std::string& path,
                               const std::filesystem::path& base) {
-    object_at(v, path);
+    require_object(v, path);
     Material m;
     m.name = name;
     const json* desc = nullptr;
@@ -189,7 +158,8 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
             kind = parse<VertexKind>(string_at(v["vertex"], path + ".vertex"));
             if (!kind) fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
         }
-        if (v.contains("global_sigma")) given_sigma = number(v["global_sigma"], path + ".global_sigma", 1e-5, 100);
+        if (v.contains("global_sigma"))
+            given_sigma = number_in(v["global_sigma"], path + ".global_sigma", Range{1e-5, 100, false, false});
     }
     const std::string desc_path = desc == &v ? path : path + (bake ? ".bake_merl" : ".bsdf");
     ls::AnyBsdf<double> source = parse_bsdf(*desc, desc_path, base);
@@ -217,41 +187,29 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
 }
 
 Shape parse_shape(const json& v, const std::string& path, const std::map<std::string, int>& materials) {
-    object_at(v, path);
+    require_object(v, path);
     const std::string type = string_at(required(v, path, "type"), path + ".type");
     Shape s;
-    const std::initializer_list<const char*> common = {"type", "name", "material", "emission"};
-    auto keys = [&](std::initializer_list<const char*> extra) {
-        std::vector<const char*> all(common);
+    auto keys = [&](std::initializer_list<std::string_view> extra) {
+        std::vector<std::string_view> all{"type", "name", "material", "emission"};
         all.insert(all.end(), extra.begin(), extra.end());
-        for (auto it = v.begin(); it != v.end(); ++it)
-            if (std::none_of(all.begin(), all.end(), [&](const char* a) { return it.key() == a; })) {
-                std::string list;
-                for (const char* a : all) list += (list.empty() ? "" : ", ") + std::string(a);
-                fail(path + "." + it.key(), "unknown key for a " + type + " (allowed: " + list + ")");
-            }
+        check_keys(v, path, all);
     };
     if (type == "sphere") {
         keys({"center", "radius"});
-        s.geometry = Sphere{vec3(required(v, path, "center"), path + ".center"),
-                            number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true)};
+        s.geometry = Sphere{point(v, path, "center"), positive_length(v, path, "radius")};
     } else if (type == "quad") {
         keys({"origin", "edge_u", "edge_v"});
-        Quad q{vec3(required(v, path, "origin"), path + ".origin"), vec3(required(v, path, "edge_u"), path + ".edge_u"),
-               vec3(required(v, path, "edge_v"), path + ".edge_v")};
+        Quad q{point(v, path, "origin"), point(v, path, "edge_u"), point(v, path, "edge_v")};
         if (!(area(q) > 1e-12)) fail(path, "degenerate quad (edge_u × edge_v = 0)");
         s.geometry = q;
     } else if (type == "disk") {
         keys({"center", "normal", "radius"});
-        s.geometry = Disk{vec3(required(v, path, "center"), path + ".center"),
-                          unit(required(v, path, "normal"), path + ".normal"),
-                          number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true)};
+        s.geometry = Disk{point(v, path, "center"), direction(v, path, "normal"), positive_length(v, path, "radius")};
     } else if (type == "cylinder") {
         keys({"base", "axis", "radius", "height"});
-        s.geometry =
-            Cylinder{vec3(required(v, path, "base"), path + ".base"), unit(required(v, path, "axis"), path + ".axis"),
-                     number(required(v, path, "radius"), path + ".radius", 0, kCoordMax, true),
-                     number(required(v, path, "height"), path + ".height", 0, kCoordMax, true)};
+        s.geometry = Cylinder{point(v, path, "base"), direction(v, path, "axis"), positive_length(v, path, "radius"),
+                              positive_length(v, path, "height")};
     } else {
         fail(path + ".type",
              "unknown shape type " + describe(v["type"]) + " (expected sphere, quad, disk or cylinder)");
@@ -267,28 +225,26 @@ Shape parse_shape(const json& v, const std::string& path, const std::map<std::st
     } else {
         if (type == "cylinder") fail(path + ".emission", "cylinder bands cannot be lights (use sphere, quad or disk)");
         const json& e = v["emission"];
-        s.emission = e.is_number() ? Rgb(number(e, path + ".emission", 0, 1e9)) : vec3(e, path + ".emission", 0, 1e9);
+        s.emission = ls::json_check::rgb_in(e, path + ".emission", kEmissionRange);
         if (!(luminance(s.emission) > 0)) fail(path + ".emission", "a light needs a positive emission");
     }
     return s;
 }
 
-}  // namespace
-
-Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
+Scene parse_scene_checked(const json& j, const std::filesystem::path& base_dir) {
     const std::string root = "scene";
-    object_at(j, root);
+    require_object(j, root);
     check_keys(j, root, {"name", "camera", "materials", "shapes", "max_depth"});
     Scene sc;
     if (j.contains("name")) sc.name = string_at(j["name"], root + ".name");
     // camera
     {
         const std::string p = root + ".camera";
-        const json& c = object_at(required(j, root, "camera"), p);
+        const json& c = require_object(required(j, root, "camera"), p);
         check_keys(c, p, {"position", "look_at", "up", "fov_y_deg", "width", "height"});
         Camera& cam = sc.camera;
-        cam.position = vec3(required(c, p, "position"), p + ".position");
-        const V3 target = vec3(required(c, p, "look_at"), p + ".look_at");
+        cam.position = point(c, p, "position");
+        const V3 target = point(c, p, "look_at");
         const V3 up = c.contains("up") ? unit(c["up"], p + ".up") : V3(0, 1, 0);
         if (!(glm::length(target - cam.position) > 1e-9)) fail(p + ".look_at", "look_at equals position");
         cam.forward = glm::normalize(target - cam.position);
@@ -296,21 +252,22 @@ Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
         if (!(glm::length(r) > 1e-9)) fail(p + ".up", "up is parallel to the viewing direction");
         cam.right = glm::normalize(r);
         cam.up = glm::cross(cam.right, cam.forward);
-        if (c.contains("fov_y_deg")) cam.fov_y_deg = number(c["fov_y_deg"], p + ".fov_y_deg", 1, 170);
-        if (c.contains("width")) cam.width = integer(c["width"], p + ".width", 1, 16384);
-        if (c.contains("height")) cam.height = integer(c["height"], p + ".height", 1, 16384);
+        if (c.contains("fov_y_deg"))
+            cam.fov_y_deg = number_in(c["fov_y_deg"], p + ".fov_y_deg", Range{1, 170, false, false});
+        if (c.contains("width")) cam.width = int(integer_in(c["width"], p + ".width", 1, 16384));
+        if (c.contains("height")) cam.height = int(integer_in(c["height"], p + ".height", 1, 16384));
         cam.finalize();
     }
-    if (j.contains("max_depth")) sc.max_depth = integer(j["max_depth"], root + ".max_depth", 1, 64);
+    if (j.contains("max_depth")) sc.max_depth = int(integer_in(j["max_depth"], root + ".max_depth", 1, 64));
     // materials
     std::map<std::string, int> index;
     {
         const std::string p = root + ".materials";
-        const json& ms = object_at(required(j, root, "materials"), p);
+        const json& ms = require_object(required(j, root, "materials"), p);
         if (ms.size() > 256) fail(p, "at most 256 materials");
         for (auto it = ms.begin(); it != ms.end(); ++it) {
             index[it.key()] = int(sc.materials.size());
-            sc.materials.push_back(parse_material_entry(it.key(), it.value(), p + "." + it.key(), base_dir));
+            sc.materials.push_back(parse_material_entry(it.key(), it.value(), key_path(p, it.key()), base_dir));
         }
     }
     // shapes
@@ -352,6 +309,16 @@ Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
     for (double& q : sc.light_pick) q /= power;
     sc.epsilon = 1e-7 * std::max(1.0, extent);
     return sc;
+}
+
+}  // namespace
+
+Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
+    try {
+        return parse_scene_checked(j, base_dir);
+    } catch (const ls::MaterialError& e) {
+        throw SceneError(e.what());
+    }
 }
 
 Scene load_scene_file(const std::filesystem::path& file) {

@@ -709,3 +709,53 @@ TEST_CASE("ctd descriptions are checked: ranges, types, unknown keys and presets
     check_error_json(json{{"type", "ctd"}, {"wavelengths_um", {0.6, nan, 0.4}}}, "material.wavelengths_um[1]",
                      "got nan");
 }
+
+namespace {
+
+/// f() throws MaterialError at `path` whose message contains `fragment`.
+template <class F>
+void check_check_error(F&& f, const std::string& path, const std::string& fragment) {
+    try {
+        f();
+        FAIL("no MaterialError thrown");
+    } catch (const MaterialError& e) {
+        INFO("what(): " << e.what());
+        CHECK(e.path() == path);
+        CHECK(e.message().find(fragment) != std::string::npos);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("json_check readers return the value or name the offending path", "[io][material][errors]") {
+    namespace jc = json_check;
+    const json obj = json::parse(R"({"n": 7, "big": 18446744073709551615, "neg": -3, "f": 2.5,
+                                     "v": [1, -2.5, 3], "short": [1, 2], "bad": [1, "x", 3], "s": "t"})");
+    const jc::Range r{-10, 10, false, false};
+    // required: the value itself, or "missing key" at the object's path
+    CHECK(&jc::required(obj, "o", "n") == &obj["n"]);
+    check_check_error([&] { (void)jc::required(obj, "o", "m"); }, "o", "missing key \"m\"");
+    // integer_in: integers in range only (no fraction, no unsigned wrap-around)
+    CHECK(jc::integer_in(obj["n"], "o.n", 1, 7) == 7);
+    CHECK(jc::integer_in(obj["neg"], "o.neg", -3, 0) == -3);
+    check_check_error([&] { (void)jc::integer_in(obj["n"], "o.n", 8, 9); }, "o.n", "expected an integer in [8, 9]");
+    check_check_error([&] { (void)jc::integer_in(obj["f"], "o.f", 0, 9); }, "o.f", "got 2.5");
+    check_check_error([&] { (void)jc::integer_in(obj["big"], "o.big", 0, 9); }, "o.big", "expected an integer");
+    check_check_error([&] { (void)jc::integer_in(obj["s"], "o.s", 0, 9); }, "o.s", "got \"t\"");
+    // vec3_in: exactly three numbers, each in range, the element named by its index
+    const Vec3<double> v = jc::vec3_in(obj["v"], "o.v", r);
+    CHECK((v.x == 1 && v.y == -2.5 && v.z == 3));
+    check_check_error([&] { (void)jc::vec3_in(obj["short"], "o.short", r); }, "o.short", "array of 3 numbers");
+    check_check_error([&] { (void)jc::vec3_in(obj["bad"], "o.bad", r); }, "o.bad[1]", "got \"x\"");
+    check_check_error(
+        [&] {
+            (void)jc::vec3_in(obj["v"], "o.v", jc::Range{0, 10, false, false});
+        },
+        "o.v[1]", "got -2.5");
+    // check_keys from a run-time list
+    const std::vector<std::string_view> keys{"n", "big", "neg", "f", "v", "short", "bad"};
+    check_check_error([&] { jc::check_keys(obj, "o", keys); }, "o.s", "unknown key \"s\"");
+    std::vector<std::string_view> all = keys;
+    all.push_back("s");
+    CHECK_NOTHROW(jc::check_keys(obj, "o", all));
+}

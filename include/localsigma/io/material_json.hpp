@@ -36,6 +36,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -211,13 +212,16 @@ inline constexpr Range kCtdDielectricEtaRange{1.0001, 4.0, false, false};
 /// Layered materials nest at most this deep (coat over coat over …).
 inline constexpr std::size_t kMaxCoats = 16;
 
-inline std::string join(std::initializer_list<std::string_view> names) {
+inline std::string join(std::span<const std::string_view> names) {
     std::string s;
     for (auto n : names) {
         if (!s.empty()) s += ", ";
         s += n;
     }
     return s;
+}
+inline std::string join(std::initializer_list<std::string_view> names) {
+    return join(std::span<const std::string_view>(names.begin(), names.size()));
 }
 
 inline const json& require_object(const json& v, const std::string& path) {
@@ -226,12 +230,15 @@ inline const json& require_object(const json& v, const std::string& path) {
 }
 
 /// Reject keys outside `allowed`, naming the first offender.
-inline void check_keys(const json& obj, const std::string& path, std::initializer_list<std::string_view> allowed) {
+inline void check_keys(const json& obj, const std::string& path, std::span<const std::string_view> allowed) {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
         const std::string& k = it.key();
         if (std::find(allowed.begin(), allowed.end(), std::string_view(k)) == allowed.end())
             fail(key_path(path, k), "unknown key " + quote(k, 64) + " (allowed here: " + join(allowed) + ")");
     }
+}
+inline void check_keys(const json& obj, const std::string& path, std::initializer_list<std::string_view> allowed) {
+    check_keys(obj, path, std::span<const std::string_view>(allowed.begin(), allowed.size()));
 }
 
 inline const json* find(const json& obj, std::string_view key) {
@@ -239,11 +246,40 @@ inline const json* find(const json& obj, std::string_view key) {
     return it == obj.end() ? nullptr : &*it;
 }
 
+/// obj[key], which must exist ("missing key" at `path`, the object's path, otherwise).
+inline const json& required(const json& obj, const std::string& path, std::string_view key) {
+    const json* v = find(obj, key);
+    if (!v) fail(path, "missing key " + quote(key, 64));
+    return *v;
+}
+
 inline double number_in(const json& v, const std::string& path, const Range& r) {
     if (!v.is_number()) fail(path, "expected a number in " + r.str() + ", got " + describe(v));
     const double d = v.get<double>();
     if (!std::isfinite(d) || !r.contains(d)) fail(path, "expected a number in " + r.str() + ", got " + describe(v));
     return d;
+}
+
+/// An integer (a JSON number without fraction or exponent) in [lo, hi].
+inline std::int64_t integer_in(const json& v, const std::string& path, std::int64_t lo, std::int64_t hi) {
+    const auto out_of_range = [&] {
+        fail(path,
+             "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + describe(v));
+    };
+    if (!v.is_number_integer()) out_of_range();
+    if (v.is_number_unsigned() && v.get<std::uint64_t>() > std::uint64_t(std::numeric_limits<std::int64_t>::max()))
+        out_of_range();
+    const std::int64_t x = v.get<std::int64_t>();
+    if (x < lo || x > hi) out_of_range();
+    return x;
+}
+
+/// An array of exactly three numbers, each in r (a point or a direction).
+inline Vec3<double> vec3_in(const json& v, const std::string& path, const Range& r) {
+    if (!v.is_array() || v.size() != 3)
+        fail(path, "expected an array of 3 numbers in " + r.str() + ", got " + describe(v));
+    return {number_in(v[0], index_path(path, 0), r), number_in(v[1], index_path(path, 1), r),
+            number_in(v[2], index_path(path, 2), r)};
 }
 
 /// A number (all channels equal) or an array of exactly three numbers, each in r.
@@ -644,6 +680,27 @@ private:
 };
 
 }  // namespace detail::material_json
+
+/// Checked reading of JSON values with the messages parse_material gives ("<path>: expected …,
+/// got …", thrown as MaterialError), for file formats that embed material descriptions (the
+/// example renderer's scene files, examples/renderer/scene.cpp).
+namespace json_check {
+using detail::material_json::check_keys;
+using detail::material_json::describe;
+using detail::material_json::fail;
+using detail::material_json::find;
+using detail::material_json::index_path;
+using detail::material_json::integer_in;
+using detail::material_json::key_path;
+using detail::material_json::number_in;
+using detail::material_json::quote;
+using detail::material_json::Range;
+using detail::material_json::require_object;
+using detail::material_json::required;
+using detail::material_json::rgb_in;
+using detail::material_json::string_of;
+using detail::material_json::vec3_in;
+}  // namespace json_check
 
 /// Parse JSON text strictly: syntax errors (with line and column), nesting deeper than 64 levels
 /// and duplicate object keys throw MaterialError, the first with path `root`, the others with
