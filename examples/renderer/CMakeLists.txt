@@ -1,16 +1,12 @@
-# Example renderer (examples/renderer; docs/renderer.md). Included from
-# examples/CMakeLists.txt. The lead adds the renderer targets (scene, geometry,
-# pt, mlt, render_main) below the image-layer block.
-
-# ===========================================================================
-# Image layer: lsr_image + localsigma-imgcompare (docs/renderer_images.md)
-#   lsr_image              static library: Image, EXR/PNG I/O, tone map,
-#                          CIELAB ΔE / RMSE / relMSE comparison, Progress
+# Example renderer (docs/renderer.md), included from examples/CMakeLists.txt.
+#
+# Image layer (docs/renderer_images.md); needs OpenEXR 3 (Debian: libopenexr-dev) and libpng
+# (libpng-dev):
+#   lsr_image              static library: Image, EXR/PNG I/O, tone map, CIELAB ΔE / RMSE /
+#                          relMSE comparison, Progress
 #   localsigma-imgcompare  compare two EXRs; convert EXR -> PNG
 #   test_renderer_image    Catch2 unit tests (LOCALSIGMA_BUILD_TESTS)
 #   imgcompare_cli_*       command-line tests (imgcompare_cli_test.sh)
-# Needs OpenEXR 3 (Debian: libopenexr-dev) and libpng (libpng-dev).
-# ===========================================================================
 find_package(OpenEXR 3 CONFIG REQUIRED)
 find_package(PNG REQUIRED)
 
@@ -48,12 +44,12 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
     message(WARNING "bash not found: the localsigma-imgcompare command-line tests are not registered")
   endif()
 endif()
-# ===========================================================================
-# ===========================================================================
 
-# ===========================================================================
-# Renderer: lsr_render (scene, geometry, integrators) + localsigma-render
-# ===========================================================================
+# Renderer: lsr_render (scene, camera, sampler, path, film, pt, mlt and its moves; the file map
+# is in docs/renderer.md §10) and localsigma-render, its command line (CLI11, Debian
+# libcli11-dev):
+#   test_renderer_scene, test_renderer_unbiased   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
+#   render_cli_*                                   command-line tests (render_cli_test.sh)
 find_package(Threads REQUIRED)
 add_library(lsr_render STATIC
   camera.cpp scene.cpp sampler.cpp path.cpp film.cpp render_options.cpp
