@@ -123,10 +123,8 @@ struct ChainResult {
 }  // namespace
 
 Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stats) {
-    const auto t0 = Clock::now();
-    const int W = scene.camera.width, H = scene.camera.height;
-    const std::size_t npix = std::size_t(W) * std::size_t(H);
-    const int threads = resolve_threads(opt.threads);
+    const RenderSetup run = render_setup(scene, opt);
+    const int W = run.width, H = run.height;
     MltContext ctx{scene, opt, depth_range(scene, opt), opt.pixel_step * std::max(W, H), opt.step};
     // Steps are used as given: no specular/diffuse classification by σ (the material decides).
     ctx.step.sigma_specular = 0;
@@ -151,18 +149,18 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             }
         };
-        run_threads(threads, [&](int) { worker(); });
+        run_threads(run.threads, [&](int) { worker(); });
     }
     std::vector<double> cdf(nb);
     std::partial_sum(weights.begin(), weights.end(), cdf.begin());
     const double b = cdf.back() / double(nb);
     stats.normalisation = b;
-    stats.bootstrap_seconds = seconds_since(t0);
+    stats.bootstrap_seconds = seconds_since(run.t0);
     if (!(b > 0)) return Image(W, H);  // no light reaches the camera with these options
 
     // ---- chains: one per thread ----
-    const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(npix)));
-    std::vector<ChainResult> results(static_cast<std::size_t>(threads), ChainResult{Film(W, H), 0, {}});
+    const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(run.pixels)));
+    std::vector<ChainResult> results(static_cast<std::size_t>(run.threads), ChainResult{Film(W, H), 0, {}});
     std::atomic<std::uint64_t> done{0};
     Progress progress("mlt", total, opt.progress);
     auto chain = [&](int t) {
@@ -187,13 +185,13 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if (!annotate(ctx, x)) x.f = 0;
         }
         if (!(x.f > 0)) return;
-        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(threads) +
-                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(threads) ? 1 : 0);
+        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(run.threads) +
+                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(run.threads) ? 1 : 0);
         State y;
         MoveScratch scratch;
         for (std::uint64_t n = 0; n < quota; ++n) {
             if ((n & 255) == 0) {
-                if (out_of_time(opt, t0)) break;
+                if (out_of_time(opt, run.t0)) break;
                 if (t == 0) progress.update(double(done.load()));
             }
             const bool large = rng.uniform() < opt.large_step_prob;
@@ -234,7 +232,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if ((n & 255) == 255) done += 256;
         }
     };
-    run_threads(threads, chain);
+    run_threads(run.threads, chain);
     progress.finish();
 
     Film film(W, H);
@@ -261,7 +259,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             }
     }
     stats.samples = double(steps);
-    stats.seconds = seconds_since(t0);
+    stats.seconds = seconds_since(run.t0);
     stats.interrupted = stop_requested(opt);
     return film.to_image(steps > 0 ? b / double(steps) : 0.0);
 }

@@ -86,15 +86,13 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
 }  // namespace
 
 Image render_pt(const Scene& scene, const RenderOptions& opt, RenderStats& stats) {
-    const auto t0 = Clock::now();
-    const int W = scene.camera.width, H = scene.camera.height;
-    const std::size_t npix = std::size_t(W) * std::size_t(H);
-    const int threads = resolve_threads(opt.threads);
+    const RenderSetup run = render_setup(scene, opt);
+    const int W = run.width, H = run.height;
     const DepthRange dr = depth_range(scene, opt);
     const long long passes = std::max<long long>(1, (long long)std::ceil(opt.spp));
     Film film(W, H);
-    std::vector<double> count(npix, 0.0);
-    Progress progress("pt", double(passes) * double(npix), opt.progress);
+    std::vector<double> count(run.pixels, 0.0);
+    Progress progress("pt", double(passes) * double(run.pixels), opt.progress);
     std::atomic<long long> next_row{0};
     std::atomic<bool> stopped{false};
     std::atomic<std::uint64_t> done{0};
@@ -104,7 +102,7 @@ Image render_pt(const Scene& scene, const RenderOptions& opt, RenderStats& stats
             for (;;) {
                 const long long y = next_row.fetch_add(1);
                 if (y >= H) return;
-                if (out_of_time(opt, t0)) {
+                if (out_of_time(opt, run.t0)) {
                     stopped = true;
                     return;
                 }
@@ -119,10 +117,10 @@ Image render_pt(const Scene& scene, const RenderOptions& opt, RenderStats& stats
                 progress.update(double(done.load()));
             }
         };
-        run_threads(threads, [&](int) { worker(); });
+        run_threads(run.threads, [&](int) { worker(); });
     }
     progress.finish();
-    stats.seconds = seconds_since(t0);
+    stats.seconds = seconds_since(run.t0);
     stats.samples = std::accumulate(count.begin(), count.end(), 0.0);
     stats.interrupted = stop_requested(opt);
     return film.to_image(count);

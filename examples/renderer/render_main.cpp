@@ -28,17 +28,14 @@ extern "C" void on_sigint(int) {
     std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the program at once
 }
 
-template <class E, std::size_t N>
-using NameTable = std::array<std::pair<E, std::string_view>, N>;
-
 // The command line's spellings of the library's σ options.
-constexpr NameTable<localsigma::Slice, 2> kSliceNames{
+constexpr lsr::NameTable<localsigma::Slice, 2> kSliceNames{
     {{localsigma::Slice::incident, "incident"}, {localsigma::Slice::difference, "difference"}}};
-constexpr NameTable<localsigma::Measure, 2> kMeasureNames{
+constexpr lsr::NameTable<localsigma::Measure, 2> kMeasureNames{
     {{localsigma::Measure::slope, "slope"}, {localsigma::Measure::bsdf, "bsdf"}}};
-constexpr NameTable<localsigma::Method, 3> kMethodNames{{{localsigma::Method::analytic, "analytic"},
-                                                         {localsigma::Method::dual, "dual"},
-                                                         {localsigma::Method::finite_difference, "fd"}}};
+constexpr lsr::NameTable<localsigma::Method, 3> kMethodNames{{{localsigma::Method::analytic, "analytic"},
+                                                              {localsigma::Method::dual, "dual"},
+                                                              {localsigma::Method::finite_difference, "fd"}}};
 
 /// A validator: the whole text is a finite number in [lo, hi].
 CLI::Validator number_in(double lo, double hi) {
@@ -68,26 +65,17 @@ CLI::Option* add_number(CLI::App& app, const std::string& name, double lo, doubl
 
 /// An option naming one value of an enum (table: its names).
 template <class E, std::size_t N>
-CLI::Option* add_choice(CLI::App& app, const std::string& name, E& target, const NameTable<E, N>& table,
+CLI::Option* add_choice(CLI::App& app, const std::string& name, E& target, const lsr::NameTable<E, N>& table,
                         const std::string& help) {
-    std::string list, type;
-    for (const auto& [v, n] : table) {
-        list += (list.empty() ? "" : ", ") + std::string(n);
-        type += (type.empty() ? "" : "|") + std::string(n);
-    }
-    const auto find = [table](const std::string& v) -> const E* {
-        for (const auto& [e, n] : table)
-            if (n == v) return &e;
-        return nullptr;
-    };
+    const std::string list = lsr::join_names(table), type = lsr::join_names(table, "|");
     CLI::Validator one_of(
-        [find, list](std::string& v) -> std::string {
-            return find(v) ? std::string() : "expected one of " + list + ", got \"" + v + "\"";
+        [table, list](std::string& v) -> std::string {
+            return lsr::find_name(table, v) ? std::string() : "expected one of " + list + ", got \"" + v + "\"";
         },
         "");
     return app
         .add_option_function<std::string>(
-            name, [&target, find](const std::string& v) { target = *find(v); }, help)
+            name, [&target, table](const std::string& v) { target = *lsr::find_name(table, v); }, help)
         ->check(one_of)
         ->type_name(type);
 }

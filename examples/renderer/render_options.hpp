@@ -21,17 +21,15 @@ enum class SmallStep { retrace };
 
 template <>
 struct EnumNames<Integrator> {
-    static constexpr std::array<std::pair<Integrator, std::string_view>, 2> values{
-        {{Integrator::pt, "pt"}, {Integrator::mlt, "mlt"}}};
+    static constexpr NameTable<Integrator, 2> values{{{Integrator::pt, "pt"}, {Integrator::mlt, "mlt"}}};
 };
 template <>
 struct EnumNames<SigmaSource> {
-    static constexpr std::array<std::pair<SigmaSource, std::string_view>, 2> values{
-        {{SigmaSource::local, "local"}, {SigmaSource::global, "global"}}};
+    static constexpr NameTable<SigmaSource, 2> values{{{SigmaSource::local, "local"}, {SigmaSource::global, "global"}}};
 };
 template <>
 struct EnumNames<SmallStep> {
-    static constexpr std::array<std::pair<SmallStep, std::string_view>, 1> values{{{SmallStep::retrace, "retrace"}}};
+    static constexpr NameTable<SmallStep, 1> values{{{SmallStep::retrace, "retrace"}}};
 };
 
 struct RenderOptions {

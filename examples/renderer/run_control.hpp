@@ -20,6 +20,19 @@ inline int resolve_threads(int t) {
     return h ? int(h) : 1;
 }
 
+/// What every render starts from: its start time, the film size and the number of threads.
+struct RenderSetup {
+    Clock::time_point t0;
+    int width, height;
+    std::size_t pixels;
+    int threads;
+};
+inline RenderSetup render_setup(const Scene& s, const RenderOptions& opt) {
+    const auto t0 = Clock::now();
+    const int w = s.camera.width, h = s.camera.height;
+    return {t0, w, h, std::size_t(w) * std::size_t(h), resolve_threads(opt.threads)};
+}
+
 struct DepthRange {
     int k_min, k_max;  ///< path lengths (vertices after the camera) counted
 };

@@ -44,12 +44,12 @@ enum class GlobalSigmaSource {
 
 template <>
 struct EnumNames<VertexKind> {
-    static constexpr std::array<std::pair<VertexKind, std::string_view>, 2> values{
+    static constexpr NameTable<VertexKind, 2> values{
         {{VertexKind::glossy, "glossy"}, {VertexKind::diffuse, "diffuse"}}};
 };
 template <>
 struct EnumNames<GlobalSigmaSource> {
-    static constexpr std::array<std::pair<GlobalSigmaSource, std::string_view>, 2> values{
+    static constexpr NameTable<GlobalSigmaSource, 2> values{
         {{GlobalSigmaSource::fit, "fit"}, {GlobalSigmaSource::scene, "scene"}}};
 };
 
