@@ -68,6 +68,9 @@ Queries (any number, in the order given; without any, queries are read from stdi
   --global          also print the material's global sigma (one Gaussian fitted to the
                     whole lobe at theta_d = 0, same --measure/--channel/--sigma-*), first;
                     with --global and no --query, stdin is not read unless --stdin is given
+  --global-fit F    the fit --global prints: least_squares (the Gaussian above) | ndf_moment
+                    (sqrt of the second slope moment of the extracted NDF, Dupuy et al. 2015;
+                    docs/math.md section 6)                                   [least_squares]
   --stdin           read queries from stdin even when --global is given
 
 Stdin queries: one JSON object per line (blank lines are skipped):
@@ -253,6 +256,7 @@ struct Options {
     std::optional<localsigma::Method> method;  ///< nullopt: best
     localsigma::SigmaOptions sigma;
     bool global = false;
+    localsigma::GlobalFit global_fit = localsigma::GlobalFit::least_squares;
     bool force_stdin = false;
     std::vector<Query> queries;
 };
@@ -361,6 +365,14 @@ Options parse_args(int argc, char** argv, bool& help) {
         } else if (flag == "--global") {
             no_value();
             o.global = true;
+        } else if (flag == "--global-fit") {
+            const std::string v = value();
+            if (v == "least_squares")
+                o.global_fit = localsigma::GlobalFit::least_squares;
+            else if (v == "ndf_moment")
+                o.global_fit = localsigma::GlobalFit::ndf_moment;
+            else
+                throw UsageError{"--global-fit: unknown fit " + json_string(v) + " (least_squares, ndf_moment)"};
         } else if (flag == "--stdin") {
             no_value();
             o.force_stdin = true;
@@ -450,6 +462,7 @@ int run(int argc, char** argv) {
         g.channel_weights = opt.sigma.channel_weights;
         g.sigma_min = opt.sigma.sigma_min;
         g.sigma_max = opt.sigma.sigma_max;
+        g.fit = opt.global_fit;
         const localsigma::GlobalSigma r = localsigma::global_sigma(model, g);
         std::cout << "{\"global_sigma\":" << number(r.sigma) << ",\"ln_k\":" << number(r.ln_k) << ",\"status\":\""
                   << localsigma::to_string(r.status) << "\",\"samples_used\":" << r.samples_used << "}\n";

@@ -17,5 +17,6 @@
 #include "bsdf/ndf_lobe.hpp"
 
 #include "sigma/global.hpp"
+#include "sigma/lobe.hpp"
 #include "sigma/local_sigma.hpp"
 #include "sigma/options.hpp"
