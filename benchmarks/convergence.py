@@ -1,18 +1,23 @@
 #!/usr/bin/env python3
-"""Convergence experiment: MLT with local σ vs global σ half-vector steps.
+"""Convergence experiment: MLT with local σ vs three baselines for the half-vector step.
 
 A driver, not a unit test. Per scene and light setting (full / indirect-only) it renders a
 path-traced reference once (cached under OUT/ref with a JSON of its parameters and command),
-then runs `localsigma-render --integrator mlt --sigma global|local` interleaved (G L, L G, ...)
-over a series of wall-time budgets and seeds, compares each image with the reference
+then runs `localsigma-render --integrator mlt --sigma MODE` for every mode of --modes (default:
+global lobe median local; docs/renderer.md) interleaved — the order rotates with the seed index
+(G B M L, B M L G, M L G B, ...) so that drift of the machine hits every mode alike — over a
+series of wall-time budgets and seeds, compares each image with the reference
 (`localsigma-imgcompare --json`) and with the other seed's image of the same cell (the
 reference-free error), and writes
 
   OUT/runs.csv        one row per render
-  OUT/sigma.csv       per run and material: global σ and the local σ quantiles actually used
-  OUT/speedup.csv     speed-up at matched error, per scene/light/variant, with the seed spread
+  OUT/sigma.csv       per run and material: global σ, the median-mode constant, the σ quantiles used
+  OUT/speedup.csv     speed-up of local against each baseline at matched error, per
+                      scene/light/variant, with the seed spread
   OUT/summary.md      the same tables as Markdown (pasted into docs/results.md)
   OUT/*.png           plots and equal-time image pairs
+
+--small-step retrace|hslt is passed to every MLT render (omitted: the renderer's default).
 
 Everything is computed from the CSV written by this run (or, with --analyse-only, a CSV of an
 earlier run); no number is typed in by hand.
@@ -20,7 +25,7 @@ earlier run); no number is typed in by hand.
 Speed-up at matched error: per mode the error E(t) is fitted by a straight line in log–log
 (least squares over the time budgets, t = measured wall seconds of the run); the matched error
 E* is the geometric mean of all errors of both modes in the cell, inside both ranges; the
-speed-up is t_global(E*) / t_local(E*). Done per seed (ΔE, relMSE vs the reference) or per seed
+speed-up against baseline B is t_B(E*) / t_local(E*), computed for each baseline separately. Done per seed (ΔE, relMSE vs the reference) or per seed
 pair (reference-free relMSE(a, b)/2), giving the spread; the central value uses the seed-mean
 curves.
 """
@@ -62,14 +67,21 @@ ABLATIONS = {
     # without the light-side caustic move (docs/renderer.md §5.7): the eye-side small step only
     "caustic_off": ["--caustic-prob", "0"],
 }
-DEFAULT_ABLATIONS = ["slice_difference", "measure_bsdf", "step_scale_0.5", "step_scale_2", "s_max_0.1",
-                     "global_median"]
+# None by default: the four σ modes already quadruple the cost of a cell (and the "median" mode
+# supersedes the global_median ablation). Run them with --ablations NAME... (and --ablation-modes).
+DEFAULT_ABLATIONS = []
+MODES = ["global", "lobe", "median", "local"]  # the order of the interleaving; "local" is the method
+BASELINES = [m for m in MODES if m != "local"]
+MODE_COLOURS = {"global": "tab:red", "lobe": "tab:orange", "median": "tab:green", "local": "tab:blue"}
 
 PRESETS = {
-    # quick: must finish in < 10 minutes on 2 cores (scripts/experiment.sh --quick)
+    # quick: must finish in < 10 minutes on 2 cores (scripts/experiment.sh --quick) including the
+    # build: 4 scenes × 2 lights × 3 budgets × 2 seeds × 4 modes = 192 MLT renders of 1.75 s mean
+    # budget (+ ≈ 0.07 s start-up each) ≈ 5.8 min, 8 references of 768 spp at 96² ≈ 0.5 min, a
+    # clean Release build ≈ 2 min; no ablations
     "quick": dict(res=96, budgets=[0.75, 1.5, 3.0], seeds=[1, 2], ref_spp=768,
-                  ablation_scenes=["ctd"], ablation_lights=["full"], ablations_everywhere=["global_median"]),
-    # full: the longer run
+                  ablation_scenes=["ctd"], ablation_lights=["full"], ablations_everywhere=[]),
+    # full: the longer run: 384 MLT renders of 7.5 s mean budget ≈ 49 min + references
     "full": dict(res=128, budgets=[2.0, 4.0, 8.0, 16.0], seeds=[1, 2, 3], ref_spp=8192,
                  ablation_scenes=["ring", "coated", "ctd"], ablation_lights=["full"], ablations_everywhere=[]),
 }
@@ -144,6 +156,8 @@ class Experiment:
         cmd = self.base_cmd(scene_arg, light) + ["--integrator", "mlt", "--sigma", mode, "--time", f"{budget:g}",
                                                   "--mpp", "1e9", "--seed", str(seed), "--out", stem,
                                                   "--stats", stem + ".json"] + flags
+        if self.a.small_step:
+            cmd += ["--small-step", self.a.small_step]
         run(cmd)
         self.renders += 1
         with open(stem + ".json") as f:
@@ -180,12 +194,14 @@ class Experiment:
                 refs[(label, light)] = self.reference(label, base_arg, base_digest, light)
         for light, label, scene_arg, digest, variant, flags in cells:
             ref = refs[(label, light)]
-            log(f"cell {label}/{light}/{variant}")
+            modes = self.a.modes if variant == "baseline" else self.a.ablation_modes
+            log(f"cell {label}/{light}/{variant}: {' '.join(modes)}")
             for budget in self.a.budgets:
                 images = {}
                 for k, seed in enumerate(self.a.seeds):
-                    # interleave: G L for even seed index, L G for odd, so drift hits both modes
-                    order = ["global", "local"] if k % 2 == 0 else ["local", "global"]
+                    # interleave: the order rotates with the seed index, so drift hits every mode
+                    r = k % len(modes)
+                    order = modes[r:] + modes[:r]
                     for mode in order:
                         stem, st, cmd = self.mlt(label, scene_arg, light, variant, flags, mode, seed, budget)
                         cmp = self.compare(stem + ".exr", ref)
@@ -198,24 +214,29 @@ class Experiment:
                                    perturbed_vertices_per_small_step=st["perturbed_vertices_per_small_step"],
                                    mean_delta_e=cmp["mean_delta_e"], relmse=cmp["relmse"],
                                    seed_relmse=float("nan"), ref_free_error=float("nan"),
-                                   mutations_per_second=mut_s, extra_flags=" ".join(flags), image=stem + ".exr")
+                                   mutations_per_second=mut_s, extra_flags=" ".join(flags),
+                                   small_step=self.a.small_step or "default", image=stem + ".exr")
                         rows.append(row)
                         images[(mode, seed)] = (stem + ".exr", row)
                         for m in st.get("materials", []):
                             if m["vertex"] != "glossy":
                                 continue
+                            # σ actually used at the glossy vertices of the small steps (every mode
+                            # records it; older renderers: local mode only, keys local_sigma_*)
+                            def used(q):
+                                return m.get(f"sigma_{q}", m.get(f"local_sigma_{q}", float("nan")))
                             sigma_rows.append(dict(scene=label, light=light, variant=variant, mode=mode, seed=seed,
                                                    time_budget=budget, material=m["name"],
                                                    global_sigma=m["global_sigma"],
                                                    global_sigma_source=m["global_sigma_source"],
-                                                   local_sigma_count=m.get("local_sigma_count", 0),
-                                                   local_sigma_p10=m.get("local_sigma_p10", float("nan")),
-                                                   local_sigma_p50=m.get("local_sigma_p50", float("nan")),
-                                                   local_sigma_p90=m.get("local_sigma_p90", float("nan"))))
+                                                   median_sigma=m.get("median_sigma", float("nan")),
+                                                   sigma_count=m.get("sigma_count", m.get("local_sigma_count", 0)),
+                                                   sigma_p10=used("p10"), sigma_p50=used("p50"),
+                                                   sigma_p90=used("p90")))
                 # reference-free error: relMSE between seed s and the next seed (cyclic), symmetrised
                 n = len(self.a.seeds)
                 if n >= 2:
-                    for mode in ("global", "local"):
+                    for mode in modes:
                         for k, seed in enumerate(self.a.seeds):
                             other = self.a.seeds[(k + 1) % n]
                             ia, row = images[(mode, seed)]
@@ -291,6 +312,24 @@ def gmean(xs):
     return math.exp(sum(math.log(x) for x in xs) / len(xs)) if xs else float("nan")
 
 
+METRICS = (("mean_delta_e", "ΔE"), ("relmse", "relMSE"), ("ref_free_error", "ref-free relMSE"))
+
+
+def mode_curve(rs, mode, metric, seed=None):
+    """(seconds, error) of one mode: one seed's runs sorted by time, or (seed=None) the per-budget
+    geometric means over the seeds."""
+    if seed is not None:
+        sel = sorted([r for r in rs if r["mode"] == mode and r["seed"] == seed], key=lambda r: r["seconds"])
+        return [r["seconds"] for r in sel], [r[metric] for r in sel]
+    t, e = [], []
+    for b in sorted({r["time_budget"] for r in rs}):
+        sel = [r for r in rs if r["mode"] == mode and r["time_budget"] == b]
+        if sel:
+            t.append(gmean([r["seconds"] for r in sel]))
+            e.append(gmean([r[metric] for r in sel]))
+    return t, e
+
+
 def analyse(rows, out):
     groups = {}
     for r in rows:
@@ -298,42 +337,37 @@ def analyse(rows, out):
     table = []
     for (scene, light, variant), rs in groups.items():
         seeds = sorted({r["seed"] for r in rs})
-        res = dict(scene=scene, light=light, variant=variant)
-        for metric in ("mean_delta_e", "relmse", "ref_free_error"):
-            per_seed = []
-            for s in seeds:
-                g = sorted([r for r in rs if r["mode"] == "global" and r["seed"] == s], key=lambda r: r["seconds"])
-                l = sorted([r for r in rs if r["mode"] == "local" and r["seed"] == s], key=lambda r: r["seconds"])
-                per_seed.append(speedup_from_curves([r["seconds"] for r in g], [r[metric] for r in g],
-                                                    [r["seconds"] for r in l], [r[metric] for r in l]))
-                if metric == "ref_free_error" and len(seeds) == 2:
-                    break  # with two seeds both rows hold the same pair value
-            # central value: curves of the seed-mean per budget
-            def mean_curve(mode):
-                bs = sorted({r["time_budget"] for r in rs})
-                t, e = [], []
-                for b in bs:
-                    sel = [r for r in rs if r["mode"] == mode and r["time_budget"] == b]
-                    t.append(gmean([r["seconds"] for r in sel]))
-                    e.append(gmean([r[metric] for r in sel]))
-                return t, e
-            tg, eg = mean_curve("global")
-            tl, el = mean_curve("local")
-            res[metric] = speedup_from_curves(tg, eg, tl, el)
-            fin = [x for x in per_seed if math.isfinite(x)]
-            res[metric + "_min"] = min(fin) if fin else float("nan")
-            res[metric + "_max"] = max(fin) if fin else float("nan")
-        mg = [r["mutations_per_second"] for r in rs if r["mode"] == "global"]
-        ml = [r["mutations_per_second"] for r in rs if r["mode"] == "local"]
-        res["cost_per_mutation_ratio"] = gmean(mg) / gmean(ml)  # local cost / global cost
-        for mode in ("global", "local"):
+        modes = [m for m in MODES if any(r["mode"] == m for r in rs)]
+        res = dict(scene=scene, light=light, variant=variant, modes=" ".join(modes))
+        for base in [m for m in BASELINES if m in modes and "local" in modes]:
+            for metric, _ in METRICS:
+                per_seed = []
+                for s in seeds:
+                    per_seed.append(speedup_from_curves(*mode_curve(rs, base, metric, s),
+                                                        *mode_curve(rs, "local", metric, s)))
+                    if metric == "ref_free_error" and len(seeds) == 2:
+                        break  # with two seeds both rows hold the same pair value
+                key = f"{metric}_vs_{base}"
+                res[key] = speedup_from_curves(*mode_curve(rs, base, metric), *mode_curve(rs, "local", metric))
+                fin = [x for x in per_seed if math.isfinite(x)]
+                res[key + "_min"] = min(fin) if fin else float("nan")
+                res[key + "_max"] = max(fin) if fin else float("nan")
+        mps = {m: gmean([r["mutations_per_second"] for r in rs if r["mode"] == m]) for m in modes}
+        for base in [m for m in BASELINES if m in modes and "local" in modes]:
+            res[f"cost_ratio_vs_{base}"] = mps[base] / mps["local"]  # local cost per mutation / baseline's
+        for mode in modes:
             sel = [r for r in rs if r["mode"] == mode]
+            res[f"mutations_per_second_{mode}"] = mps[mode]
             res[f"acceptance_{mode}"] = statistics.mean(r["acceptance"] for r in sel)
             res[f"small_acceptance_{mode}"] = statistics.mean(r["small_acceptance"] for r in sel)
+            res[f"small_invalid_{mode}"] = statistics.mean(r["small_invalid_fraction"] for r in sel)
         res["glossy_vertices_per_small_step"] = statistics.mean(r["perturbed_vertices_per_small_step"] for r in rs)
         table.append(res)
+    fields = []
+    for r in table:
+        fields += [k for k in r if k not in fields]
     with open(os.path.join(out, "speedup.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(table[0].keys()))
+        w = csv.DictWriter(f, fieldnames=fields, restval="nan")
         w.writeheader()
         w.writerows(table)
     return table
@@ -344,20 +378,45 @@ def fmt(x, d=2):
 
 
 def summary_md(table, sigma_path, out, scenes_order):
-    lines = []
-    lines.append("| scene | light | variant | speed-up ΔE (seed range) | speed-up relMSE vs ref (range) | "
-                 "speed-up ref-free relMSE (pair range) | cost/mutation local÷global | acceptance G → L | "
-                 "small-step acc. G → L | glossy vertices / small step |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|")
+    nan = float("nan")
     order = {s: i for i, s in enumerate(scenes_order)}
     table = sorted(table, key=lambda r: (r["variant"] != "baseline", r["variant"], r["light"], order.get(r["scene"], 99)))
+    bases = [b for b in BASELINES if any(f"mean_delta_e_vs_{b}" in r for r in table)]
+    modes = [m for m in MODES if any(f"acceptance_{m}" in r for r in table)]
+
+    def cell(r, key):
+        return f"{fmt(r.get(key, nan))} ({fmt(r.get(key + '_min', nan))}–{fmt(r.get(key + '_max', nan))})"
+
+    lines = []
+    for metrics, title in ((("mean_delta_e", "ref_free_error"), "Speed-up of local σ at matched error against each "
+                            "baseline: ΔE vs the reference and the reference-free relMSE (central value, seed or "
+                            "seed-pair range)"),
+                           (("relmse",), "Speed-up of local σ at matched relMSE vs the reference")):
+        lines.append(f"{title}:")
+        lines.append("")
+        head = ["scene", "light", "variant"] + [f"{dict(METRICS)[m]} vs {b}" for m in metrics for b in bases]
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for r in table:
+            lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | " +
+                         " | ".join(cell(r, f"{m}_vs_{b}") for m in metrics for b in bases) + " |")
+        lines.append("")
+    # cost and acceptance per mode
+    abbrev = "/".join(m[0].upper() for m in modes)
+    lines.append(f"Cost and acceptance per mode ({abbrev} = {', '.join(modes)}; cost = local's time per mutation ÷ "
+                 "the baseline's):")
+    lines.append("")
+    head = (["scene", "light", "variant"] + [f"cost local÷{b}" for b in bases] +
+            [f"acceptance {abbrev}", f"small-step acc. {abbrev}", f"small-step invalid {abbrev}",
+             "glossy vertices / small step"])
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
     for r in table:
-        def cell(m):
-            return f"{fmt(r[m])} ({fmt(r[m + '_min'])}–{fmt(r[m + '_max'])})"
-        lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | {cell('mean_delta_e')} | {cell('relmse')} | "
-                     f"{cell('ref_free_error')} | {fmt(r['cost_per_mutation_ratio'])} | "
-                     f"{fmt(100 * r['acceptance_global'], 0)} % → {fmt(100 * r['acceptance_local'], 0)} % | "
-                     f"{fmt(100 * r['small_acceptance_global'], 0)} % → {fmt(100 * r['small_acceptance_local'], 0)} % | "
+        def per_mode(k):
+            return " / ".join(fmt(100 * r.get(f"{k}_{m}", nan), 0) for m in modes) + " %"
+        lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | " +
+                     " | ".join(fmt(r.get(f"cost_ratio_vs_{b}", nan)) for b in bases) +
+                     f" | {per_mode('acceptance')} | {per_mode('small_acceptance')} | {per_mode('small_invalid')} | "
                      f"{fmt(r['glossy_vertices_per_small_step'])} |")
     # averages over the three test scenes (not the null control), baseline rows
     lines.append("")
@@ -365,36 +424,48 @@ def summary_md(table, sigma_path, out, scenes_order):
         base = [r for r in table if r["variant"] == "baseline" and r["light"] == light and r["scene"] != "null"]
         if not base:
             continue
-        for m, name in (("mean_delta_e", "ΔE vs reference"), ("ref_free_error", "reference-free relMSE")):
-            vals = [r[m] for r in base]
-            am = statistics.mean([v for v in vals if math.isfinite(v)]) if any(math.isfinite(v) for v in vals) else float("nan")
-            lines.append(f"- {light} light, {name}: mean speed-up over {', '.join(r['scene'] for r in base)} = "
-                         f"{fmt(am)} (geometric mean {fmt(gmean(vals))}; max {fmt(max(vals))})")
-    # σ table
-    rows = []
+        for b in bases:
+            for m, name in (("mean_delta_e", "ΔE vs reference"), ("ref_free_error", "reference-free relMSE")):
+                vals = [r.get(f"{m}_vs_{b}", nan) for r in base]
+                fin = [v for v in vals if math.isfinite(v)]
+                am = statistics.mean(fin) if fin else nan
+                lines.append(f"- {light} light, {name}, local vs {b}: mean speed-up over "
+                             f"{', '.join(r['scene'] for r in base)} = {fmt(am)} (geometric mean {fmt(gmean(vals))}; "
+                             f"min {fmt(min(fin) if fin else nan)}, max {fmt(max(fin) if fin else nan)})")
+    # σ per material and mode
     with open(sigma_path) as f:
         rows = list(csv.DictReader(f))
     agg = {}
     for r in rows:
-        if r["mode"] != "local" or r["variant"] != "baseline" or int(r["local_sigma_count"]) == 0:
+        if r["variant"] != "baseline":
             continue
         agg.setdefault((r["scene"], r["light"], r["material"]), []).append(r)
+    used_modes = [m for m in modes if m != "global" and m != "median"]
     lines.append("")
-    lines.append("| scene | light | material | global σ (source) | local σ p10 | p50 | p90 | samples |")
-    lines.append("|---|---|---|---|---|---|---|---|")
+    lines.append("σ per material: the global value (fit or scene), the median-mode constant, and the σ used at the "
+                 "glossy vertices of the small steps (p10 / p50 / p90, count-weighted over the runs):")
+    lines.append("")
+    head = ["scene", "light", "material", "global σ (source)", "median constant"] + \
+           [f"{m} σ p10 / p50 / p90" for m in used_modes] + ["samples (local)"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
     for (scene, light, mat), rs in sorted(agg.items(), key=lambda kv: (kv[0][1], order.get(kv[0][0], 99), kv[0][2])):
-        tot = sum(int(r["local_sigma_count"]) for r in rs)
-        # count-weighted medians of the per-run quantiles
-        def wq(k):
-            pts = sorted((float(r[k]), int(r["local_sigma_count"])) for r in rs)
+        def wq(mode, k):
+            sel = [r for r in rs if r["mode"] == mode and int(float(r["sigma_count"])) > 0]
+            tot = sum(int(float(r["sigma_count"])) for r in sel)
+            pts = sorted((float(r[k]), int(float(r["sigma_count"]))) for r in sel)
             acc = 0
             for v, c in pts:
                 acc += c
                 if acc >= tot / 2:
                     return v
-            return pts[-1][0]
+            return nan
+        med = [float(r["median_sigma"]) for r in rs if r["mode"] == "median" and math.isfinite(float(r["median_sigma"]))]
+        loc = sum(int(float(r["sigma_count"])) for r in rs if r["mode"] == "local")
         lines.append(f"| {scene} | {light} | {mat} | {float(rs[0]['global_sigma']):.3g} ({rs[0]['global_sigma_source']}) | "
-                     f"{wq('local_sigma_p10'):.3g} | {wq('local_sigma_p50'):.3g} | {wq('local_sigma_p90'):.3g} | {tot} |")
+                     + (f"{statistics.median(med):.3g} ({min(med):.3g}–{max(med):.3g})" if med else "–") + " | "
+                     + " | ".join(f"{wq(m, 'sigma_p10'):.3g} / {wq(m, 'sigma_p50'):.3g} / {wq(m, 'sigma_p90'):.3g}"
+                                  for m in used_modes) + f" | {loc} |")
     text = "\n".join(lines) + "\n"
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write(text)
@@ -425,9 +496,12 @@ def plots(rows, out, a, scenes_order):
         for i, light in enumerate(lights):
             for j, scene in enumerate(scenes):
                 ax = axes[i][j]
-                for mode, colour in (("global", "tab:red"), ("local", "tab:blue")):
+                for mode in [m for m in MODES if any(r["mode"] == m for r in rows)]:
+                    colour = MODE_COLOURS[mode]
                     sel = [r for r in rows if r["scene"] == scene and r["light"] == light and r["mode"] == mode
                            and r["variant"] == "baseline"]
+                    if not sel:
+                        continue
                     ax.loglog([r["seconds"] for r in sel], [r[metric] for r in sel], ".", color=colour, alpha=0.5)
                     bs = sorted({r["time_budget"] for r in sel})
                     t = [gmean([r["seconds"] for r in sel if r["time_budget"] == b]) for b in bs]
@@ -455,11 +529,13 @@ def plots(rows, out, a, scenes_order):
     import matplotlib.image as mpimg
     tmax = max(r["time_budget"] for r in rows)
     seed = min(r["seed"] for r in rows)
+    shown = [m for m in MODES if any(r["mode"] == m for r in rows)]
     for light in lights:
-        fig, axes = plt.subplots(len(scenes), 4, figsize=(6.4, 1.75 * len(scenes)), squeeze=False, dpi=64)
+        n = len(shown)
+        fig, axes = plt.subplots(len(scenes), 2 * n, figsize=(3.2 * n, 1.75 * len(scenes)), squeeze=False, dpi=64)
         for j, scene in enumerate(scenes):
             ref = os.path.join(a.out, "ref", f"{scene}_{light}.exr")
-            for k, mode in enumerate(("global", "local")):
+            for k, mode in enumerate(shown):
                 sel = [r for r in rows if r["scene"] == scene and r["light"] == light and r["mode"] == mode
                        and r["variant"] == "baseline" and r["time_budget"] == tmax and r["seed"] == seed]
                 if not sel:
@@ -470,8 +546,8 @@ def plots(rows, out, a, scenes_order):
                 run([a.imgcompare, img, ref, "--delta-e-png", dpng, "--delta-e-max", "20"])
                 axes[j][k].imshow(mpimg.imread(png), interpolation="nearest")
                 axes[j][k].set_title(f"{scene} {mode} σ, {sel[0]['seconds']:.1f} s", fontsize=8)
-                axes[j][2 + k].imshow(mpimg.imread(dpng), interpolation="nearest")
-                axes[j][2 + k].set_title(f"ΔE {mode}: {sel[0]['mean_delta_e']:.2f}", fontsize=8)
+                axes[j][n + k].imshow(mpimg.imread(dpng), interpolation="nearest")
+                axes[j][n + k].set_title(f"ΔE {mode}: {sel[0]['mean_delta_e']:.2f}", fontsize=8)
             for ax in axes[j]:
                 ax.set_xticks([])
                 ax.set_yticks([])
@@ -502,12 +578,19 @@ def main():
     p.add_argument("--ablation-lights", nargs="*", choices=["full", "indirect"])
     p.add_argument("--ablations-everywhere", nargs="*", choices=list(ABLATIONS),
                    help="ablations run on every scene (in the ablation lights), not only --ablation-scenes")
+    p.add_argument("--modes", nargs="+", default=MODES, choices=MODES,
+                   help="σ modes of the baseline cells (interleaved in this order, rotated per seed) [%(default)s]")
+    p.add_argument("--ablation-modes", nargs="+", choices=MODES, help="σ modes of the ablation cells [--modes]")
+    p.add_argument("--small-step", choices=["retrace", "hslt"],
+                   help="MLT small step passed to every render (omitted: the renderer's default)")
     p.add_argument("--analyse-only", action="store_true", help="only analyse OUT/runs.csv")
     a = p.parse_args()
     preset = PRESETS["quick" if a.quick else "full"]
     for k, v in preset.items():
         if getattr(a, k) is None:
             setattr(a, k, v)
+    a.modes = [m for m in MODES if m in a.modes]  # canonical order
+    a.ablation_modes = [m for m in MODES if m in (a.ablation_modes or a.modes)]
     a.render = a.render or os.path.join(a.build, "examples", "renderer", "localsigma-render")
     a.imgcompare = a.imgcompare or os.path.join(a.build, "examples", "renderer", "localsigma-imgcompare")
     a.out = os.path.abspath(a.out)

@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# The local-σ vs global-σ convergence experiment (docs/results.md).
+# The convergence experiment (docs/results.md): MLT with local σ against the three baselines
+# --sigma global | lobe | median, run side by side (interleaved) on ring, coated, ctd and the null
+# control, with full and indirect-only light.
 # Installs the apt dependencies (those of scripts/install_deps.sh plus python3 and
 # python3-matplotlib), builds Release into build/experiment and runs
 # benchmarks/convergence.py. Options are passed through, e.g.
-#   scripts/experiment.sh --quick            (< 10 minutes on 2 cores)
-#   scripts/experiment.sh                    (the full, longer run)
+#   scripts/experiment.sh --quick            (< 10 minutes on 2 cores, build included)
+#   scripts/experiment.sh                    (the full run, ≈ 1 h)
+#   scripts/experiment.sh --quick --small-step retrace   (the MLT small step; default: the renderer's)
+#   scripts/experiment.sh --quick --modes global local   (a subset of the σ modes)
 #   scripts/experiment.sh --quick --out build/experiment-out/q2
 # Output: build/experiment-out (CSV, plots, summary.md); not committed.
 # EXPERIMENT_BUILD_DIR=DIR builds into DIR instead of build/experiment.
