@@ -21,3 +21,16 @@ TEST_CASE("lobe roughness of a table: its global fit", "[merl][sigma][lobe]") {
     opt.table_sigma = 0.05;
     CHECK(lobe_roughness(table, i, o, opt) == 0.05);
 }
+
+TEST_CASE("ndf_moment of a baked two-lobe table is the model's", "[merl][sigma][global][moment]") {
+    // the experiment's ring material (examples/scenes/ring.json): 0.6·Beckmann 0.02 + 0.4·Beckmann 0.3
+    // (any conductor Fresnel: F(1) is a constant factor on the back-scattering slice)
+    const Fresnel<double> gold = Fresnel<double>::conductor({0.18, 0.42, 1.37}, {3.42, 2.35, 1.77});
+    const Mixture<double> ring({{0.6, Beckmann<double>(0.02, gold)}, {0.4, Beckmann<double>(0.3, gold)}});
+    const MerlBsdf<double> table(bake_merl<double>(ring));
+    const double model = global_sigma_ndf_moment(ring).sigma, baked = global_sigma_ndf_moment(table).sigma;
+    INFO("model " << model << ", table " << baked);
+    CHECK(std::abs(baked / model - 1) < 1e-3);  // measured 3e-5
+    // and the closed form of the mixture (masking is negligible at these slopes)
+    CHECK(std::abs(model / std::sqrt(0.6 * 0.02 * 0.02 + 0.4 * 0.3 * 0.3) - 1) < 1e-3);
+}
