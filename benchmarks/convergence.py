@@ -402,12 +402,12 @@ def summary_md(table, sigma_path, out, scenes_order):
                          " | ".join(cell(r, f"{m}_vs_{b}") for m in metrics for b in bases) + " |")
         lines.append("")
     # cost and acceptance per mode
-    abbrev = "/".join(m[0].upper() for m in modes)
-    lines.append(f"Cost and acceptance per mode ({abbrev} = {', '.join(modes)}; cost = local's time per mutation ÷ "
+    abbrev = " / ".join(modes)
+    lines.append(f"Cost and acceptance per mode (values for {abbrev}; cost = local's time per mutation ÷ "
                  "the baseline's):")
     lines.append("")
     head = (["scene", "light", "variant"] + [f"cost local÷{b}" for b in bases] +
-            [f"acceptance {abbrev}", f"small-step acc. {abbrev}", f"small-step invalid {abbrev}",
+            ["acceptance", "small-step acceptance", "small-step invalid",
              "glossy vertices / small step"])
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "---|" * len(head))

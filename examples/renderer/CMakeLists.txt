@@ -55,7 +55,7 @@ endif()
 # Renderer: lsr_render (scene, geometry, integrators) + localsigma-render
 # ===========================================================================
 find_package(Threads REQUIRED)
-add_library(lsr_render STATIC scene.cpp integrator.cpp)
+add_library(lsr_render STATIC scene.cpp integrator.cpp sigma_modes.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render
   PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
@@ -65,13 +65,14 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene)
+  foreach(_t IN ITEMS unbiased scene sigma_modes)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     target_include_directories(test_renderer_${_t} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   endforeach()
   catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_sigma_modes TEST_PREFIX "test_renderer_sigma_modes:" PROPERTIES LABELS "renderer")
   # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
   # them in the optimised build only (-LE statistical in the sanitizer build).
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
@@ -80,7 +81,7 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
 
   find_program(LOCALSIGMA_RENDER_BASH bash)
   if(LOCALSIGMA_RENDER_BASH)
-    foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene merl_scene)
+    foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene merl_scene sigma_modes)
       add_test(NAME render_cli_${case}
         COMMAND ${LOCALSIGMA_RENDER_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh
                 $<TARGET_FILE:localsigma-render> $<TARGET_FILE:localsigma-imgcompare> ${case}

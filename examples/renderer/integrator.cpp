@@ -4,6 +4,8 @@
 
 #include <localsigma/sigma/local_sigma.hpp>
 
+#include "sigma_modes.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -303,6 +305,7 @@ struct MltContext {
     DepthRange dr;
     double pixel_sigma;  ///< film step (pixels)
     hs::StepOptions step;
+    SigmaModeTable sigma_table;  ///< per material: the global, table and median σ of the modes
 };
 
 /// Density of the independent sampler (large step) at path p, in the path measure:
@@ -424,9 +427,7 @@ int last_break(const Scene& s, const Path& p) {
 }
 
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
-    return c.opt.sigma == SigmaSource::global
-               ? m.global_sigma
-               : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+    return mode_sigma(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
 }
 
 /// Local directions at vertex j for the caustic move: i is held (towards x_{j+1}), o points to
@@ -652,11 +653,59 @@ void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats&
             std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
         ++ss.log_hist[bin];
         ++ss.count;
+        ss.min = std::min(ss.min, sigma);
+        ss.max = std::max(ss.max, sigma);
     };
     if (light_side)
         for (std::size_t q = 0; q < st.sigmal.size(); ++q) record(st.path.k() - 1 - int(q), st.sigmal[q]);
     else
         for (int j = 1; j < st.b; ++j) record(j, st.sigma[std::size_t(j - 1)]);
+}
+
+/// --sigma median: the local σ at the glossy vertices whose σ a small step uses (the eye-side
+/// chain 1 … b−1 and the light-side chain of the caustic move), on opt.median_probe_paths paths
+/// resampled from the bootstrap pool ∝ weight, i.e. the way the chains pick their start paths, with
+/// their own random stream; per material, in probe order (deterministic for any thread count).
+std::vector<std::vector<double>> median_probe(const MltContext& c, const std::vector<double>& cdf, int threads) {
+    RenderOptions lopt = c.opt;
+    lopt.sigma = SigmaSource::local;
+    const MltContext lc{c.s, lopt, c.dr, c.pixel_sigma, c.step, c.sigma_table};
+    const std::size_t np = c.opt.median_probe_paths, nb = cdf.size();
+    std::vector<std::vector<std::pair<int, double>>> per(np);
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+        for (;;) {
+            const std::size_t q = next.fetch_add(64);
+            if (q >= np) return;
+            for (std::size_t p = q; p < std::min(np, q + 64); ++p) {
+                Rng rng(c.opt.seed, 0x4000000000000000ULL | p);
+                const double u = rng.uniform() * cdf.back();
+                const std::size_t i = std::min<std::size_t>(
+                    nb - 1, std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()));
+                Rng r0(c.opt.seed, 0x8000000000000000ULL | i);
+                State st;
+                st.path = independent_path(lc, r0);
+                st.f = path_contribution(c.s, st.path, st.rgb);
+                if (!(st.f > 0) || !annotate(lc, st)) continue;
+                ensure_sigma(lc, st, false);
+                for (int j = 1; j < st.b; ++j)
+                    per[p].emplace_back(c.s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material,
+                                        st.sigma[std::size_t(j - 1)]);
+                if (st.c > 0) {
+                    ensure_sigma(lc, st, true);
+                    for (std::size_t k = 0; k < st.sigmal.size(); ++k)
+                        per[p].emplace_back(
+                            c.s.shapes[std::size_t(st.path.v[std::size_t(st.path.k() - 2 - int(k))].shape)].material,
+                            st.sigmal[k]);
+                }
+            }
+        }
+    };
+    run_threads(threads, [&](int) { worker(); });
+    std::vector<std::vector<double>> samples(c.s.materials.size());
+    for (const auto& v : per)
+        for (const auto& [m, sigma] : v) samples[std::size_t(m)].push_back(sigma);
+    return samples;
 }
 
 }  // namespace
@@ -666,7 +715,12 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     const int W = scene.camera.width, H = scene.camera.height;
     const std::size_t npix = std::size_t(W) * std::size_t(H);
     const int threads = resolve_threads(opt.threads);
-    MltContext ctx{scene, opt, depth_range(scene, opt), opt.pixel_step * std::max(W, H), opt.step};
+    MltContext ctx{scene,
+                   opt,
+                   depth_range(scene, opt),
+                   opt.pixel_step * std::max(W, H),
+                   opt.step,
+                   resolve_sigma_modes(scene, opt.global_fit)};
     // Steps are used as given: no specular/diffuse classification by σ (the material decides).
     ctx.step.sigma_specular = 0;
     ctx.step.sigma_diffuse = std::numeric_limits<double>::infinity();
@@ -696,8 +750,13 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     std::partial_sum(weights.begin(), weights.end(), cdf.begin());
     const double b = cdf.back() / double(nb);
     stats.normalisation = b;
-    stats.bootstrap_seconds = seconds_since(t0);
     Image img(W, H);
+    if (opt.sigma == SigmaSource::median) {
+        const auto tp = Clock::now();
+        set_medians(ctx.sigma_table, b > 0 ? median_probe(ctx, cdf, threads) : std::vector<std::vector<double>>{});
+        stats.median_probe_seconds = seconds_since(tp);
+    }
+    stats.bootstrap_seconds = seconds_since(t0);
     if (!(b > 0)) return img;  // no light reaches the camera with these options
 
     // ---- chains: one per thread ----
@@ -711,7 +770,9 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         res.stats.sigma.resize(scene.materials.size());
         for (std::size_t m = 0; m < scene.materials.size(); ++m) {
             res.stats.sigma[m].material = scene.materials[m].name;
-            res.stats.sigma[m].global_sigma = scene.materials[m].global_sigma;
+            res.stats.sigma[m].global_sigma = ctx.sigma_table.global[m];
+            res.stats.sigma[m].median_sigma = ctx.sigma_table.median[m];
+            res.stats.sigma[m].median_samples = ctx.sigma_table.median_samples[m];
             res.stats.sigma[m].log_hist.assign(200, 0);
         }
         Rng rng(opt.seed, std::uint64_t(t) + 1);
@@ -758,8 +819,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 caustic = rng.uniform() >= eye_move_prob(ctx, x);
                 if (caustic) ++res.stats.caustic_steps;
                 res.stats.perturbed_vertices += caustic ? std::uint64_t(x.hl.size()) : std::uint64_t(x.b - 1);
-                ensure_sigma(ctx, x, caustic);  // the forward step
-                if (opt.sigma == SigmaSource::local) record_sigma(scene, x, caustic, res.stats);
+                ensure_sigma(ctx, x, caustic);               // the forward step
+                record_sigma(scene, x, caustic, res.stats);  // every mode: the σ the step used
                 double lr = 0;
                 valid = caustic ? caustic_step(ctx, x, y, rng, lr, normals) : small_step(ctx, x, y, rng, lr, normals);
                 if (valid)
@@ -802,6 +863,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         else
             for (std::size_t m = 0; m < stats.sigma.size() && m < r.stats.sigma.size(); ++m) {
                 stats.sigma[m].count += r.stats.sigma[m].count;
+                stats.sigma[m].min = std::min(stats.sigma[m].min, r.stats.sigma[m].min);
+                stats.sigma[m].max = std::max(stats.sigma[m].max, r.stats.sigma[m].max);
                 for (std::size_t k = 0; k < stats.sigma[m].log_hist.size(); ++k)
                     stats.sigma[m].log_hist[k] += r.stats.sigma[m].log_hist[k];
             }

@@ -12,10 +12,12 @@
 #include "scene.hpp"
 
 #include <localsigma/hslt.hpp>
+#include <localsigma/sigma/global.hpp>
 
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -45,7 +47,8 @@ struct Path {
     int k() const { return int(v.size()); }
 };
 
-enum class SigmaSource { local, global };
+/// Where the half-vector step's σ comes from (sigma_modes.hpp, docs/renderer.md §5.8).
+enum class SigmaSource { local, global, lobe, median };
 
 struct RenderOptions {
     std::string integrator = "pt";  ///< "pt" or "mlt"
@@ -65,16 +68,22 @@ struct RenderOptions {
     localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
     localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
     localsigma::Method sigma_method = localsigma::Method::analytic;
-    bool drop_proposal_ratio = false;  ///< TESTS ONLY: omits T(y→x)/T(x→y) (biased on purpose)
+    /// --sigma global for materials without a scene "global_sigma" (docs/math.md §6.1).
+    localsigma::GlobalFit global_fit = localsigma::GlobalFit::ndf_moment;
+    std::size_t median_probe_paths = 4096;  ///< --sigma median: bootstrap paths resampled for the probe
+    bool drop_proposal_ratio = false;       ///< TESTS ONLY: omits T(y→x)/T(x→y) (biased on purpose)
     bool progress = true;
     const std::atomic<bool>* interrupt = nullptr;  ///< set → stop early and keep what was done
 };
 
-/// Per-material record of the σ the small steps used (forward step at glossy vertices).
+/// Per-material record of the σ the small steps used (forward step at glossy vertices, every mode).
 struct SigmaStats {
     std::string material;
-    double global_sigma = 0;
+    double global_sigma = 0;  ///< the σ of --sigma global (resolved with --global-fit)
+    double median_sigma = std::numeric_limits<double>::quiet_NaN();  ///< --sigma median: the probe's median
+    std::uint64_t median_samples = 0;                                ///< probe samples behind it
     std::uint64_t count = 0;
+    double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
     std::vector<std::uint64_t> log_hist;  ///< 200 bins of log10 σ over [−5, 2)
     double quantile(double q) const;
 };
@@ -87,7 +96,8 @@ struct RenderStats {
     std::uint64_t caustic_steps = 0, caustic_accepted = 0;  ///< the small steps that were caustic moves
     std::uint64_t perturbed_vertices = 0;                   ///< Σ over small steps of glossy vertices perturbed
     double normalisation = 0;                               ///< mlt: b = E[L(f)/p] from the bootstrap
-    double bootstrap_seconds = 0;
+    double bootstrap_seconds = 0;                           ///< start-up: the bootstrap and (--sigma median) the probe
+    double median_probe_seconds = 0;                        ///< the part of bootstrap_seconds spent on the median probe
     bool interrupted = false;
     std::vector<SigmaStats> sigma;  ///< mlt, per material
 };

@@ -14,8 +14,33 @@ help)
   out=$("$R" --help) || fail "--help exited non-zero"
   for flag in --scene --integrator --sigma --spp --mpp --time --threads --seed --indirect-only \
               --large-step --bootstrap --pixel-step --step-scale --s-min --s-max --slice --measure \
-              --sigma-method --out --exposure --stats --no-progress --write-scene; do
+              --sigma-method --out --exposure --stats --no-progress --write-scene --global-fit \
+              --median-probe-paths; do
     grep -q -- "$flag" <<<"$out" || fail "--help does not document $flag"
+  done
+  for mode in local global lobe median; do
+    grep -q -- "$mode" <<<"$out" || fail "--help does not list --sigma $mode"
+  done ;;
+sigma_modes)
+  # every --sigma value renders and reports itself; the stats carry the σ used (and the median)
+  for mode in local global lobe median; do
+    "$R" --scene null --integrator mlt --sigma "$mode" --width 16 --height 16 --mpp 8 --bootstrap 4000 \
+         --threads 2 --out "$T/$mode" --stats "$T/$mode.json" --no-progress 2>"$T/err" ||
+      fail "--sigma $mode failed: $(cat "$T/err")"
+    grep -q "\"sigma\": \"$mode\"" "$T/$mode.json" || fail "--sigma $mode: stats do not say so"
+    grep -q '"sigma_p50"' "$T/$mode.json" || fail "--sigma $mode: no sigma_p50 in the stats"
+  done
+  grep -q '"median_sigma"' "$T/median.json" || fail "--sigma median: no median_sigma in the stats"
+  grep -q '"global_fit": "ndf_moment"' "$T/global.json" || fail "default --global-fit is not ndf_moment"
+  "$R" --scene null --integrator mlt --sigma global --global-fit least_squares --width 8 --height 8 --mpp 1 \
+       --bootstrap 1000 --out "$T/g" --stats "$T/g.json" --no-progress 2>/dev/null || fail "--global-fit least_squares"
+  grep -q '"global_fit": "least_squares"' "$T/g.json" || fail "--global-fit least_squares not reported"
+  for args in "--sigma Local" "--sigma lobes" "--sigma" "--global-fit moment" "--median-probe-paths 0"; do
+    # shellcheck disable=SC2086
+    "$R" $args --out "$T/x" >"$T/out" 2>"$T/err"
+    rc=$?
+    [ "$rc" -eq 2 ] || fail "'$args' exited $rc, expected 2"
+    grep -q "localsigma-render:" "$T/err" || fail "'$args' printed no message"
   done ;;
 bad_args)
   for args in "--integrator bdpt" "--spp -3" "--spp abc" "--sigma medium" "--frobnicate" "--time" \

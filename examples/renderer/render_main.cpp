@@ -44,8 +44,13 @@ Integrator
   --seed N                random seed; results are deterministic per seed and thread count
                           when no time limit stops the run [1]
 MLT (--integrator mlt)
-  --sigma local|global    half-vector step from local σ per vertex or one global σ per
-                          material [local]
+  --sigma local|global|lobe|median
+                          half-vector step σ (docs/renderer.md §5.8): local σ per vertex; one
+                          global σ per material (scene "global_sigma", else --global-fit); the
+                          roughness of the lobe responsible at the vertex (1000 = diffuse);
+                          the median local σ of a probe run before the chains [local]
+  --global-fit ndf_moment|least_squares   the fit of --sigma global [ndf_moment]
+  --median-probe-paths N  --sigma median: bootstrap paths resampled for the probe [4096]
   --large-step P          probability of an independent (large) step [0.3]
   --bootstrap N           independent samples for the normalisation and chain seeds [100000]
   --pixel-step F          film-point step: std. deviation F·max(W, H) pixels [0.01]
@@ -138,8 +143,18 @@ int main(int argc, char** argv) {
                 opt.threads = int(parse_number(f, value(), 1, 1024));
             else if (f == "--seed")
                 opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
-            else if (f == "--sigma")
-                opt.sigma = choice({"local", "global"}) == "local" ? lsr::SigmaSource::local : lsr::SigmaSource::global;
+            else if (f == "--sigma") {
+                const std::string m = choice({"local", "global", "lobe", "median"});
+                opt.sigma = m == "local"    ? lsr::SigmaSource::local
+                            : m == "global" ? lsr::SigmaSource::global
+                            : m == "lobe"   ? lsr::SigmaSource::lobe
+                                            : lsr::SigmaSource::median;
+            } else if (f == "--global-fit")
+                opt.global_fit = choice({"ndf_moment", "least_squares"}) == "ndf_moment"
+                                     ? localsigma::GlobalFit::ndf_moment
+                                     : localsigma::GlobalFit::least_squares;
+            else if (f == "--median-probe-paths")
+                opt.median_probe_paths = std::size_t(parse_number(f, value(), 1, 1e8));
             else if (f == "--large-step")
                 opt.large_step_prob = parse_number(f, value(), 0, 1);
             else if (f == "--bootstrap")
@@ -218,7 +233,11 @@ int main(int argc, char** argv) {
         nlohmann::json js;
         js["scene"] = scene.name;
         js["integrator"] = opt.integrator;
-        js["sigma"] = opt.sigma == lsr::SigmaSource::local ? "local" : "global";
+        js["sigma"] = opt.sigma == lsr::SigmaSource::local    ? "local"
+                      : opt.sigma == lsr::SigmaSource::global ? "global"
+                      : opt.sigma == lsr::SigmaSource::lobe   ? "lobe"
+                                                              : "median";
+        js["global_fit"] = localsigma::to_string(opt.global_fit);
         js["seed"] = opt.seed;
         js["threads"] = threads;
         js["width"] = scene.camera.width;
@@ -235,6 +254,7 @@ int main(int argc, char** argv) {
             js["mutations"] = stats.samples;
             js["mutations_per_second_per_thread"] = stats.samples / mut_s / threads;
             js["bootstrap_seconds"] = stats.bootstrap_seconds;
+            js["median_probe_seconds"] = stats.median_probe_seconds;
             js["normalisation"] = stats.normalisation;
             js["large_steps"] = stats.large_steps;
             js["large_accepted"] = stats.large_accepted;
@@ -253,16 +273,30 @@ int main(int argc, char** argv) {
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];
-                nlohmann::json jm{{"name", mat.name},
-                                  {"vertex", mat.kind == lsr::VertexKind::glossy ? "glossy" : "diffuse"},
-                                  {"global_sigma", mat.global_sigma},
-                                  {"global_sigma_source", mat.global_sigma_source}};
+                nlohmann::json jm{
+                    {"name", mat.name},
+                    {"vertex", mat.kind == lsr::VertexKind::glossy ? "glossy" : "diffuse"},
+                    {"global_sigma", m < stats.sigma.size() ? stats.sigma[m].global_sigma : mat.global_sigma},
+                    {"global_sigma_source", mat.global_sigma_source}};
+                if (m < stats.sigma.size() && opt.sigma == lsr::SigmaSource::median) {
+                    jm["median_sigma"] = stats.sigma[m].median_sigma;
+                    jm["median_sigma_samples"] = stats.sigma[m].median_samples;
+                }
                 if (m < stats.sigma.size() && stats.sigma[m].count > 0) {
+                    // the σ the small steps used (every mode); local_sigma_* as before with --sigma local
                     const auto& ss = stats.sigma[m];
-                    jm["local_sigma_count"] = ss.count;
-                    jm["local_sigma_p10"] = ss.quantile(0.1);
-                    jm["local_sigma_p50"] = ss.quantile(0.5);
-                    jm["local_sigma_p90"] = ss.quantile(0.9);
+                    jm["sigma_count"] = ss.count;
+                    jm["sigma_min"] = ss.min;
+                    jm["sigma_max"] = ss.max;
+                    jm["sigma_p10"] = ss.quantile(0.1);
+                    jm["sigma_p50"] = ss.quantile(0.5);
+                    jm["sigma_p90"] = ss.quantile(0.9);
+                    if (opt.sigma == lsr::SigmaSource::local) {
+                        jm["local_sigma_count"] = ss.count;
+                        jm["local_sigma_p10"] = ss.quantile(0.1);
+                        jm["local_sigma_p50"] = ss.quantile(0.5);
+                        jm["local_sigma_p90"] = ss.quantile(0.9);
+                    }
                 }
                 mats.push_back(jm);
             }

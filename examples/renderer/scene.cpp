@@ -238,7 +238,10 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
         m.global_sigma = *given_sigma;
         m.global_sigma_source = "scene";
     } else {
-        const auto g = ls::global_sigma(m.bsdf);
+        // the second slope moment of the extracted NDF (docs/math.md §6.1: the renderer's default fit)
+        ls::GlobalFitOptions fit;
+        fit.fit = ls::GlobalFit::ndf_moment;
+        const auto g = ls::global_sigma(m.bsdf, fit);
         m.global_sigma = g.sigma;
         m.global_sigma_source = "fit";
     }

@@ -38,7 +38,7 @@ struct Material {
     localsigma::AnyBsdf<double> bsdf;                    ///< evaluated (no cosine; local frame, z = normal)
     std::optional<localsigma::AnyBsdf<double>> sampler;  ///< sampling proposal if not bsdf itself
     VertexKind kind = VertexKind::glossy;
-    double global_sigma = 1;                  ///< σ of `--sigma global`
+    double global_sigma = 1;                  ///< σ of `--sigma global` (the ndf_moment fit unless the scene gives it)
     std::string global_sigma_source = "fit";  ///< "fit" (localsigma::global_sigma) or "scene"
 
     Rgb eval(const V3& i, const V3& o) const { return bsdf.eval(i, o); }

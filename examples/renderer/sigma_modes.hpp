@@ -1,0 +1,46 @@
+// localsigma example renderer — where the half-vector step's σ comes from (`--sigma`,
+// docs/renderer.md §5.8): the local σ of the BSDF at the vertex, or one of three baselines.
+//
+//   global  one σ per material: the scene's "global_sigma", else the library's global fit
+//           (localsigma::global_sigma with --global-fit, default ndf_moment; docs/math.md §6)
+//   lobe    the nominal roughness of the lobe responsible for f(i, o) (localsigma::lobe_roughness:
+//           the component with the largest contribution; 1000 for a diffuse one), what the HSLT
+//           authors' renderer uses; a MERL table inside the material counts with its global fit
+//   median  one σ per material chosen with hindsight: the median local σ of a probe run before
+//           the chains start (SigmaModeTable::median, filled by render_mlt)
+//   local   localsigma::local_sigma at (i, o) with --slice/--measure/--sigma-method
+#pragma once
+
+#include "integrator.hpp"
+#include "scene.hpp"
+
+#include <localsigma/sigma/global.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace lsr {
+
+/// Per material, what the modes need, resolved once per render.
+struct SigmaModeTable {
+    std::vector<double> global;  ///< σ of --sigma global
+    /// --sigma lobe: the roughness of the (first) MERL table inside the material: the material's
+    /// global σ when the material is the table itself, else the table's own fit; NaN: no table.
+    std::vector<double> table;
+    std::vector<double> median;                 ///< σ of --sigma median (NaN until the probe ran)
+    std::vector<std::uint64_t> median_samples;  ///< probe samples behind it (0: fell back to global)
+};
+
+/// The global and table values of every material of the scene for the given fit (materials whose
+/// scene entry gives "global_sigma" keep it).
+SigmaModeTable resolve_sigma_modes(const Scene& scene, localsigma::GlobalFit fit);
+
+/// σ at a vertex of material `material` (index into scene.materials) with local directions i, o.
+double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
+                  const V3& o);
+
+/// Fills t.median from the probe's local σ values per material: the lower median (element
+/// ⌊(n − 1)/2⌋ of the sorted values); a material without samples falls back to its global σ.
+void set_medians(SigmaModeTable& t, std::vector<std::vector<double>> samples);
+
+}  // namespace lsr
