@@ -37,7 +37,7 @@ SigmaModeTable resolve_sigma_modes(const Scene& scene, ls::GlobalFit fit) {
     for (std::size_t m = 0; m < n; ++m) {
         const Material& mat = scene.materials[m];
         // the scene loader fitted with the default (ndf_moment); another fit is computed here
-        const bool given = mat.global_sigma_source == "scene";
+        const bool given = mat.global_sigma_source == GlobalSigmaSource::scene;
         t.global[m] =
             given || fit == ls::GlobalFit::ndf_moment ? mat.global_sigma : ls::global_sigma(mat.bsdf, g).sigma;
         if (const auto* table = find_table(mat.bsdf))

@@ -11,13 +11,15 @@
 //   local   localsigma::local_sigma at (i, o) with --slice/--measure/--sigma-method
 #pragma once
 
-#include "integrator.hpp"
+#include "render_options.hpp"
 #include "scene.hpp"
 
 #include <localsigma/sigma/global.hpp>
 
 #include <cstdint>
 #include <vector>
+
+#include "geometry.hpp"
 
 namespace lsr {
 

@@ -42,7 +42,7 @@ int material_index(const lsr::Scene& s, const std::string& name) {
 
 lsr::RenderStats render(const lsr::Scene& s, lsr::SigmaSource mode, localsigma::GlobalFit fit, int threads) {
     lsr::RenderOptions opt;
-    opt.integrator = "mlt";
+    opt.integrator = lsr::Integrator::mlt;
     opt.sigma = mode;
     opt.global_fit = fit;
     opt.mutations_per_pixel = 40;
