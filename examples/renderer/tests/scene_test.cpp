@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -191,4 +192,35 @@ TEST_CASE("path tracer and mlt match the closed-form irradiance under a disk lig
     // (NEE with a ≤ 2 % spread of the cosine term over the light); 1.5 % is a > 3σ bound.
     CHECK(mean_pt == Approx(expected).epsilon(0.015));
     CHECK(mean_mlt == Approx(expected).epsilon(0.015));
+}
+
+namespace {
+
+/// Every value of E has a distinct name that parses back to it; an unknown name does not parse.
+template <lsr::NamedEnum E>
+void check_names(std::initializer_list<E> all) {
+    std::vector<std::string> seen;
+    for (const E e : all) {
+        const std::string n(lsr::to_string(e));
+        INFO(n);
+        CHECK(n != "?");
+        CHECK(lsr::parse<E>(n) == e);
+        CHECK(std::find(seen.begin(), seen.end(), n) == seen.end());
+        seen.push_back(n);
+    }
+    CHECK(seen.size() == lsr::EnumNames<E>::values.size());
+    CHECK_FALSE(lsr::parse<E>("no such mode").has_value());
+    CHECK_FALSE(lsr::parse<E>("").has_value());
+}
+
+}  // namespace
+
+TEST_CASE("mode enums round-trip through their names", "[renderer]") {
+    check_names({lsr::Integrator::pt, lsr::Integrator::mlt});
+    check_names({lsr::SigmaSource::local, lsr::SigmaSource::global});
+    check_names({lsr::SmallStep::retrace});
+    check_names({lsr::VertexKind::glossy, lsr::VertexKind::diffuse});
+    check_names({lsr::GlobalSigmaSource::fit, lsr::GlobalSigmaSource::scene});
+    CHECK(lsr::join_names(lsr::EnumNames<lsr::Integrator>::values) == "pt, mlt");
+    CHECK(lsr::join_names(lsr::EnumNames<lsr::Integrator>::values, "|") == "pt|mlt");
 }
