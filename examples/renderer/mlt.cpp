@@ -169,10 +169,8 @@ std::vector<std::vector<double>> median_probe(const MltContext& c, const std::ve
 }  // namespace
 
 Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stats) {
-    const auto t0 = Clock::now();
-    const int W = scene.camera.width, H = scene.camera.height;
-    const std::size_t npix = std::size_t(W) * std::size_t(H);
-    const int threads = resolve_threads(opt.threads);
+    const RenderSetup run = render_setup(scene, opt);
+    const int W = run.width, H = run.height;
     MltContext ctx{scene,
                    opt,
                    depth_range(scene, opt),
@@ -202,7 +200,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             }
         };
-        run_threads(threads, [&](int) { worker(); });
+        run_threads(run.threads, [&](int) { worker(); });
     }
     std::vector<double> cdf(nb);
     std::partial_sum(weights.begin(), weights.end(), cdf.begin());
@@ -210,15 +208,15 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     stats.normalisation = b;
     if (opt.sigma == SigmaSource::median) {
         const auto tp = Clock::now();
-        set_medians(ctx.sigma_table, b > 0 ? median_probe(ctx, cdf, threads) : std::vector<std::vector<double>>{});
+        set_medians(ctx.sigma_table, b > 0 ? median_probe(ctx, cdf, run.threads) : std::vector<std::vector<double>>{});
         stats.median_probe_seconds = seconds_since(tp);
     }
-    stats.bootstrap_seconds = seconds_since(t0);
+    stats.bootstrap_seconds = seconds_since(run.t0);
     if (!(b > 0)) return Image(W, H);  // no light reaches the camera with these options
 
     // ---- chains: one per thread ----
-    const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(npix)));
-    std::vector<ChainResult> results(static_cast<std::size_t>(threads), ChainResult{Film(W, H), 0, {}});
+    const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(run.pixels)));
+    std::vector<ChainResult> results(static_cast<std::size_t>(run.threads), ChainResult{Film(W, H), 0, {}});
     std::atomic<std::uint64_t> done{0};
     Progress progress("mlt", total, opt.progress);
     auto chain = [&](int t) {
@@ -245,13 +243,13 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if (!annotate(ctx, x)) x.f = 0;
         }
         if (!(x.f > 0)) return;
-        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(threads) +
-                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(threads) ? 1 : 0);
+        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(run.threads) +
+                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(run.threads) ? 1 : 0);
         State y;
         MoveScratch scratch;
         for (std::uint64_t n = 0; n < quota; ++n) {
             if ((n & 255) == 0) {
-                if (out_of_time(opt, t0)) break;
+                if (out_of_time(opt, run.t0)) break;
                 if (t == 0) progress.update(double(done.load()));
             }
             const bool large = rng.uniform() < opt.large_step_prob;
@@ -292,7 +290,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if ((n & 255) == 255) done += 256;
         }
     };
-    run_threads(threads, chain);
+    run_threads(run.threads, chain);
     progress.finish();
 
     Film film(W, H);
@@ -321,7 +319,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             }
     }
     stats.samples = double(steps);
-    stats.seconds = seconds_since(t0);
+    stats.seconds = seconds_since(run.t0);
     stats.interrupted = stop_requested(opt);
     return film.to_image(steps > 0 ? b / double(steps) : 0.0);
 }

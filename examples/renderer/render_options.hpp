@@ -23,24 +23,23 @@ enum class SmallStep { retrace };
 
 template <>
 struct EnumNames<Integrator> {
-    static constexpr std::array<std::pair<Integrator, std::string_view>, 2> values{
-        {{Integrator::pt, "pt"}, {Integrator::mlt, "mlt"}}};
+    static constexpr NameTable<Integrator, 2> values{{{Integrator::pt, "pt"}, {Integrator::mlt, "mlt"}}};
 };
 template <>
 struct EnumNames<SigmaSource> {
-    static constexpr std::array<std::pair<SigmaSource, std::string_view>, 4> values{{{SigmaSource::local, "local"},
-                                                                                     {SigmaSource::global, "global"},
-                                                                                     {SigmaSource::lobe, "lobe"},
-                                                                                     {SigmaSource::median, "median"}}};
+    static constexpr NameTable<SigmaSource, 4> values{{{SigmaSource::local, "local"},
+                                                       {SigmaSource::global, "global"},
+                                                       {SigmaSource::lobe, "lobe"},
+                                                       {SigmaSource::median, "median"}}};
 };
 template <>
 struct EnumNames<localsigma::GlobalFit> {
-    static constexpr std::array<std::pair<localsigma::GlobalFit, std::string_view>, 2> values{
+    static constexpr NameTable<localsigma::GlobalFit, 2> values{
         {{localsigma::GlobalFit::ndf_moment, "ndf_moment"}, {localsigma::GlobalFit::least_squares, "least_squares"}}};
 };
 template <>
 struct EnumNames<SmallStep> {
-    static constexpr std::array<std::pair<SmallStep, std::string_view>, 1> values{{{SmallStep::retrace, "retrace"}}};
+    static constexpr NameTable<SmallStep, 1> values{{{SmallStep::retrace, "retrace"}}};
 };
 
 struct RenderOptions {
