@@ -120,12 +120,63 @@ struct ChainResult {
     RenderStats stats;
 };
 
+/// --sigma median: the local σ at the glossy vertices whose σ a small step uses (the eye-side
+/// chain 1 … b−1 and the light-side chain of the caustic move), on opt.median_probe_paths paths
+/// resampled from the bootstrap pool ∝ weight, i.e. the way the chains pick their start paths, with
+/// their own random stream; per material, in probe order (deterministic for any thread count).
+std::vector<std::vector<double>> median_probe(const MltContext& c, const std::vector<double>& cdf, int threads) {
+    RenderOptions lopt = c.opt;
+    lopt.sigma = SigmaSource::local;
+    const MltContext lc{c.s, lopt, c.dr, c.pixel_sigma, c.step, c.sigma_table};
+    const std::size_t np = c.opt.median_probe_paths, nb = cdf.size();
+    std::vector<std::vector<std::pair<int, double>>> per(np);
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+        for (;;) {
+            const std::size_t q = next.fetch_add(64);
+            if (q >= np) return;
+            for (std::size_t p = q; p < std::min(np, q + 64); ++p) {
+                Rng rng(c.opt.seed, 0x4000000000000000ULL | p);
+                const double u = rng.uniform() * cdf.back();
+                const std::size_t i = std::min<std::size_t>(
+                    nb - 1, std::size_t(std::upper_bound(cdf.begin(), cdf.end(), u) - cdf.begin()));
+                Rng r0(c.opt.seed, 0x8000000000000000ULL | i);
+                State st;
+                st.path = independent_path(lc, r0);
+                st.f = path_contribution(c.s, st.path, st.rgb);
+                if (!(st.f > 0) || !annotate(lc, st)) continue;
+                ensure_sigma(lc, st, false);
+                for (int j = 1; j < st.b; ++j)
+                    per[p].emplace_back(c.s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material,
+                                        st.sigma[std::size_t(j - 1)]);
+                if (st.c > 0) {
+                    ensure_sigma(lc, st, true);
+                    for (std::size_t k = 0; k < st.sigmal.size(); ++k)
+                        per[p].emplace_back(
+                            c.s.shapes[std::size_t(st.path.v[std::size_t(st.path.k() - 2 - int(k))].shape)].material,
+                            st.sigmal[k]);
+                }
+            }
+        }
+    };
+    run_threads(threads, [&](int) { worker(); });
+    std::vector<std::vector<double>> samples(c.s.materials.size());
+    for (const auto& v : per)
+        for (const auto& [m, sigma] : v) samples[std::size_t(m)].push_back(sigma);
+    return samples;
+}
+
 }  // namespace
 
 Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stats) {
     const RenderSetup run = render_setup(scene, opt);
     const int W = run.width, H = run.height;
-    MltContext ctx{scene, opt, depth_range(scene, opt), opt.pixel_step * std::max(W, H), opt.step};
+    MltContext ctx{scene,
+                   opt,
+                   depth_range(scene, opt),
+                   opt.pixel_step * std::max(W, H),
+                   opt.step,
+                   resolve_sigma_modes(scene, opt.global_fit)};
     // Steps are used as given: no specular/diffuse classification by σ (the material decides).
     ctx.step.sigma_specular = 0;
     ctx.step.sigma_diffuse = std::numeric_limits<double>::infinity();
@@ -155,6 +206,11 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     std::partial_sum(weights.begin(), weights.end(), cdf.begin());
     const double b = cdf.back() / double(nb);
     stats.normalisation = b;
+    if (opt.sigma == SigmaSource::median) {
+        const auto tp = Clock::now();
+        set_medians(ctx.sigma_table, b > 0 ? median_probe(ctx, cdf, run.threads) : std::vector<std::vector<double>>{});
+        stats.median_probe_seconds = seconds_since(tp);
+    }
     stats.bootstrap_seconds = seconds_since(run.t0);
     if (!(b > 0)) return Image(W, H);  // no light reaches the camera with these options
 
@@ -168,7 +224,9 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         res.stats.sigma.resize(scene.materials.size());
         for (std::size_t m = 0; m < scene.materials.size(); ++m) {
             res.stats.sigma[m].material = scene.materials[m].name;
-            res.stats.sigma[m].global_sigma = scene.materials[m].global_sigma;
+            res.stats.sigma[m].global_sigma = ctx.sigma_table.global[m];
+            res.stats.sigma[m].median_sigma = ctx.sigma_table.median[m];
+            res.stats.sigma[m].median_samples = ctx.sigma_table.median_samples[m];
             res.stats.sigma[m].log_hist.assign(200, 0);
         }
         Rng rng(opt.seed, std::uint64_t(t) + 1);
@@ -254,6 +312,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         else
             for (std::size_t m = 0; m < stats.sigma.size() && m < r.stats.sigma.size(); ++m) {
                 stats.sigma[m].count += r.stats.sigma[m].count;
+                stats.sigma[m].min = std::min(stats.sigma[m].min, r.stats.sigma[m].min);
+                stats.sigma[m].max = std::max(stats.sigma[m].max, r.stats.sigma[m].max);
                 for (std::size_t k = 0; k < stats.sigma[m].log_hist.size(); ++k)
                     stats.sigma[m].log_hist[k] += r.stats.sigma[m].log_hist[k];
             }

@@ -29,9 +29,7 @@ int last_break(const Scene& s, const Path& p) {
 }
 
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
-    return c.opt.sigma == SigmaSource::global
-               ? m.global_sigma
-               : ls::local_sigma(m.bsdf, i, o, c.opt.sigma_method, c.opt.sigma_options).sigma;
+    return mode_sigma(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
 }
 
 namespace {
@@ -138,6 +136,8 @@ void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats&
             std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
         ++ss.log_hist[bin];
         ++ss.count;
+        ss.min = std::min(ss.min, sigma);
+        ss.max = std::max(ss.max, sigma);
     };
     if (light_side)
         for (std::size_t q = 0; q < st.sigmal.size(); ++q) record(st.path.k() - 1 - int(q), st.sigmal[q]);

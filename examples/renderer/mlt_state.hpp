@@ -15,6 +15,8 @@
 
 #include <vector>
 
+#include "sigma_modes.hpp"
+
 namespace lsr {
 
 /// What the moves of one render share (read-only during the chains).
@@ -24,6 +26,7 @@ struct MltContext {
     detail::DepthRange dr;
     double pixel_sigma;  ///< film step (pixels)
     localsigma::hslt::StepOptions step;
+    SigmaModeTable sigma_table;  ///< per material: the global, table and median σ of the modes
 };
 
 /// The chain's state: a path and what the moves need of it.
@@ -66,7 +69,7 @@ int first_break(const Scene& s, const Path& p);
 /// The last diffuse vertex c if x_{c+1} … x_{k−1} are glossy and there is at least one; else 0.
 int last_break(const Scene& s, const Path& p);
 
-/// σ at a vertex with local directions (i, o): the material's global σ, or the local σ of its BSDF.
+/// σ at a vertex with local directions (i, o), from the mode opt.sigma (sigma_modes.hpp).
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o);
 
 /// Fills b, h and the Jacobians of both chains of a state whose path and f are set (σ and the

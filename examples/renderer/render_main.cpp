@@ -137,7 +137,14 @@ int main(int argc, char** argv) {
         "random seed; deterministic per seed and thread count without --time [1]");
 
     group("MLT (--integrator mlt)");
-    add_choice(app, "--sigma", opt.sigma, "step from local σ per vertex or one global σ per material [local]");
+    add_choice(app, "--sigma", opt.sigma,
+               "step σ (docs/renderer.md §5.8): local σ per vertex; one global σ per material (scene "
+               "\"global_sigma\", else --global-fit); the roughness of the lobe responsible at the vertex "
+               "(1000 = diffuse); the median local σ of a probe run before the chains [local]");
+    add_choice(app, "--global-fit", opt.global_fit, "the fit of --sigma global (docs/math.md §6) [ndf_moment]");
+    add_number(
+        app, "--median-probe-paths", 1, 1e8, [&](double v) { opt.median_probe_paths = std::size_t(v); },
+        "--sigma median: bootstrap paths resampled for the probe [4096]");
     add_choice(app, "--small-step", opt.small_step,
                "small-step move: retrace (eye side or caustic, docs/renderer.md §5.2) [retrace]");
     add_number(
@@ -219,6 +226,7 @@ int main(int argc, char** argv) {
         js["scene"] = scene.name;
         js["integrator"] = std::string(lsr::to_string(opt.integrator));
         js["sigma"] = std::string(lsr::to_string(opt.sigma));
+        js["global_fit"] = std::string(lsr::to_string(opt.global_fit));
         js["seed"] = opt.seed;
         js["threads"] = threads;
         js["width"] = scene.camera.width;
@@ -236,6 +244,7 @@ int main(int argc, char** argv) {
             js["mutations"] = stats.samples;
             js["mutations_per_second_per_thread"] = stats.samples / mut_s / threads;
             js["bootstrap_seconds"] = stats.bootstrap_seconds;
+            js["median_probe_seconds"] = stats.median_probe_seconds;
             js["normalisation"] = stats.normalisation;
             js["large_steps"] = stats.large_steps;
             js["large_accepted"] = stats.large_accepted;
@@ -254,16 +263,30 @@ int main(int argc, char** argv) {
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];
-                nlohmann::json jm{{"name", mat.name},
-                                  {"vertex", std::string(lsr::to_string(mat.kind))},
-                                  {"global_sigma", mat.global_sigma},
-                                  {"global_sigma_source", std::string(lsr::to_string(mat.global_sigma_source))}};
+                nlohmann::json jm{
+                    {"name", mat.name},
+                    {"vertex", std::string(lsr::to_string(mat.kind))},
+                    {"global_sigma", m < stats.sigma.size() ? stats.sigma[m].global_sigma : mat.global_sigma},
+                    {"global_sigma_source", std::string(lsr::to_string(mat.global_sigma_source))}};
+                if (m < stats.sigma.size() && opt.sigma == lsr::SigmaSource::median) {
+                    jm["median_sigma"] = stats.sigma[m].median_sigma;
+                    jm["median_sigma_samples"] = stats.sigma[m].median_samples;
+                }
                 if (m < stats.sigma.size() && stats.sigma[m].count > 0) {
+                    // the σ the small steps used (every mode); local_sigma_* as before with --sigma local
                     const auto& ss = stats.sigma[m];
-                    jm["local_sigma_count"] = ss.count;
-                    jm["local_sigma_p10"] = ss.quantile(0.1);
-                    jm["local_sigma_p50"] = ss.quantile(0.5);
-                    jm["local_sigma_p90"] = ss.quantile(0.9);
+                    jm["sigma_count"] = ss.count;
+                    jm["sigma_min"] = ss.min;
+                    jm["sigma_max"] = ss.max;
+                    jm["sigma_p10"] = ss.quantile(0.1);
+                    jm["sigma_p50"] = ss.quantile(0.5);
+                    jm["sigma_p90"] = ss.quantile(0.9);
+                    if (opt.sigma == lsr::SigmaSource::local) {
+                        jm["local_sigma_count"] = ss.count;
+                        jm["local_sigma_p10"] = ss.quantile(0.1);
+                        jm["local_sigma_p50"] = ss.quantile(0.5);
+                        jm["local_sigma_p90"] = ss.quantile(0.9);
+                    }
                 }
                 mats.push_back(jm);
             }

@@ -110,8 +110,8 @@ SmallStepResult retrace_small_step(const MltContext& c, State& x, State& y, Rng&
     r.caustic = rng.uniform() >= eye_move_prob(c, x);
     if (r.caustic) ++stats.caustic_steps;
     stats.perturbed_vertices += r.caustic ? std::uint64_t(x.hl.size()) : std::uint64_t(x.b - 1);
-    ensure_sigma(c, x, r.caustic);  // the forward step
-    if (c.opt.sigma == SigmaSource::local) record_sigma(c.s, x, r.caustic, stats);
+    ensure_sigma(c, x, r.caustic);           // the forward step
+    record_sigma(c.s, x, r.caustic, stats);  // every mode: the σ the step used
     r.valid = r.caustic ? caustic_step(c, x, y, rng, r.log_ratio, scratch.normals)
                         : eye_step(c, x, y, rng, r.log_ratio, scratch.normals);
     return r;
