@@ -1,6 +1,9 @@
 // localsigma — umbrella header. Local Beckmann roughness σ of BSDFs (docs/README).
 #pragma once
 
+#include "core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include "core/dual.hpp"
 #include "core/half_vector.hpp"
 #include "core/scalar.hpp"
@@ -19,3 +22,5 @@
 #include "sigma/global.hpp"
 #include "sigma/local_sigma.hpp"
 #include "sigma/options.hpp"
+
+#endif  // LOCALSIGMA_CXX20

@@ -5,6 +5,9 @@
 // L(μ) series).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <utility>
 #include <variant>
 
@@ -44,7 +47,7 @@ public:
         return std::visit([&](const auto& m) { return m.sample(i, u1, u2, u_lobe); }, v_);
     }
     T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
-        return std::visit([&](const auto& m) { return m.pdf(i, o); }, v_);
+        return std::visit([&](const auto& m) { return T(m.pdf(i, o)); }, v_);
     }
 
 private:
@@ -52,3 +55,5 @@ private:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -8,6 +8,9 @@
 //  SamplableBsdf<M>          m.sample(i, u1, u2, u_lobe) -> optional<BsdfSample>, m.pdf(i, o).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <concepts>
 #include <optional>
 
@@ -43,3 +46,5 @@ concept SamplableBsdf = requires(const M& m, const Vec3<double>& v, double u) {
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -40,6 +40,9 @@
 // of sample() (rejections excluded).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -92,10 +95,10 @@ public:
         for (int c = 0; c < 3; ++c) {
             const double lam = double(params_.wavelength[c]);
             const double bp = double(params_.corr_b) / lam;
-            bprime2_[c] = bp * bp;
+            bprime2_[ch(c)] = bp * bp;
             const double k = 2 * std::numbers::pi * double(params_.sigma_s) / lam;
-            kappa_[c] = k * k;
-            share_q_[c] = 4 * bp * bp * wd2;
+            kappa_[ch(c)] = k * k;
+            share_q_[ch(c)] = 4 * bp * bp * wd2;
         }
         diffraction_on_ = params_.sigma_s > 0;
         if (diffraction_on_) build_l_tables();
@@ -117,7 +120,7 @@ public:
             mean_facet_cos_ = sum / mass;
         }
         plastic_ = params_.fresnel.kind == Fresnel<T>::Kind::dielectric;
-        for (int c = 0; c < 3; ++c) diffuse_scale_[c] = double(params_.diffuse[c]) / std::numbers::pi;
+        for (int c = 0; c < 3; ++c) diffuse_scale_[ch(c)] = double(params_.diffuse[c]) / std::numbers::pi;
         if (plastic_) {
             // F_dr,ext = 2∫_0^1 F(μ)μ dμ (cos-weighted hemispherical Fresnel; 4 × 16-point
             // Gauss–Legendre, F is smooth for η > 1), F_dr,int = 1 − (1 − F_dr,ext)/η² (notes §1.6).
@@ -133,7 +136,7 @@ public:
             const double fdr_int = 1 - (1 - fdr) / (eta * eta);
             for (int c = 0; c < 3; ++c) {
                 const double rho = double(params_.diffuse[c]);
-                diffuse_scale_[c] = rho / (std::numbers::pi * eta * eta * (1 - rho * fdr_int));
+                diffuse_scale_[ch(c)] = rho / (std::numbers::pi * eta * eta * (1 - rho * fdr_int));
             }
         }
     }
@@ -170,7 +173,7 @@ public:
     template <Scalar S>
     S specular_loss(const S& cd, int c) const {
         if (!diffraction_on_) return S(0);
-        return -expm1(S(-4 * kappa_[c]) * cd * l_of_mu(cd, c));
+        return -expm1(S(-4 * kappa_[ch(c)]) * cd * l_of_mu(cd, c));
     }
 
     /// W_c = 1 − exp(−4κ_c cos θi cos θo): the weight of the halo. Its linearisation is the
@@ -181,7 +184,7 @@ public:
     /// furnace by up to 9 % (docs/ctd.md §4).
     template <Scalar S>
     S halo_weight(const S& ci, const S& co, int c) const {
-        return -expm1(S(-4 * kappa_[c] * mean_facet_cos_) * ci * co);
+        return -expm1(S(-4 * kappa_[ch(c)] * mean_facet_cos_) * ci * co);
     }
     /// ρ0 = E[cos θm] = ∫ D(m) cos²θm dω, the mean cosine of the micro-facets (visible at normal
     /// incidence): the facets' local incidence sets how much they diffract (two-scale picture,
@@ -195,7 +198,7 @@ public:
     /// forms the halo. OUR closed-form stand-in for the paper's fitted convolution tables.
     template <Scalar S>
     S d_share(const S& cd, int c) const {
-        const S q = S(share_q_[c]) * cd * cd;
+        const S q = S(share_q_[ch(c)]) * cd * cd;
         return q / (S(1) + q);
     }
 
@@ -203,7 +206,7 @@ public:
     /// the dimensionless f̂ = λf; unit mass on the f̂ plane, and cos θo dω = d²f̂).
     template <Scalar S>
     S spectrum(const S& fhat2, int c) const {
-        return S(spec_norm0_ * bprime2_[c]) * exp(S(spec_exp_) * log1p(S(bprime2_[c]) * fhat2));
+        return S(spec_norm0_ * bprime2_[ch(c)]) * exp(S(spec_exp_) * log1p(S(bprime2_[ch(c)]) * fhat2));
     }
 
     /// L_c(μ) from its Chebyshev interpolant in √μ ∈ [0, 1] (any Scalar; Clenshaw). The variable
@@ -227,12 +230,12 @@ public:
     /// unconfirmed).
     template <Scalar S>
     S diffuse_lobe(const S& ci, const S& co, int c) const {
-        if (!(diffuse_scale_[c] > 0)) return S(0);
-        if (!plastic_) return S(diffuse_scale_[c]);
+        if (!(diffuse_scale_[ch(c)] > 0)) return S(0);
+        if (!plastic_) return S(diffuse_scale_[ch(c)]);
         const S eta = S(double(params_.fresnel.eta.x));
         const S ti = S(1) - Fresnel<T>::fresnel_dielectric(ci, eta);
         const S to = S(1) - Fresnel<T>::fresnel_dielectric(co, eta);
-        return S(diffuse_scale_[c]) * ti * to;
+        return S(diffuse_scale_[ch(c)]) * ti * to;
     }
 
     // ---- the terms, RGB, no cosine ---------------------------------------------------------
@@ -305,7 +308,7 @@ public:
         for (int c = 0; c < 3; ++c) {
             J term = ct;
             if (diffraction_on_) {
-                const double k4 = 4 * kappa_[c];
+                const double k4 = 4 * kappa_[ch(c)];
                 // 1 − A = −expm1(−k·y), y = cos θd·L(cos θd): derivatives ke^{−ky}, −k²e^{−ky}
                 const J y = cd * l_of_mu(cd, c);
                 const double yv = value_of(y), ey = std::exp(-k4 * yv);
@@ -315,12 +318,12 @@ public:
                 const J w = chain(cc, -std::expm1(-kw * ccv), kw * ex, -kw * kw * ex);
                 // ξ = q/(1 + q), q = Q·cos²θd: constant on the difference slice; d/d(cos²θd):
                 // ξ′ = Q/(1 + q)², ξ″ = −2Q²/(1 + q)³
-                const double qq = share_q_[c], q0 = qq * cdv * cdv;
+                const double qq = share_q_[ch(c)], q0 = qq * cdv * cdv;
                 const J xi = diff_slice ? J(q0 / (1 + q0))
                                         : chain(cd * cd, q0 / (1 + q0), qq / ((1 + q0) * (1 + q0)),
                                                 -2 * qq * qq / ((1 + q0) * (1 + q0) * (1 + q0)));
                 // Ŝ = K(1 + b′²f̂²)^m: Ŝ′ = m b′²Ŝ/(1 + b′²f̂²), Ŝ″ = m(m − 1)b′⁴Ŝ/(1 + b′²f̂²)²
-                const double bq = bprime2_[c], den = 1 + bq * fh2v, m = spec_exp_;
+                const double bq = bprime2_[ch(c)], den = 1 + bq * fh2v, m = spec_exp_;
                 const double s0 = spec_norm0_ * bq * std::exp(m * std::log1p(bq * fh2v));
                 const J sp = chain(fhat2, s0, m * bq * s0 / den, m * (m - 1) * bq * bq * s0 / (den * den));
                 const J one_minus_xi = J(1) - xi;
@@ -419,7 +422,7 @@ public:
     double disk_integral(double mu, int c, G&& g) const {
         const auto& gl = detail::gauss_legendre16();
         const double si = std::sqrt(std::max(0.0, 1 - mu * mu));
-        const double bp2 = bprime2_[c], cc = double(params_.corr_c);
+        const double bp2 = bprime2_[ch(c)], cc = double(params_.corr_c);
         constexpr int kPhiPanels = 6, kVPanels = 4;
         double sum = 0;
         for (int pp = 0; pp < kPhiPanels; ++pp)
@@ -498,7 +501,7 @@ private:
     double fhat_disk_mass(double ci, int c) const {
         const double sin_i = std::sqrt(std::max(0.0, 1 - ci * ci));
         const double fmax = 1 + sin_i;
-        return -std::expm1(0.5 * (1 - double(params_.corr_c)) * std::log1p(bprime2_[c] * fmax * fmax));
+        return -std::expm1(0.5 * (1 - double(params_.corr_c)) * std::log1p(bprime2_[ch(c)] * fmax * fmax));
     }
     /// Radial inverse CDF of the spectrum on that disk (notes §1.7, derived):
     /// |f̂| = (1/b′)·√((1 − ξZ)^{2/(1−c)} − 1).
@@ -506,7 +509,7 @@ private:
         const double z = fhat_disk_mass(ci, c);
         const double cc = double(params_.corr_c);
         const double t = std::expm1(2 / (1 - cc) * std::log1p(-std::clamp(xi, 0.0, 1.0) * z));
-        return std::sqrt(std::max(0.0, t) / bprime2_[c]);
+        return std::sqrt(std::max(0.0, t) / bprime2_[ch(c)]);
     }
 
     /// L_c(μ) = ∫ cos θo·Ŝ_c d²f̂ over the propagating disk (disk_integral) at kChebN Chebyshev
@@ -561,6 +564,8 @@ private:
     static constexpr std::size_t kChebN = 32;
     CtdParams<T> params_;
     EpdDistribution<T> dist_;
+    /// Channel c as an index of the per-channel arrays below.
+    static constexpr std::size_t ch(int c) { return static_cast<std::size_t>(c); }
     std::array<double, 3> bprime2_{}, kappa_{}, share_q_{}, diffuse_scale_{};
     std::array<std::array<double, kChebN>, 3> l_cheb_{};
     double spec_exp_ = -1.5, spec_norm0_ = 0, fdr_ext_ = 0, mean_facet_cos_ = 1;
@@ -631,3 +636,5 @@ CtdParams<T> rough_ceramic() {
 }  // namespace ctd_presets
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -21,6 +21,9 @@
 // ported by bbm), inverted with the regularised incomplete gamma (gamma_p_inv below).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -573,3 +576,5 @@ public:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -7,6 +7,9 @@
 // The argument is cos θd = i·h; the incident medium has index 1.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include "../core/vector.hpp"
 
 namespace localsigma {
@@ -90,3 +93,5 @@ private:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

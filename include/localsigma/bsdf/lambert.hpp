@@ -1,6 +1,9 @@
 // localsigma — Lambertian reflection f = R/π.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <numbers>
 
 #include "../core/slice.hpp"
@@ -41,3 +44,5 @@ public:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

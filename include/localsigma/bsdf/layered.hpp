@@ -14,6 +14,9 @@
 // docs/layered.md).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -160,3 +163,5 @@ private:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

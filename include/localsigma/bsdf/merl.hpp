@@ -33,6 +33,9 @@
 // move) it falls back to the dual path.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -346,3 +349,5 @@ private:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -16,6 +16,9 @@
 // numbers, as pbrt-v3 and Mitsuba do instead of the paper's fitted inverse).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -42,11 +45,24 @@ struct BeckmannDistribution {
         return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
     }
     /// ln P22 as a function of u, with its first two derivatives (closed form: −u + const).
-    T ln_p22_u0(T u) const { return -u - std::log(std::numbers::pi_v<T> * alpha_x * alpha_y); }
+    /// F is the precision of the computation (the estimator's jets use double for any T).
+    template <std::floating_point F>
+    F ln_p22_u0(F u) const {
+        return -u - std::log(std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
+    }
     /// P22 as a function of u (= exp(ln_p22_u0(u)), without the logarithm).
-    T p22_u(T u) const { return std::exp(-u) / (std::numbers::pi_v<T> * alpha_x * alpha_y); }
-    static constexpr T ln_p22_u1(T) { return T(-1); }
-    static constexpr T ln_p22_u2(T) { return T(0); }
+    template <std::floating_point F>
+    F p22_u(F u) const {
+        return std::exp(-u) / (std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
+    }
+    template <std::floating_point F>
+    static constexpr F ln_p22_u1(F) {
+        return F(-1);
+    }
+    template <std::floating_point F>
+    static constexpr F ln_p22_u2(F) {
+        return F(0);
+    }
 
     template <Scalar S>
     S D(const Vec3<S>& m) const {
@@ -74,15 +90,16 @@ struct BeckmannDistribution {
     }
     /// Λ(a) and its a-derivatives in closed form, a = 1/b:
     /// Λ′(a) = −exp(−a²)/(2√π a²),  Λ″(a) = exp(−a²)(1/a + 1/a³)/√π.
-    static void lambda_of_a_derivs(T a, T& l0, T& l1, T& l2) {
-        if (a > T(detail::kBeckmannLambdaCutoff)) {
+    template <std::floating_point F>
+    static void lambda_of_a_derivs(F a, F& l0, F& l1, F& l2) {
+        if (a > F(detail::kBeckmannLambdaCutoff)) {
             l0 = l1 = l2 = 0;
             return;
         }
-        const T e = std::exp(-a * a), isp = std::numbers::inv_sqrtpi_v<T>;
-        l0 = (e * isp / a - std::erfc(a)) * T(0.5);
-        l1 = -e * isp / (T(2) * a * a);
-        l2 = e * isp * (T(1) / a + T(1) / (a * a * a));
+        const F e = std::exp(-a * a), isp = std::numbers::inv_sqrtpi_v<F>;
+        l0 = (e * isp / a - std::erfc(a)) * F(0.5);
+        l1 = -e * isp / (F(2) * a * a);
+        l2 = e * isp * (F(1) / a + F(1) / (a * a * a));
     }
 
     template <Scalar S>
@@ -159,11 +176,23 @@ struct GgxDistribution {
         return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
     }
     /// ln P22 = −2 ln(1 + u) + const; derivatives −2/(1 + u) and 2/(1 + u)².
-    T ln_p22_u0(T u) const { return -T(2) * std::log1p(u) - std::log(std::numbers::pi_v<T> * alpha_x * alpha_y); }
+    template <std::floating_point F>
+    F ln_p22_u0(F u) const {
+        return -F(2) * std::log1p(u) - std::log(std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
+    }
     /// P22 as a function of u (= exp(ln_p22_u0(u)), without the logarithms).
-    T p22_u(T u) const { return T(1) / (std::numbers::pi_v<T> * alpha_x * alpha_y * (T(1) + u) * (T(1) + u)); }
-    static T ln_p22_u1(T u) { return -T(2) / (T(1) + u); }
-    static T ln_p22_u2(T u) { return T(2) / ((T(1) + u) * (T(1) + u)); }
+    template <std::floating_point F>
+    F p22_u(F u) const {
+        return F(1) / (std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y) * (F(1) + u) * (F(1) + u));
+    }
+    template <std::floating_point F>
+    static F ln_p22_u1(F u) {
+        return -F(2) / (F(1) + u);
+    }
+    template <std::floating_point F>
+    static F ln_p22_u2(F u) {
+        return F(2) / ((F(1) + u) * (F(1) + u));
+    }
 
     template <Scalar S>
     S D(const Vec3<S>& m) const {
@@ -182,11 +211,12 @@ struct GgxDistribution {
         return value_of(b2) < 1 ? S(b2 / (S(2) * (S(1) + sqrt(S(1) + b2)))) : S((sqrt(S(1) + b2) - S(1)) * S(0.5));
     }
     /// Λ(b²) and its b²-derivatives in closed form: Λ′ = 1/(4√(1+b²)), Λ″ = −1/(8(1+b²)^{3/2}).
-    static void lambda_of_b2_derivs(T b2, T& l0, T& l1, T& l2) {
-        const T r = std::sqrt(T(1) + b2);
-        l0 = b2 / (T(2) * (T(1) + r));
-        l1 = T(1) / (T(4) * r);
-        l2 = -T(1) / (T(8) * r * r * r);
+    template <std::floating_point F>
+    static void lambda_of_b2_derivs(F b2, F& l0, F& l1, F& l2) {
+        const F r = std::sqrt(F(1) + b2);
+        l0 = b2 / (F(2) * (F(1) + r));
+        l1 = F(1) / (F(4) * r);
+        l2 = -F(1) / (F(8) * r * r * r);
     }
     template <Scalar S>
     S lambda(const Vec3<S>& v) const {
@@ -213,3 +243,5 @@ struct GgxDistribution {
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

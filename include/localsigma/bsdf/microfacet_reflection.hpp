@@ -7,6 +7,9 @@
 // d'Eon 2014, Eq. 17).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <optional>
 
@@ -133,3 +136,5 @@ template <class T = double>
 using Ggx = MicrofacetReflection<T, GgxDistribution>;
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

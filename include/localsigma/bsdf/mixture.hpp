@@ -4,6 +4,9 @@
 // Σ (w_j/Σw)·pdf_j (Veach 1997, §9.2.4), so the weight f·cos/pdf is that of the whole sum.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <optional>
 #include <stdexcept>
 #include <variant>
@@ -68,9 +71,10 @@ public:
         }
         const auto s = std::visit([&](const auto& l) { return l.sample(i, u1, u2, T(0)); }, components_[pick].lobe);
         if (!s) return std::nullopt;
-        const T p = pdf(i, s->o);
+        const Vec3<T> o = vec_cast<T>(s->o);  // (BsdfSample holds double; the lobes were sampled in T)
+        const T p = pdf(i, o);
         if (!(p > 0)) return std::nullopt;
-        return BsdfSample{s->o, eval(i, s->o) * (s->o.z / p), p};
+        return BsdfSample{s->o, vec_cast<double>(eval(i, o)) * (s->o.z / double(p)), double(p)};
     }
     T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         T p = 0;
@@ -85,3 +89,5 @@ private:
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -5,6 +5,9 @@
 //   Beckmann: σ² = α² exactly;   GGX: σ² = (α² + t²)/2.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include "../core/slice.hpp"
 #include "microfacet.hpp"
 
@@ -60,3 +63,5 @@ template <class T = double>
 using GgxNdf = NdfLobe<T, GgxDistribution>;
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -1,6 +1,9 @@
 // localsigma — sampling helpers shared by the models.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -76,3 +79,5 @@ inline bool is_upper(const Vec3<double>& v) { return v.z > 0 && std::isfinite(v.
 
 }  // namespace detail
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -10,6 +10,9 @@
 // formula, and the callers (localsigma's estimators) never evaluate there (see docs/math.md §2).
 #pragma once
 
+#include "config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <concepts>
 #include <limits>
@@ -309,3 +312,5 @@ constexpr Dual<Dual<T>> chain(const Dual<Dual<T>>& x, T f0, T f1, T f2) {
     return {Dual<T>(f0, f1 * x.v.d), Dual<T>(f1, f2 * x.v.d) * x.d};
 }
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -6,6 +6,9 @@
 // m̃ = (−m_x/m_z, −m_y/m_z) and |m̃| = tan θm.
 #pragma once
 
+#include "config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 
 #include "vector.hpp"
@@ -75,3 +78,5 @@ inline void from_half_diff(const HalfDiff& a, Vec3<double>& i, Vec3<double>& o) 
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

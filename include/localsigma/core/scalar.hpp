@@ -5,6 +5,9 @@
 // built-in types (the using-declarations below) and the Dual rule by argument-dependent lookup.
 #pragma once
 
+#include "config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <concepts>
 #include <numbers>
@@ -70,3 +73,5 @@ template <Scalar S>
 inline constexpr base_scalar_t<S> pi_v = std::numbers::pi_v<base_scalar_t<S>>;
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -13,6 +13,9 @@
 // second derivative at second order — no trigonometric round trip through angles.
 #pragma once
 
+#include "config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 
 #include "half_vector.hpp"
@@ -192,3 +195,5 @@ SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -5,6 +5,9 @@
 // and o (towards the viewer/next vertex) are outgoing directions in this sense.
 #pragma once
 
+#include "config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
@@ -72,3 +75,5 @@ struct Frame {
 };
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -16,6 +16,9 @@
 //                                                     i + η o = ((i·m) + η(o·m))·m)
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <optional>
 
@@ -128,3 +131,5 @@ inline double jacobian_solid_angle(const Vec3<double>& i, const Vec3<double>& o,
 }
 
 }  // namespace localsigma::hslt
+
+#endif  // LOCALSIGMA_CXX20

@@ -9,6 +9,9 @@
 // state y — this is what keeps a chain that uses local σ unbiased.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -80,3 +83,5 @@ inline double acceptance(double log_ratio) {
 }
 
 }  // namespace localsigma::hslt
+
+#endif  // LOCALSIGMA_CXX20

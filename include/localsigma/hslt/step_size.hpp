@@ -5,6 +5,9 @@
 // localsigma supplies σ per vertex (local) or per material (global), with one switch.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -93,3 +96,5 @@ inline void split_budget(std::span<const VertexStep> steps, std::span<const doub
 }
 
 }  // namespace localsigma::hslt
+
+#endif  // LOCALSIGMA_CXX20

@@ -26,6 +26,9 @@
 //   material.lobes[1].bsdf.alpha: expected a number in (0, 4], got -1
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -676,3 +679,5 @@ inline AnyBsdf<double> parse_material(const char* text) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -22,6 +22,9 @@
 // lists every check and message.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -525,3 +528,5 @@ void write_merl(const MerlTable<T>& table, const std::string& path) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

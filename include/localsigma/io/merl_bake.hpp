@@ -8,6 +8,9 @@
 // format's "no data" marker). A non-finite model value throws std::domain_error naming the bin.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -58,3 +61,5 @@ MerlTable<T> bake_merl(const M& model, const MerlBakeOptions& opt = {}) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -10,6 +10,9 @@
 // other material it is the Gaussian that best explains the lobe's mass.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -111,3 +114,5 @@ GlobalSigma global_sigma(const M& model, const GlobalFitOptions& opt = {}) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

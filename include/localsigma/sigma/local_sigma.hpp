@@ -9,6 +9,9 @@
 // the switch. k = m·exp(t²/σ²) (clamped σ).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -318,4 +321,17 @@ LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>
     return local_sigma(model, i, o, best_method<M>(), opt);
 }
 
+/// Float directions (a float renderer's): converted exactly to double; the estimate is the same.
+template <Bsdf M, std::same_as<float> R>
+LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Method method,
+                       const SigmaOptions& opt = {}) {
+    return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), method, opt);
+}
+template <Bsdf M, std::same_as<float> R>
+LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+    return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), best_method<M>(), opt);
+}
+
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

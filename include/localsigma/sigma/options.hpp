@@ -1,6 +1,9 @@
 // localsigma — options, result and status of the local σ estimators.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <string_view>
@@ -108,3 +111,5 @@ constexpr std::string_view to_string(Slice s) { return s == Slice::difference ? 
 constexpr std::string_view to_string(Measure m) { return m == Measure::slope ? "slope" : "bsdf"; }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

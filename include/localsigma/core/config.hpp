@@ -1,0 +1,19 @@
+// localsigma — language check and portability macros, included first by every public header.
+//
+// Below C++20 the compiler stops with the one line below: every public header's body is inside
+// `#if LOCALSIGMA_CXX20 ... #endif`, so no follow-up errors are produced.
+#pragma once
+
+#if defined(_MSVC_LANG) && _MSVC_LANG > __cplusplus
+#define LOCALSIGMA_CPLUSPLUS _MSVC_LANG
+#else
+#define LOCALSIGMA_CPLUSPLUS __cplusplus
+#endif
+
+#if LOCALSIGMA_CPLUSPLUS >= 202002L
+#define LOCALSIGMA_CXX20 1
+#else
+#define LOCALSIGMA_CXX20 0
+#error \
+    "localsigma requires C++20: compile with -std=c++20 (CMake: link localsigma::localsigma, which requests cxx_std_20)"
+#endif
