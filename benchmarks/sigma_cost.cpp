@@ -263,6 +263,93 @@ void register_model(const std::string& name, const M& model, const ConfigSet& se
     }));
 }
 
+// ---- fused f + σ (eval_with_sigma) against eval alone, double and float ----------------------
+
+/// The four models of the fused cells in float (the same parameter values, rounded to float).
+struct FloatModels {
+    ls::Beckmann<float> beckmann{0.3f, copper_f(), ls::Masking::height_correlated};
+    ls::Ggx<float> ggx{0.2f, ls::Fresnel<float>::dielectric(1.5f), ls::Masking::height_correlated};
+    ls::Ctd<float> ctd{ls::ctd_presets::glossy_plastic<float>()};
+    ls::Layered<float, ls::Beckmann<float>> coat{
+        std::make_shared<const ls::Beckmann<float>>(0.3f, copper_f(), ls::Masking::height_correlated), 0.05f, 1.5f,
+        ls::Rgb<float>(0.2f, 0.4f, 0.8f), 0.5f};
+    static ls::Fresnel<float> copper_f() {
+        return ls::Fresnel<float>::conductor(ls::Rgb<float>(0.200f, 0.924f, 1.102f),
+                                             ls::Rgb<float>(3.912f, 2.452f, 2.142f));
+    }
+};
+
+const FloatModels& float_models() {
+    static const FloatModels m;
+    return m;
+}
+
+struct ConfigF {
+    ls::Vec3<float> i, o;
+};
+
+/// A configuration set's directions rounded to float (what a float renderer passes).
+const std::vector<ConfigF>& float_configs(const ConfigSet& set) {
+    static std::map<const ConfigSet*, std::vector<ConfigF>> cache;
+    auto& v = cache[&set];
+    if (v.empty())
+        for (const Config& c : set.configs) v.push_back({ls::vec_cast<float>(c.i), ls::vec_cast<float>(c.o)});
+    return v;
+}
+
+/// eval alone, on directions of the scalar R (the model's own scalar for a float renderer).
+template <class M, class C>
+void bench_eval_of(benchmark::State& state, const M* model, const std::vector<C>* set) {
+    const C* cfg = opaque(set->data());
+    model = opaque(model);
+    std::size_t k = 0;
+    for (auto _ : state) {
+        const C& c = cfg[k];
+        k = (k + 1) & (kConfigs - 1);
+        auto f = model->eval(c.i, c.o);
+        benchmark::DoNotOptimize(f);
+    }
+}
+
+/// eval_with_sigma<Method>: f and σ from one call.
+template <ls::Method Method, class M, class C>
+void bench_fused(benchmark::State& state, const M* model, const std::vector<C>* set) {
+    const C* cfg = opaque(set->data());
+    model = opaque(model);
+    ls::SigmaOptions opt{};
+    benchmark::DoNotOptimize(opt);
+    std::size_t k = 0;
+    for (auto _ : state) {
+        const C& c = cfg[k];
+        k = (k + 1) & (kConfigs - 1);
+        auto r = ls::eval_with_sigma<Method>(*model, c.i, c.o, opt);
+        benchmark::DoNotOptimize(r);
+    }
+}
+
+/// The fused rows, "<model>/<scalar>", in table order.
+std::vector<std::string>& fused_names() {
+    static std::vector<std::string> names;
+    return names;
+}
+
+template <class M, class C>
+void register_fused(const std::string& row, const M& model, const std::vector<C>& set) {
+    fused_names().push_back(row);
+    const M* p = &model;
+    const std::vector<C>* cs = &set;
+    configure(benchmark::RegisterBenchmark(("fused-eval/" + row).c_str(),
+                                           [p, cs](benchmark::State& s) { bench_eval_of(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("fused-analytic/" + row).c_str(), [p, cs](benchmark::State& s) {
+        bench_fused<ls::Method::analytic>(s, p, cs);
+    }));
+    configure(benchmark::RegisterBenchmark(("fused-dual/" + row).c_str(),
+                                           [p, cs](benchmark::State& s) { bench_fused<ls::Method::dual>(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("fused-fd/" + row).c_str(), [p, cs](benchmark::State& s) {
+        bench_fused<ls::Method::finite_difference>(s, p, cs);
+    }));
+}
+
 // ---- the summary ----------------------------------------------------------------------------
 
 /// The console reporter, also collecting the CPU time per call (ns) of every benchmark: with
@@ -383,6 +470,36 @@ void print_table(const SummaryReporter& rep, const std::string& stat) {
     std::printf("%d PASS, %d MISS\n", pass, miss);
 }
 
+/// The fused table: per model, double and float side by side, eval ns and
+/// eval_with_sigma ns (× eval) for each method, PASS/MISS against the same targets.
+void print_fused_table(const SummaryReporter& rep, const std::string& stat) {
+    std::printf("| %-20s | %8s | %-24s | %-24s | %-24s |\n", "model/scalar", "eval ns", "fused analytic ns (x)",
+                "fused dual ns (x)", "fused fd ns (x)");
+    std::printf("|%s|%s:|%s|%s|%s|\n", std::string(22, '-').c_str(), std::string(9, '-').c_str(),
+                std::string(26, '-').c_str(), std::string(26, '-').c_str(), std::string(26, '-').c_str());
+    int pass = 0, miss = 0;
+    for (const std::string& row : fused_names()) {
+        const double e = rep.ns(stat, "fused-eval/" + row);
+        if (!std::isfinite(e)) continue;
+        std::printf("| %-20s | %8.2f |", row.c_str(), e);
+        for (const ls::Method method : kMethods) {
+            const double s = rep.ns(stat, "fused-" + std::string(method_key(method)) + "/" + row);
+            char cell[64];
+            if (!std::isfinite(s)) {
+                std::snprintf(cell, sizeof cell, "-");
+            } else {
+                const double ratio = s / e;
+                const bool ok = ratio <= target_of(method);
+                (ok ? pass : miss)++;
+                std::snprintf(cell, sizeof cell, "%8.2f (%6.2fx %s)", s, ratio, ok ? "PASS" : "MISS");
+            }
+            std::printf(" %-24s |", cell);
+        }
+        std::printf("\n");
+    }
+    std::printf("%d PASS, %d MISS\n", pass, miss);
+}
+
 void print_summary(const SummaryReporter& rep) {
     const ConfigSet& set = config_set();
     const bool repeated = rep.repetitions() > 1;
@@ -426,6 +543,17 @@ void print_summary(const SummaryReporter& rep) {
         print_table(rep, "median");
     }
 
+    if (!fused_names().empty()) {
+        std::printf(
+            "\nf and sigma from one call (eval_with_sigma<method>) against eval alone, double and float models\n"
+            "(float: the model's parameters and the directions in float, eval in float; the estimator in double):\n\n");
+        print_fused_table(rep, "median");
+        if (repeated) {
+            std::printf("\nthe same, minimum of the repetitions:\n\n");
+            print_fused_table(rep, "min");
+        }
+    }
+
     std::printf("\nagreement of the methods on these configurations (sanity check, not timed):\n");
     const Models& m = models();
     print_agreement("Lambert", m.lambert);
@@ -456,6 +584,17 @@ int main(int argc, char** argv) {
     register_model("AnyBsdf", m.any_beckmann);
     register_model("CtdPlastic", m.ctd, config_set_issue3());
     register_model("CoatOnCopper", m.coat, config_set_issue3());
+    static const std::vector<Config>& core = config_set().configs;
+    static const std::vector<Config>& extra = config_set_issue3().configs;
+    const FloatModels& mf = float_models();
+    register_fused("Beckmann/double", m.beckmann, core);
+    register_fused("Beckmann/float", mf.beckmann, float_configs(config_set()));
+    register_fused("Ggx/double", m.ggx, core);
+    register_fused("Ggx/float", mf.ggx, float_configs(config_set()));
+    register_fused("CtdPlastic/double", m.ctd, extra);
+    register_fused("CtdPlastic/float", mf.ctd, float_configs(config_set_issue3()));
+    register_fused("CoatOnCopper/double", m.coat, extra);
+    register_fused("CoatOnCopper/float", mf.coat, float_configs(config_set_issue3()));
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

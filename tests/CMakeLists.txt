@@ -74,6 +74,7 @@ endif()
 include(${PROJECT_SOURCE_DIR}/cmake/DocExample.cmake)
 localsigma_doc_example(readme_example "${PROJECT_SOURCE_DIR}/README.md" readme-example)
 localsigma_doc_example(hslt_doc_example "${PROJECT_SOURCE_DIR}/docs/hslt.md" hslt-example)
+localsigma_doc_example(custom_bsdf_doc_example "${PROJECT_SOURCE_DIR}/docs/custom_bsdf.md" custom-bsdf-example)
 
 # ---------------------------------------------------------------------------
 # Consumer tests: a tiny external project (tests/consumer) using
@@ -179,7 +180,8 @@ endif()
 if(NOT MSVC)
   foreach(cc IN LISTS _check_compilers)
     get_filename_component(_cc_name "${cc}" NAME)
-    string(MAKE_C_IDENTIFIER "${_cc_name}" _cc_id)
+    string(REPLACE "+" "x" _cc_id "${_cc_name}")
+    string(MAKE_C_IDENTIFIER "${_cc_id}" _cc_id)
     foreach(mode cxx17 warnings)
       if(mode STREQUAL "cxx17")
         set(_src ${_cxx17_src})
@@ -192,5 +194,26 @@ if(NOT MSVC)
           -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/header_check.cmake)
       set_tests_properties(header_${mode}_${_cc_id} PROPERTIES LABELS "packaging" TIMEOUT 600)
     endforeach()
+    # compile-time method selection: an unsupported method is one readable static_assert
+    # (standard C++: checked with the project's compiler only, to keep the CI cost small)
+    if(NOT cc STREQUAL CMAKE_CXX_COMPILER)
+      continue()
+    endif()
+    foreach(case 0 1 2)
+      if(case EQUAL 1)
+        set(_expect "Method::analytic needs the model's eval_jet")
+      elseif(case EQUAL 2)
+        set(_expect "Method::dual needs eval templated on the scalar")
+      else()
+        set(_expect "")
+      endif()
+      add_test(NAME unsupported_method_${case}_${_cc_id}
+        COMMAND ${CMAKE_COMMAND} -DMODE=expect_error -DCOMPILER=${cc} -DCASE=${case} "-DEXPECT=${_expect}"
+          -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/packaging/unsupported_method.cpp
+          -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include "-DSYSTEM_INCLUDES=${_system_includes_arg}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/header_check.cmake)
+      set_tests_properties(unsupported_method_${case}_${_cc_id} PROPERTIES LABELS "packaging" TIMEOUT 600)
+    endforeach()
   endforeach()
 endif()
+

@@ -13,7 +13,9 @@
 //    so the two agree to the float rounding of the few parameter products the model forms in T;
 //  - local_sigma on float directions (Vec3<float>) against the same directions converted to
 //    double by the caller (bit for bit: the conversion is exact);
-//  - sample() of M<float>: pdf and weight against M<double>'s pdf and eval at the sampled o.
+//  - sample() of M<float>: pdf and weight against M<double>'s pdf and eval at the sampled o;
+//  - eval_with_sigma<method> (f and σ in one call) against local_sigma<method> (σ bit for bit)
+//    and eval at the normalised directions (f to 1e-12 in double, 1e-5 for the float model).
 // Tolerances (float: 24-bit significand, ε = 2^-23 ≈ 1.2e-7):
 //  - f: relative 1e-5 + 8·u·ε, u = tan²θh/α_min² (α_min = 1/8, the smallest roughness below)
 //    bounds the exponent of the lobe: an evaluation chain of ~50 float operations loses
@@ -122,6 +124,14 @@ using ModelList = decltype(alternatives(std::make_index_sequence<std::variant_si
 template <class T, std::size_t K>
 using ModelAt = std::variant_alternative_t<K, typename AnyBsdf<T>::Variant>;
 
+/// Calls fn(std::integral_constant<Method, m>) for every method M supports (compile-time dispatch).
+template <class M, class Fn>
+void for_each_supported_method(Fn&& fn) {
+    fn(std::integral_constant<Method, Method::finite_difference>());
+    if constexpr (DualDifferentiableBsdf<M>) fn(std::integral_constant<Method, Method::dual>());
+    if constexpr (AnalyticBsdf<M>) fn(std::integral_constant<Method, Method::analytic>());
+}
+
 /// A fixed set of configurations with f ≥ 1e-6·(max f over the set), directions z ≥ 0.15.
 template <class Md>
 std::vector<std::pair<Vec3<float>, Vec3<float>>> configurations(const Md& md) {
@@ -201,6 +211,23 @@ TEMPLATE_LIST_TEST_CASE("float: every built-in model and method in float as in d
             CHECK(sff.status == sf.status);
             ++sigma_checked;
         }
+
+        // f and σ from one call: σ bit for bit that of local_sigma<method>, f the model's eval at
+        // the normalised directions (the jets' value parts: equal to rounding), in both scalars
+        for_each_supported_method<Md>([&](auto tag) {
+            constexpr Method method = decltype(tag)::value;
+            CAPTURE(to_string(method));
+            const auto fs = eval_with_sigma<method>(md, di, dout);
+            const LocalSigma ref = local_sigma<method>(md, di, dout);
+            CHECK(fs.sigma.sigma == ref.sigma);
+            CHECK(fs.sigma.status == ref.status);
+            const Rgb<double> fe = md.eval(normalize(di), normalize(dout));
+            for (int c = 0; c < 3; ++c) CHECK(std::abs(fs.f[c] - fe[c]) <= 1e-12 * std::abs(fe[c]) + 1e-300);
+            const auto ffs = eval_with_sigma<method>(mf, fi, fo);
+            STATIC_REQUIRE(std::is_same_v<decltype(ffs.f), Rgb<float>>);
+            CHECK(ffs.sigma.sigma == local_sigma<method>(mf, fi, fo).sigma);
+            for (int c = 0; c < 3; ++c) CHECK(std::abs(double(ffs.f[c]) - fe[c]) <= 1e-5 * std::abs(fe[c]) + 1e-30);
+        });
     }
     CHECK(sigma_checked >= 32);
 

@@ -33,17 +33,24 @@ concept Bsdf = EvaluableWith<M, double>;
 template <class M>
 concept DualDifferentiableBsdf = Bsdf<M> && EvaluableWith<M, Dual1> && EvaluableWith<M, Dual2>;
 
-template <class M>
-concept AnalyticBsdf = Bsdf<M> && requires(const M& m, const SliceJet<Dual1>& j1, const SliceJet<Dual2>& j2) {
-    { m.eval_jet(j1) } -> std::same_as<Rgb<Dual1>>;
-    { m.eval_jet(j2) } -> std::same_as<Rgb<Dual2>>;
+/// m.eval_jet(SliceJet<J>) -> Rgb<J>: the analytic jets of one order.
+template <class M, class J>
+concept JetEvaluableWith = requires(const M& m, const SliceJet<J>& j) {
+    { m.eval_jet(j) } -> std::same_as<Rgb<J>>;
 };
 
 template <class M>
-concept SamplableBsdf = requires(const M& m, const Vec3<double>& v, double u) {
+concept AnalyticBsdf = Bsdf<M> && JetEvaluableWith<M, Dual1> && JetEvaluableWith<M, Dual2>;
+
+/// sample/pdf with directions and random numbers of the model's parameter scalar T.
+template <class M, class T>
+concept SamplableWith = requires(const M& m, const Vec3<T>& v, T u) {
     { m.sample(v, u, u, u) } -> std::same_as<std::optional<BsdfSample>>;
-    { m.pdf(v, v) } -> std::convertible_to<double>;
+    { m.pdf(v, v) } -> std::convertible_to<T>;
 };
+
+template <class M>
+concept SamplableBsdf = SamplableWith<M, double>;
 
 }  // namespace localsigma
 

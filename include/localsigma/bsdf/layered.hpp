@@ -24,6 +24,7 @@
 #include <variant>
 
 #include "../core/slice.hpp"
+#include "concepts.hpp"
 #include "fresnel.hpp"
 #include "microfacet_reflection.hpp"
 
@@ -66,7 +67,8 @@ public:
     }
 
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    requires EvaluableWith<Base, S> Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
+    const {
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         const Rgb<S> coat = std::visit([&](const auto& c) { return c.eval(i, o); }, coat_);
         const Vec3<S> ip = refract_in(i), op = refract_in(o);
@@ -77,7 +79,8 @@ public:
     /// configuration. (i′ + o′)_xy = (i + o)_xy/η, so φh′ = φh stays constant along the slice;
     /// u′ = tan²θh′ is carried by jet arithmetic of the refraction formula, and cos θd′ moves.
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    requires JetEvaluableWith<Base, J> Rgb<J> eval_jet(const SliceJet<J>& j)
+    const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
         const Rgb<J> coat = std::visit([&](const auto& c) { return c.eval_jet(j); }, coat_);
         SliceJet<J> inner;

@@ -2,6 +2,12 @@
 //
 // Sampling picks lobe j with probability w_j/Σw and the pdf is the one-sample MIS mixture
 // Σ (w_j/Σw)·pdf_j (Veach 1997, §9.2.4), so the weight f·cos/pdf is that of the whole sum.
+//
+// Mixture<T> sums the built-in lobes Lambert, Beckmann and GGX; Mixture<T, Extra...> adds any
+// other types, a user's own included (docs/custom_bsdf.md). Each operation exists when every
+// lobe type has it: eval for a scalar S when every lobe evaluates in S (so the dual method
+// needs every lobe templated on the scalar), eval_jet when every lobe is analytic, sample/pdf
+// when every lobe samples in T.
 #pragma once
 
 #include "../core/config.hpp"
@@ -12,6 +18,7 @@
 #include <variant>
 #include <vector>
 
+#include "concepts.hpp"
 #include "lambert.hpp"
 #include "microfacet_reflection.hpp"
 
@@ -20,12 +27,14 @@ namespace localsigma {
 template <class T = double>
 using Lobe = std::variant<Lambert<T>, Beckmann<T>, Ggx<T>>;
 
-template <class T = double>
+template <class T = double, class... Extra>
 class Mixture {
 public:
+    /// The lobe types: the built-ins, then Extra... (for Mixture<T>, the same type as Lobe<T>).
+    using LobeVariant = std::variant<Lambert<T>, Beckmann<T>, Ggx<T>, Extra...>;
     struct Component {
         T weight;
-        Lobe<T> lobe;
+        LobeVariant lobe;
     };
 
     Mixture() = default;
@@ -44,21 +53,24 @@ public:
     const std::vector<Component>& components() const { return components_; }
 
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    requires(EvaluableWith<Extra, S>&&...) Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
+    const {
         Rgb<S> f(S(0));
         for (const auto& c : components_)
             f += std::visit([&](const auto& l) { return l.eval(i, o); }, c.lobe) * S(c.weight);
         return f;
     }
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    requires(JetEvaluableWith<Extra, J>&&...) Rgb<J> eval_jet(const SliceJet<J>& j)
+    const {
         Rgb<J> f(J(0));
         for (const auto& c : components_)
             f += std::visit([&](const auto& l) { return l.eval_jet(j); }, c.lobe) * J(c.weight);
         return f;
     }
 
-    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
+    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const
+        requires(SamplableWith<Extra, T>&&...) {
         if (!(i.z > 0) || components_.empty()) return std::nullopt;
         T acc = 0;
         std::size_t pick = components_.size() - 1;
@@ -76,10 +88,10 @@ public:
         if (!(p > 0)) return std::nullopt;
         return BsdfSample{s->o, vec_cast<double>(eval(i, o)) * (s->o.z / double(p)), double(p)};
     }
-    T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
+    T pdf(const Vec3<T>& i, const Vec3<T>& o) const requires(SamplableWith<Extra, T>&&...) {
         T p = 0;
         for (const auto& c : components_)
-            p += c.weight / weight_sum_ * std::visit([&](const auto& l) { return l.pdf(i, o); }, c.lobe);
+            p += c.weight / weight_sum_ * std::visit([&](const auto& l) { return T(l.pdf(i, o)); }, c.lobe);
         return p;
     }
 

@@ -91,25 +91,43 @@ inline void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
     g.g2 -= 4 * (1 + f.t * f.t);
 }
 
+/// The value part of an RGB jet (f at the configuration), into *out when out is given.
+template <class J>
+void store_value(const Rgb<J>& f, Rgb<double>* out) {
+    if (out) *out = Rgb<double>(value_of(f.x), value_of(f.y), value_of(f.z));
+}
+
 template <class M>
-LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second) {
+LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
     LogJet g;
     if (second) {
         const SlicePoint<Dual2> p = seeded_slice_point<Dual2>(f, opt.slice);
-        g = log_jet_from(reduce(m.eval(p.i, p.o), opt.channel_weights), measure_scale(opt.measure, f));
+        const Rgb<Dual2> fj = m.eval(p.i, p.o);
+        store_value(fj, f_out);
+        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
     } else {
         const SlicePoint<Dual1> p = seeded_slice_point<Dual1>(f, opt.slice);
-        g = log_jet_from(reduce(m.eval(p.i, p.o), opt.channel_weights), measure_scale(opt.measure, f));
+        const Rgb<Dual1> fj = m.eval(p.i, p.o);
+        store_value(fj, f_out);
+        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
     }
     if (g.status == Status::ok) add_measure(g, opt.measure, f);
     return g;
 }
 
 template <class M>
-LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second) {
+LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
     const double c4 = measure_scale(opt.measure, f);
-    LogJet g = second ? log_jet_from(reduce(m.eval_jet(make_slice_jet<Dual2>(f, opt.slice)), opt.channel_weights), c4)
-                      : log_jet_from(reduce(m.eval_jet(make_slice_jet<Dual1>(f, opt.slice)), opt.channel_weights), c4);
+    LogJet g;
+    if (second) {
+        const Rgb<Dual2> fj = m.eval_jet(make_slice_jet<Dual2>(f, opt.slice));
+        store_value(fj, f_out);
+        g = log_jet_from(reduce(fj, opt.channel_weights), c4);
+    } else {
+        const Rgb<Dual1> fj = m.eval_jet(make_slice_jet<Dual1>(f, opt.slice));
+        store_value(fj, f_out);
+        g = log_jet_from(reduce(fj, opt.channel_weights), c4);
+    }
     if (g.status == Status::ok) add_measure(g, opt.measure, f);
     return g;
 }
@@ -127,7 +145,7 @@ LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt
 ///      u(δ) − 2u(0) + u(−δ) = 2τ²(1 + t²)(1 + 3t² + t²τ²(1 − t²))/(1 − t²τ²)².
 /// Returned as an equivalent LogJet: g1 = u′·Δg/Δu, g2 = u″·Δ²g/Δ²u.
 template <class M>
-LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second) {
+LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
     const double eps = std::numeric_limits<double>::epsilon();
     double delta, cd, sd;  // δ, cos δ, sin δ (the default steps' folded at compile time)
     if (opt.fd_step > 0) {
@@ -145,7 +163,9 @@ LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool
     }
     (void)delta;
     LogJet g;
-    const double m0 = reduce(m.eval(f.i, f.o), opt.channel_weights);
+    const Rgb<double> f0 = m.eval(f.i, f.o);
+    if (f_out) *f_out = f0;
+    const double m0 = reduce(f0, opt.channel_weights);
     if (!std::isfinite(m0) || !(m0 > std::numeric_limits<double>::min())) {
         g.status = std::isfinite(m0) ? Status::zero_value : Status::non_finite;
         return g;
@@ -271,6 +291,7 @@ constexpr Method best_method() {
         return Method::finite_difference;
 }
 
+/// Whether `method` is available for M (the concept it needs is satisfied).
 template <Bsdf M>
 constexpr bool supports(Method method) {
     switch (method) {
@@ -284,52 +305,147 @@ constexpr bool supports(Method method) {
     return false;
 }
 
-/// Local Beckmann roughness of `model` at (i, o) (shading frame, both directions pointing
-/// away from the surface; need not be unit length). Never returns NaN; see Status.
-template <Bsdf M>
-LocalSigma local_sigma(const M& model, Vec3<double> i, Vec3<double> o, Method method, const SigmaOptions& opt = {}) {
+/// f(i, o) and its local σ from one call (eval_with_sigma). f is the model's value at the
+/// normalised directions, taken from the evaluations σ needs (the value part of the jets, or
+/// the centre point of the finite differences); 0 where the directions are invalid or below
+/// the horizon.
+template <class R>
+struct BsdfValueAndSigma {
+    Rgb<R> f{R(0)};
+    LocalSigma sigma;
+};
+
+namespace detail {
+
+/// The compile-time check behind local_sigma<method> and eval_with_sigma<method>: a readable
+/// error instead of a failed overload resolution.
+template <Method method, class M>
+constexpr void require_method() {
+    static_assert(method != Method::analytic || AnalyticBsdf<M>,
+                  "localsigma: Method::analytic needs the model's eval_jet(const SliceJet<J>&) -> Rgb<J> for "
+                  "J = Dual1 and Dual2 (concept AnalyticBsdf, docs/conventions.md section 5). Use Method::dual, "
+                  "Method::finite_difference or best_method<M>(), or the run-time Method argument.");
+    static_assert(method != Method::dual || DualDifferentiableBsdf<M>,
+                  "localsigma: Method::dual needs eval templated on the scalar: eval(const Vec3<S>&, const "
+                  "Vec3<S>&) -> Rgb<S> for S = Dual1 and Dual2 (concept DualDifferentiableBsdf, "
+                  "docs/conventions.md section 5). Use Method::finite_difference or best_method<M>().");
+}
+
+template <Method method, class M>
+inline constexpr bool method_supported = method == Method::finite_difference ||
+                                         (method == Method::dual && DualDifferentiableBsdf<M>) ||
+                                         (method == Method::analytic && AnalyticBsdf<M>);
+
+/// One estimate with the method fixed at compile time (supported by M). When f_out is given it
+/// receives f at the normalised (i, o) from the same evaluations.
+template <Method method, class M>
+LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt, Rgb<double>* f_out) {
     LocalSigma r;
     r.method = method;
-    if (!detail::valid_options(opt)) return detail::fallback(r, Status::invalid_options, opt);
-    if (!supports<M>(method)) return detail::fallback(r, Status::unsupported_method, opt);
-    const Status si = detail::prepare_direction(i), so = detail::prepare_direction(o);
+    const bool options_ok = valid_options(opt);
+    const Status si = prepare_direction(i), so = prepare_direction(o);
+    if (!options_ok) {
+        if (f_out && si == Status::ok && so == Status::ok) *f_out = model.eval(i, o);
+        return fallback(r, Status::invalid_options, opt);
+    }
     if (si == Status::invalid_direction || so == Status::invalid_direction)
-        return detail::fallback(r, Status::invalid_direction, opt);
-    if (si != Status::ok || so != Status::ok) return detail::fallback(r, Status::below_horizon, opt);
-
+        return fallback(r, Status::invalid_direction, opt);
+    if (si != Status::ok || so != Status::ok) return fallback(r, Status::below_horizon, opt);
     const SliceFrame f = make_slice_frame(i, o);
     r.t = f.t;
     const bool second = f.t < (method == Method::finite_difference ? opt.fd_t_switch : opt.t_switch);
-    detail::LogJet g;
-    switch (method) {
-        case Method::analytic:
-            if constexpr (AnalyticBsdf<M>) g = detail::log_jet_analytic(model, f, opt, second);
-            break;
-        case Method::dual:
-            if constexpr (DualDifferentiableBsdf<M>) g = detail::log_jet_dual(model, f, opt, second);
-            break;
-        case Method::finite_difference:
-            g = detail::log_jet_fd(model, f, opt, second);
-            break;
-    }
-    return detail::finish(r, g, f, opt, second);
+    LogJet g;
+    if constexpr (method == Method::analytic)
+        g = log_jet_analytic(model, f, opt, second, f_out);
+    else if constexpr (method == Method::dual)
+        g = log_jet_dual(model, f, opt, second, f_out);
+    else
+        g = log_jet_fd(model, f, opt, second, f_out);
+    return finish(r, g, f, opt, second);
 }
 
-/// Same, with the best method the model supports.
+}  // namespace detail
+
+/// Local Beckmann roughness of `model` at (i, o) with the method chosen at compile time
+/// (shading frame, both directions pointing away from the surface; need not be unit length).
+/// A method the model does not support is a compile error. Never returns NaN; see Status.
+template <Method method, Bsdf M>
+LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, const SigmaOptions& opt = {}) {
+    detail::require_method<method, M>();
+    if constexpr (detail::method_supported<method, M>)
+        return detail::estimate<method>(model, i, o, opt, nullptr);
+    else
+        return LocalSigma{};  // (not reached: require_method failed; no follow-up errors)
+}
+
+/// Same, with the best method the model supports (best_method<M>()).
 template <Bsdf M>
 LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, const SigmaOptions& opt = {}) {
-    return local_sigma(model, i, o, best_method<M>(), opt);
+    return local_sigma<best_method<M>()>(model, i, o, opt);
 }
 
-/// Float directions (a float renderer's): converted exactly to double; the estimate is the same.
+/// The method chosen at run time (the probe, JSON materials, a renderer's setting): a method
+/// the model does not support gives Status::unsupported_method (σ = σ_max, k = 0).
+template <Bsdf M>
+LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, Method method,
+                       const SigmaOptions& opt = {}) {
+    switch (method) {
+        case Method::analytic:
+            if constexpr (AnalyticBsdf<M>) return local_sigma<Method::analytic>(model, i, o, opt);
+            break;
+        case Method::dual:
+            if constexpr (DualDifferentiableBsdf<M>) return local_sigma<Method::dual>(model, i, o, opt);
+            break;
+        case Method::finite_difference:
+            return local_sigma<Method::finite_difference>(model, i, o, opt);
+    }
+    LocalSigma r;
+    r.method = method;
+    return detail::fallback(r, detail::valid_options(opt) ? Status::unsupported_method : Status::invalid_options, opt);
+}
+
+/// Float directions (a float renderer's), in each of the three forms: converted exactly to
+/// double; the estimate is the same.
+template <Method method, Bsdf M, std::same_as<float> R>
+LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+    return local_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+}
+template <Bsdf M, std::same_as<float> R>
+LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+    return local_sigma<best_method<M>()>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+}
 template <Bsdf M, std::same_as<float> R>
 LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Method method,
                        const SigmaOptions& opt = {}) {
     return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), method, opt);
 }
+
+/// f(i, o) and σ together, sharing the work: f comes from the evaluations σ needs, so what a
+/// renderer that evaluates f at the vertex anyway pays for σ is the difference
+/// (docs/performance.md). The method is fixed at compile time, as for local_sigma<method>.
+template <Method method, Bsdf M>
+BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                          const SigmaOptions& opt = {}) {
+    detail::require_method<method, M>();
+    BsdfValueAndSigma<double> out;
+    if constexpr (detail::method_supported<method, M>) out.sigma = detail::estimate<method>(model, i, o, opt, &out.f);
+    return out;
+}
+/// Same, with the best method the model supports.
+template <Bsdf M>
+BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                          const SigmaOptions& opt = {}) {
+    return eval_with_sigma<best_method<M>()>(model, i, o, opt);
+}
+/// Float directions: f is returned as Rgb<float> (rounded from the double evaluation).
+template <Method method, Bsdf M, std::same_as<float> R>
+BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+    const BsdfValueAndSigma<double> d = eval_with_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+    return {vec_cast<R>(d.f), d.sigma};
+}
 template <Bsdf M, std::same_as<float> R>
-LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
-    return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), best_method<M>(), opt);
+BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+    return eval_with_sigma<best_method<M>()>(model, i, o, opt);
 }
 
 }  // namespace localsigma
