@@ -217,3 +217,36 @@ if(NOT MSVC)
   endforeach()
 endif()
 
+# ---------------------------------------------------------------------------
+# CUDA: tests/cuda/analytic_kernel.cu evaluates f and σ of the device-capable analytic models
+# in a kernel (docs/conventions.md §8). Built only when CMake finds a CUDA compiler; the
+# CPU-only build never needs one.
+#  - cuda_host_body: the kernel's body run on the host against the library on the host;
+#  - cuda_kernel (label gpu): the kernel on the GPU against the host run; skipped (exit code 77)
+#    without a CUDA device.
+# ---------------------------------------------------------------------------
+option(LOCALSIGMA_CUDA_TESTS "Build the CUDA test when a CUDA compiler is found" ON)
+if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 75)  # the oldest architecture CUDA 13 still compiles for
+    endif()
+    enable_language(CUDA)
+    add_executable(test_cuda_analytic cuda/analytic_kernel.cu)
+    # -std=c++20 by hand: CMake 3.25 does not know nvcc 13's flag for the CUDA20 dialect.
+    # --expt-relaxed-constexpr: std::numeric_limits and std::max are constexpr host functions;
+    # 20012: GLM's defaulted constructors carry __host__ __device__ (ignored, harmless).
+    # --Werror all-warnings: a host-only call on the device path is a warning (#20011) for nvcc.
+    target_compile_options(test_cuda_analytic PRIVATE -std=c++20 --expt-relaxed-constexpr -diag-suppress=20012
+      "SHELL:--Werror all-warnings")
+    target_link_libraries(test_cuda_analytic PRIVATE localsigma::localsigma)
+    add_test(NAME cuda_host_body COMMAND test_cuda_analytic --host)
+    set_tests_properties(cuda_host_body PROPERTIES LABELS "cuda")
+    add_test(NAME cuda_kernel COMMAND test_cuda_analytic --device)
+    set_tests_properties(cuda_kernel PROPERTIES LABELS "cuda;gpu" SKIP_RETURN_CODE 77)
+  else()
+    message(STATUS "localsigma: no CUDA compiler found; the CUDA test is not built")
+  endif()
+endif()

@@ -23,12 +23,18 @@ struct Fresnel {
     Rgb<T> f0{T(1)};   ///< Schlick: reflectance at normal incidence
 
     static Fresnel none() { return {}; }
-    static Fresnel dielectric(T eta_) { return {Kind::dielectric, Rgb<T>(eta_), Rgb<T>(T(0)), Rgb<T>(T(1))}; }
-    static Fresnel conductor(Rgb<T> eta_, Rgb<T> k_) { return {Kind::conductor, eta_, k_, Rgb<T>(T(1))}; }
-    static Fresnel schlick(Rgb<T> f0_) { return {Kind::schlick, Rgb<T>(T(1)), Rgb<T>(T(0)), f0_}; }
+    LOCALSIGMA_HOST_DEVICE static Fresnel dielectric(T eta_) {
+        return {Kind::dielectric, Rgb<T>(eta_), Rgb<T>(T(0)), Rgb<T>(T(1))};
+    }
+    LOCALSIGMA_HOST_DEVICE static Fresnel conductor(Rgb<T> eta_, Rgb<T> k_) {
+        return {Kind::conductor, eta_, k_, Rgb<T>(T(1))};
+    }
+    LOCALSIGMA_HOST_DEVICE static Fresnel schlick(Rgb<T> f0_) {
+        return {Kind::schlick, Rgb<T>(T(1)), Rgb<T>(T(0)), f0_};
+    }
 
     template <Scalar S>
-    Rgb<S> eval(const S& cos_theta) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const S& cos_theta) const {
         switch (kind) {
             case Kind::none:
                 return Rgb<S>(S(1));
@@ -49,7 +55,7 @@ struct Fresnel {
     /// Exact unpolarised dielectric reflectance for relative index η = n_t/n_i, cos θ ∈ (0, 1].
     /// Total internal reflection (η < 1, sin θ > η) gives 1.
     template <Scalar S>
-    static S fresnel_dielectric(const S& c, const S& eta_) {
+    LOCALSIGMA_HOST_DEVICE static S fresnel_dielectric(const S& c, const S& eta_) {
         const S sin2_t = (S(1) - c * c) / (eta_ * eta_);
         if (value_of(sin2_t) >= 1) return S(1);
         const S ct = sqrt(S(1) - sin2_t);
@@ -63,20 +69,20 @@ struct Fresnel {
     /// Rs = (a²+b² − 2a cos θ + cos²θ)/(a²+b² + 2a cos θ + cos²θ),
     /// Rp = Rs·(cos²θ(a²+b²) − 2a cos θ sin²θ + sin⁴θ)/(cos²θ(a²+b²) + 2a cos θ sin²θ + sin⁴θ).
     template <Scalar S>
-    static S fresnel_conductor(const S& c, const S& eta_, const S& k_) {
+    LOCALSIGMA_HOST_DEVICE static S fresnel_conductor(const S& c, const S& eta_, const S& k_) {
         return conductor_from(c, S(eta_ * eta_ - k_ * k_), S(S(4) * eta_ * eta_ * k_ * k_));
     }
     /// fresnel_conductor for a constant η + iκ: the same operations in the same order, with the
     /// constant sub-expressions η² − κ² and 4η²κ² in T instead of S (no dual arithmetic on them).
     template <Scalar S>
-    static S fresnel_conductor_const(const S& c, T eta_, T k_) {
+    LOCALSIGMA_HOST_DEVICE static S fresnel_conductor_const(const S& c, T eta_, T k_) {
         return conductor_from(c, S(eta_ * eta_ - k_ * k_), S(T(4) * eta_ * eta_ * k_ * k_));
     }
 
 private:
     /// The conductor formula given e = η² − κ² and q = 4η²κ².
     template <Scalar S>
-    static S conductor_from(const S& c, const S& e, const S& q) {
+    LOCALSIGMA_HOST_DEVICE static S conductor_from(const S& c, const S& e, const S& q) {
         const S c2 = c * c;
         const S s2 = S(1) - c2;
         const S t0 = e - s2;

@@ -16,29 +16,29 @@ class Lambert {
 public:
     Rgb<T> reflectance{T(0.5)};
 
-    Lambert() = default;
-    explicit Lambert(Rgb<T> r) : reflectance(r) {}
+    LOCALSIGMA_HOST_DEVICE Lambert() = default;
+    LOCALSIGMA_HOST_DEVICE explicit Lambert(Rgb<T> r) : reflectance(r) {}
 
     /// f(i, o) = R/π above the horizon, 0 below (no cosine; docs/conventions.md).
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         return Rgb<S>(S(reflectance.x / std::numbers::pi_v<T>), S(reflectance.y / std::numbers::pi_v<T>),
                       S(reflectance.z / std::numbers::pi_v<T>));
     }
     /// Analytic jets along the slice: constant.
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         return eval(j.p.i, j.p.o);
     }
 
-    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
+    LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
         if (!(i.z > 0)) return std::nullopt;
         const Vec3<T> o = detail::sample_cosine_hemisphere(u1, u2);
         if (!(o.z > 0)) return std::nullopt;
         return BsdfSample{o, reflectance, o.z / std::numbers::pi_v<T>};
     }
-    T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
+    LOCALSIGMA_HOST_DEVICE T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         return (i.z > 0 && o.z > 0) ? o.z / std::numbers::pi_v<T> : T(0);
     }
 };

@@ -41,31 +41,31 @@ struct BeckmannDistribution {
 
     /// Stretched squared slope u of a normal m (m_z > 0).
     template <Scalar S>
-    S stretched_slope2(const Vec3<S>& m) const {
+    LOCALSIGMA_HOST_DEVICE S stretched_slope2(const Vec3<S>& m) const {
         return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
     }
     /// ln P22 as a function of u, with its first two derivatives (closed form: −u + const).
     /// F is the precision of the computation (the estimator's jets use double for any T).
     template <std::floating_point F>
-    F ln_p22_u0(F u) const {
+    LOCALSIGMA_HOST_DEVICE F ln_p22_u0(F u) const {
         return -u - std::log(std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
     }
     /// P22 as a function of u (= exp(ln_p22_u0(u)), without the logarithm).
     template <std::floating_point F>
-    F p22_u(F u) const {
+    LOCALSIGMA_HOST_DEVICE F p22_u(F u) const {
         return std::exp(-u) / (std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
     }
     template <std::floating_point F>
-    static constexpr F ln_p22_u1(F) {
+    LOCALSIGMA_HOST_DEVICE static constexpr F ln_p22_u1(F) {
         return F(-1);
     }
     template <std::floating_point F>
-    static constexpr F ln_p22_u2(F) {
+    LOCALSIGMA_HOST_DEVICE static constexpr F ln_p22_u2(F) {
         return F(0);
     }
 
     template <Scalar S>
-    S D(const Vec3<S>& m) const {
+    LOCALSIGMA_HOST_DEVICE S D(const Vec3<S>& m) const {
         // Below m_z = 1e-70 exp(−u) is exactly 0 for any α ≤ 4 (u > 1e138), and cos⁴ underflows.
         if (!(value_of(m.z) > 1e-70)) return S(0);
         const S cos2 = m.z * m.z;
@@ -74,12 +74,12 @@ struct BeckmannDistribution {
 
     /// b² = α(φ)²·tan²θ of a direction v (v_z > 0).
     template <Scalar S>
-    S projected_roughness2(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v) const {
         return (v.x * v.x * S(alpha_x * alpha_x) + v.y * v.y * S(alpha_y * alpha_y)) / (v.z * v.z);
     }
     /// Λ as a function of b² (exact erf form).
     template <Scalar S>
-    static S lambda_of_b2(const S& b2) {
+    LOCALSIGMA_HOST_DEVICE static S lambda_of_b2(const S& b2) {
         using B = base_scalar_t<S>;
         constexpr B cut2 = B(1) / B(detail::kBeckmannLambdaCutoff * detail::kBeckmannLambdaCutoff);
         const bool negligible = value_of(b2) < cut2;
@@ -91,7 +91,7 @@ struct BeckmannDistribution {
     /// Λ(a) and its a-derivatives in closed form, a = 1/b:
     /// Λ′(a) = −exp(−a²)/(2√π a²),  Λ″(a) = exp(−a²)(1/a + 1/a³)/√π.
     template <std::floating_point F>
-    static void lambda_of_a_derivs(F a, F& l0, F& l1, F& l2) {
+    LOCALSIGMA_HOST_DEVICE static void lambda_of_a_derivs(F a, F& l0, F& l1, F& l2) {
         if (a > F(detail::kBeckmannLambdaCutoff)) {
             l0 = l1 = l2 = 0;
             return;
@@ -103,16 +103,16 @@ struct BeckmannDistribution {
     }
 
     template <Scalar S>
-    S lambda(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
         return lambda_of_b2(projected_roughness2(v));
     }
     template <Scalar S>
-    S G1(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
         return S(1) / (S(1) + lambda(v));
     }
 
     /// Sample a visible normal for direction v (v_z > 0).
-    Vec3<T> sample_visible(const Vec3<T>& v, T u1, T u2) const {
+    LOCALSIGMA_HOST_DEVICE Vec3<T> sample_visible(const Vec3<T>& v, T u1, T u2) const {
         // 1. stretch to the α = 1 configuration
         const Vec3<T> vs = normalize(Vec3<T>(alpha_x * v.x, alpha_y * v.y, v.z));
         // 2. sample slopes of the α = 1 visible distribution for θ = θ(vs), φ = 0
@@ -129,7 +129,7 @@ struct BeckmannDistribution {
     /// plane. The density of slope x̃ is ∝ exp(−x̃²)(1 − x̃ tanθ) on x̃ < cot θ (ỹ is independent,
     /// standard 1-D Beckmann): its CDF is ∝ (1 + erf x̃) + tanθ·exp(−x̃²)/√π, inverted by
     /// bracketed Newton iteration.
-    static void sample_slopes_unit(T cos_theta, T u1, T u2, T& sx, T& sy) {
+    LOCALSIGMA_HOST_DEVICE static void sample_slopes_unit(T cos_theta, T u1, T u2, T& sx, T& sy) {
         using std::numbers::inv_sqrtpi_v;
         using std::numbers::pi_v;
         sy = T(detail::erfinv(2.0 * std::clamp(double(u2), 1e-12, 1.0 - 1e-12) - 1.0));
@@ -172,63 +172,63 @@ struct GgxDistribution {
     static constexpr const char* name = "ggx";
 
     template <Scalar S>
-    S stretched_slope2(const Vec3<S>& m) const {
+    LOCALSIGMA_HOST_DEVICE S stretched_slope2(const Vec3<S>& m) const {
         return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
     }
     /// ln P22 = −2 ln(1 + u) + const; derivatives −2/(1 + u) and 2/(1 + u)².
     template <std::floating_point F>
-    F ln_p22_u0(F u) const {
+    LOCALSIGMA_HOST_DEVICE F ln_p22_u0(F u) const {
         return -F(2) * std::log1p(u) - std::log(std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y));
     }
     /// P22 as a function of u (= exp(ln_p22_u0(u)), without the logarithms).
     template <std::floating_point F>
-    F p22_u(F u) const {
+    LOCALSIGMA_HOST_DEVICE F p22_u(F u) const {
         return F(1) / (std::numbers::pi_v<F> * F(alpha_x) * F(alpha_y) * (F(1) + u) * (F(1) + u));
     }
     template <std::floating_point F>
-    static F ln_p22_u1(F u) {
+    LOCALSIGMA_HOST_DEVICE static F ln_p22_u1(F u) {
         return -F(2) / (F(1) + u);
     }
     template <std::floating_point F>
-    static F ln_p22_u2(F u) {
+    LOCALSIGMA_HOST_DEVICE static F ln_p22_u2(F u) {
         return F(2) / ((F(1) + u) * (F(1) + u));
     }
 
     template <Scalar S>
-    S D(const Vec3<S>& m) const {
+    LOCALSIGMA_HOST_DEVICE S D(const Vec3<S>& m) const {
         if (!(value_of(m.z) > 0)) return S(0);
         // cos⁴θ·(1 + u)² written as (m_x²/αx² + m_y²/αy² + m_z²)², which cannot underflow to 0.
         const S q = m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y) + m.z * m.z;
         return S(1) / (S(pi_v<S> * alpha_x * alpha_y) * q * q);
     }
     template <Scalar S>
-    S projected_roughness2(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v) const {
         return (v.x * v.x * S(alpha_x * alpha_x) + v.y * v.y * S(alpha_y * alpha_y)) / (v.z * v.z);
     }
     template <Scalar S>
-    static S lambda_of_b2(const S& b2) {
+    LOCALSIGMA_HOST_DEVICE static S lambda_of_b2(const S& b2) {
         // Stable at b → 0; the direct form for b² ≥ 1 keeps b² = ∞ (grazing) finite: Λ = ∞, G1 = 0.
         return value_of(b2) < 1 ? S(b2 / (S(2) * (S(1) + sqrt(S(1) + b2)))) : S((sqrt(S(1) + b2) - S(1)) * S(0.5));
     }
     /// Λ(b²) and its b²-derivatives in closed form: Λ′ = 1/(4√(1+b²)), Λ″ = −1/(8(1+b²)^{3/2}).
     template <std::floating_point F>
-    static void lambda_of_b2_derivs(F b2, F& l0, F& l1, F& l2) {
+    LOCALSIGMA_HOST_DEVICE static void lambda_of_b2_derivs(F b2, F& l0, F& l1, F& l2) {
         const F r = std::sqrt(F(1) + b2);
         l0 = b2 / (F(2) * (F(1) + r));
         l1 = F(1) / (F(4) * r);
         l2 = -F(1) / (F(8) * r * r * r);
     }
     template <Scalar S>
-    S lambda(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
         return lambda_of_b2(projected_roughness2(v));
     }
     template <Scalar S>
-    S G1(const Vec3<S>& v) const {
+    LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
         return S(1) / (S(1) + lambda(v));
     }
 
     /// Heitz 2018, "Sampling the GGX distribution of visible normals", JCGT 7(4), Listing 1.
-    Vec3<T> sample_visible(const Vec3<T>& v, T u1, T u2) const {
+    LOCALSIGMA_HOST_DEVICE Vec3<T> sample_visible(const Vec3<T>& v, T u1, T u2) const {
         const Vec3<T> vh = normalize(Vec3<T>(alpha_x * v.x, alpha_y * v.y, v.z));
         const T len2 = vh.x * vh.x + vh.y * vh.y;
         const Vec3<T> t1 = len2 > 0 ? Vec3<T>(-vh.y, vh.x, T(0)) * (T(1) / std::sqrt(len2)) : Vec3<T>(1, 0, 0);

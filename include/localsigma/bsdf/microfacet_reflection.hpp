@@ -24,7 +24,7 @@ enum class Masking { height_correlated, separable, none };
 namespace detail {
 /// Λ along the slice from b² with the distribution's closed-form derivatives.
 template <class J, class T>
-J lambda_jet(const BeckmannDistribution<T>& /*dist*/, const J& b2) {
+LOCALSIGMA_HOST_DEVICE J lambda_jet(const BeckmannDistribution<T>& /*dist*/, const J& b2) {
     const double b2v = value_of(b2);
     const double cut = 1.0 / kBeckmannLambdaCutoff;
     if (b2v < cut * cut) return J(0);
@@ -36,7 +36,7 @@ J lambda_jet(const BeckmannDistribution<T>& /*dist*/, const J& b2) {
     return chain(a, l0, l1, l2);
 }
 template <class J, class T>
-J lambda_jet(const GgxDistribution<T>& /*dist*/, const J& b2) {
+LOCALSIGMA_HOST_DEVICE J lambda_jet(const GgxDistribution<T>& /*dist*/, const J& b2) {
     double l0, l1, l2;
     GgxDistribution<T>::lambda_of_b2_derivs(value_of(b2), l0, l1, l2);
     return chain(b2, l0, l1, l2);
@@ -52,15 +52,16 @@ public:
     Fresnel<T> fresnel = Fresnel<T>::none();
     Masking masking = Masking::height_correlated;
 
-    MicrofacetReflection() = default;
-    MicrofacetReflection(Distribution<T> d, Fresnel<T> f, Masking m = Masking::height_correlated)
+    LOCALSIGMA_HOST_DEVICE MicrofacetReflection() = default;
+    LOCALSIGMA_HOST_DEVICE MicrofacetReflection(Distribution<T> d, Fresnel<T> f, Masking m = Masking::height_correlated)
         : distribution(d), fresnel(f), masking(m) {}
     /// Isotropic convenience constructor.
-    explicit MicrofacetReflection(T alpha, Fresnel<T> f = Fresnel<T>::none(), Masking m = Masking::height_correlated)
+    LOCALSIGMA_HOST_DEVICE explicit MicrofacetReflection(T alpha, Fresnel<T> f = Fresnel<T>::none(),
+                                                         Masking m = Masking::height_correlated)
         : distribution{alpha, alpha}, fresnel(f), masking(m) {}
 
     template <Scalar S>
-    S g2(const S& lambda_i, const S& lambda_o) const {
+    LOCALSIGMA_HOST_DEVICE S g2(const S& lambda_i, const S& lambda_o) const {
         switch (masking) {
             case Masking::height_correlated:
                 return S(1) / (S(1) + lambda_i + lambda_o);
@@ -74,7 +75,7 @@ public:
 
     /// f(i, o), no cosine (docs/conventions.md). 0 when either direction is at or below the horizon.
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
         const S ci = i.z, co = o.z;
         if (!(value_of(ci) > 0 && value_of(co) > 0)) return Rgb<S>(S(0));
         const Vec3<S> h = normalize(i + o);
@@ -88,7 +89,7 @@ public:
     /// closed-form rotation, F constant on the difference slice (cos θd is fixed there) and by a
     /// 1-D jet of the Fresnel formula on the incident slice.
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         const J& ci = j.p.i.z;
         const J& co = j.p.o.z;
         if (!(value_of(ci) > 0 && value_of(co) > 0)) return Rgb<J>(J(0));
@@ -113,7 +114,7 @@ public:
         return fresnel.eval(dot(j.p.i, j.p.h)) * scalar;
     }
 
-    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
+    LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
         if (!(i.z > 0)) return std::nullopt;
         const Vec3<T> m = distribution.sample_visible(i, u1, u2);
         const Vec3<T> o = reflect(i, m);
@@ -123,7 +124,7 @@ public:
         return BsdfSample{o, eval(i, o) * (o.z / p), p};
     }
     /// pdf(o | i) = G1(i)·(i·h)·D(h)/cos θi/(4 o·h) = G1(i) D(h)/(4 cos θi) for reflection.
-    T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
+    LOCALSIGMA_HOST_DEVICE T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         if (!(i.z > 0 && o.z > 0)) return T(0);
         const Vec3<T> h = normalize(i + o);
         return distribution.G1(i) * distribution.D(h) / (T(4) * i.z);

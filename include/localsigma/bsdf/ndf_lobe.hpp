@@ -18,18 +18,18 @@ class NdfLobe {
 public:
     Distribution<T> distribution{};
 
-    NdfLobe() = default;
-    explicit NdfLobe(Distribution<T> d) : distribution(d) {}
-    explicit NdfLobe(T alpha) : distribution{alpha, alpha} {}
+    LOCALSIGMA_HOST_DEVICE NdfLobe() = default;
+    LOCALSIGMA_HOST_DEVICE explicit NdfLobe(Distribution<T> d) : distribution(d) {}
+    LOCALSIGMA_HOST_DEVICE explicit NdfLobe(T alpha) : distribution{alpha, alpha} {}
 
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         return Rgb<S>(distribution.D(normalize(i + o)));
     }
     /// Analytic: ln D = ln P22(u_a) − 2 ln(1 + u) with u_a = u·(cos²φh/αx² + sin²φh/αy²).
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
         const T ax = distribution.alpha_x, ay = distribution.alpha_y;
         const double k_phi = j.cos_phi_h * j.cos_phi_h / (ax * ax) + j.sin_phi_h * j.sin_phi_h / (ay * ay);
@@ -44,14 +44,14 @@ public:
 
     /// Sampling by visible normals of i (a valid proposal for any positive f); pdf as for the
     /// microfacet reflection.
-    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
+    LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
         if (!(i.z > 0)) return std::nullopt;
         const Vec3<T> o = reflect(i, distribution.sample_visible(i, u1, u2));
         const T p = pdf(i, o);
         if (!(o.z > 0) || !(p > 0)) return std::nullopt;
         return BsdfSample{o, eval(i, o) * (o.z / p), p};
     }
-    T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
+    LOCALSIGMA_HOST_DEVICE T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         if (!(i.z > 0 && o.z > 0)) return T(0);
         return distribution.G1(i) * distribution.D(normalize(i + o)) / (T(4) * i.z);
     }

@@ -17,3 +17,12 @@
 #error \
     "localsigma requires C++20: compile with -std=c++20 (CMake: link localsigma::localsigma, which requests cxx_std_20)"
 #endif
+
+/// Functions on the analytic path (core, the analytic models, the estimators) are host and
+/// device functions under a CUDA compiler (nvcc, clang -x cuda) and plain functions otherwise.
+/// GLM marks its own functions the same way (GLM_CUDA_FUNC_DEF).
+#if defined(__CUDACC__)
+#define LOCALSIGMA_HOST_DEVICE __host__ __device__
+#else
+#define LOCALSIGMA_HOST_DEVICE
+#endif

@@ -17,25 +17,25 @@ namespace localsigma {
 
 /// Half vector of a reflection configuration (both directions leave the surface).
 template <Scalar S>
-Vec3<S> half_vector(const Vec3<S>& i, const Vec3<S>& o) {
+LOCALSIGMA_HOST_DEVICE Vec3<S> half_vector(const Vec3<S>& i, const Vec3<S>& o) {
     return normalize(i + o);
 }
 
 /// Slope of a normal (Heitz 2014, Eq. 2): m̃ = (−m_x/m_z, −m_y/m_z). Undefined for m_z ≤ 0.
 template <Scalar S>
-Vec2<S> slope_of(const Vec3<S>& m) {
+LOCALSIGMA_HOST_DEVICE Vec2<S> slope_of(const Vec3<S>& m) {
     return {-m.x / m.z, -m.y / m.z};
 }
 
 /// The unit normal with slope m̃: normalize(−m̃_x, −m̃_y, 1).
 template <Scalar S>
-Vec3<S> normal_from_slope(const Vec2<S>& slope) {
+LOCALSIGMA_HOST_DEVICE Vec3<S> normal_from_slope(const Vec2<S>& slope) {
     return normalize(Vec3<S>(-slope.x, -slope.y, S(1)));
 }
 
 /// tan²θ of a direction in the shading frame, (x² + y²)/z².
 template <Scalar S>
-S tan2_theta(const Vec3<S>& v) {
+LOCALSIGMA_HOST_DEVICE S tan2_theta(const Vec3<S>& v) {
     return (v.x * v.x + v.y * v.y) / (v.z * v.z);
 }
 
@@ -45,19 +45,19 @@ struct HalfDiff {
 };
 
 namespace detail {
-inline Vec3<double> rotate_z(const Vec3<double>& v, double angle) {
+LOCALSIGMA_HOST_DEVICE inline Vec3<double> rotate_z(const Vec3<double>& v, double angle) {
     const double c = std::cos(angle), s = std::sin(angle);
     return {c * v.x - s * v.y, s * v.x + c * v.y, v.z};
 }
-inline Vec3<double> rotate_y(const Vec3<double>& v, double angle) {
+LOCALSIGMA_HOST_DEVICE inline Vec3<double> rotate_y(const Vec3<double>& v, double angle) {
     const double c = std::cos(angle), s = std::sin(angle);
     return {c * v.x + s * v.z, v.y, -s * v.x + c * v.z};
 }
-inline double safe_acos(double x) { return std::acos(std::clamp(x, -1.0, 1.0)); }
+LOCALSIGMA_HOST_DEVICE inline double safe_acos(double x) { return std::acos(std::clamp(x, -1.0, 1.0)); }
 }  // namespace detail
 
 /// (i, o) → (θh, φh, θd, φd). At h = n, φh = 0 (the convention of the MERL reference code).
-inline HalfDiff to_half_diff(const Vec3<double>& i, const Vec3<double>& o) {
+LOCALSIGMA_HOST_DEVICE inline HalfDiff to_half_diff(const Vec3<double>& i, const Vec3<double>& o) {
     const Vec3<double> h = half_vector(i, o);
     HalfDiff r;
     r.theta_h = detail::safe_acos(h.z);
@@ -69,7 +69,7 @@ inline HalfDiff to_half_diff(const Vec3<double>& i, const Vec3<double>& o) {
 }
 
 /// (θh, φh, θd, φd) → (i, o): i = R_z(φh)·R_y(θh)·d, o = R_z(φh)·R_y(θh)·(−d_x, −d_y, d_z).
-inline void from_half_diff(const HalfDiff& a, Vec3<double>& i, Vec3<double>& o) {
+LOCALSIGMA_HOST_DEVICE inline void from_half_diff(const HalfDiff& a, Vec3<double>& i, Vec3<double>& o) {
     const Vec3<double> d{std::sin(a.theta_d) * std::cos(a.phi_d), std::sin(a.theta_d) * std::sin(a.phi_d),
                          std::cos(a.theta_d)};
     const Vec3<double> dr{-d.x, -d.y, d.z};

@@ -46,13 +46,13 @@ using std::tan;
 /// Branch-free selection that keeps the derivative of the chosen branch. Both branches are
 /// evaluated (they must be finite: guard their inputs), exactly as Mitsuba's dr::select.
 template <Scalar S>
-constexpr S select(bool condition, const S& if_true, const S& if_false) {
+LOCALSIGMA_HOST_DEVICE constexpr S select(bool condition, const S& if_true, const S& if_false) {
     return condition ? if_true : if_false;
 }
 
 /// max(x, lo) on values, derivative of the chosen side (0 when clamped).
 template <Scalar S>
-constexpr S clamp_below(const S& x, base_scalar_t<S> lo) {
+LOCALSIGMA_HOST_DEVICE constexpr S clamp_below(const S& x, base_scalar_t<S> lo) {
     return value_of(x) < lo ? S(lo) : x;
 }
 
@@ -60,12 +60,12 @@ constexpr S clamp_below(const S& x, base_scalar_t<S> lo) {
 /// Where clamped the result is the constant 0 (sqrt of a clamped dual would be 0/0 in its
 /// derivative).
 template <Scalar S>
-constexpr S safe_sqrt(const S& x) {
+LOCALSIGMA_HOST_DEVICE constexpr S safe_sqrt(const S& x) {
     return value_of(x) > 0 ? S(sqrt(x)) : S(0);
 }
 
 template <Scalar S>
-constexpr S sqr(const S& x) {
+LOCALSIGMA_HOST_DEVICE constexpr S sqr(const S& x) {
     return x * x;
 }
 

@@ -42,7 +42,7 @@ inline constexpr double kNormalHalfVectorEpsilon = 1e-12;
 /// Build the slice frame of a valid configuration (unit i, o with z > 0).
 /// At h = n the axis is undefined; we tilt h towards the azimuth of i (so φd = 0 in the
 /// Rusinkiewicz sense), which makes σ invariant under rotations about n; if i = n too, a = ŷ.
-inline SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
+LOCALSIGMA_HOST_DEVICE inline SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
     SliceFrame f;
     f.i = i;
     f.o = o;
@@ -74,8 +74,8 @@ struct SlicePoint {
 };
 
 template <Scalar S>
-Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v, double a_dot_v, const Vec3<double>& a,
-                          const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v, double a_dot_v,
+                                                 const Vec3<double>& a, const S& c, const S& s) {
     // R(ε)v = v cos ε + (a×v) sin ε + a(a·v)(1 − cos ε)
     const S one_minus_c = S(1) - c;
     return {S(v.x) * c + S(a_x_v.x) * s + S(a.x * a_dot_v) * one_minus_c,
@@ -84,7 +84,7 @@ Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v, doub
 }
 
 template <Scalar S>
-SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c, const S& s) {
     SlicePoint<S> p;
     // a ⟂ h, so R(ε)h = h cos ε + (a×h) sin ε.
     p.h = Vec3<S>(S(f.h.x) * c + S(f.a_x_h.x) * s, S(f.h.y) * c + S(f.a_x_h.y) * s, S(f.h.z) * c + S(f.a_x_h.z) * s);
@@ -109,7 +109,7 @@ SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c, const S&
 /// A jet of order 1 (J = Dual<double>) or 2 (J = Dual<Dual<double>>) from its value and its
 /// first two derivatives (d2 is dropped at first order).
 template <class J>
-constexpr J make_jet(double v, double d1, double d2) {
+LOCALSIGMA_HOST_DEVICE constexpr J make_jet(double v, double d1, double d2) {
     if constexpr (is_dual_v<typename J::value_type>)
         return J(Dual<double>(v, d1), Dual<double>(d1, d2));
     else
@@ -120,7 +120,7 @@ constexpr J make_jet(double v, double d1, double d2) {
 /// same numbers as rotate_about_axis with seeded (cos ε, sin ε), without the dual arithmetic on
 /// the seeds' known zeros and ones.
 template <class J>
-Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v, const Vec3<double>& a) {
+LOCALSIGMA_HOST_DEVICE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v, const Vec3<double>& a) {
     const double ad = dot(a, v);
     return {make_jet<J>(v.x, a_x_v.x, a.x * ad - v.x), make_jet<J>(v.y, a_x_v.y, a.y * ad - v.y),
             make_jet<J>(v.z, a_x_v.z, a.z * ad - v.z)};
@@ -129,7 +129,7 @@ Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v, const Vec
 /// slice_point(f, slice, c, s) with (c, s) seeded at ε = 0 (seed_first/seed_second), in closed
 /// form: bit for bit the same jets.
 template <class J>
-SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
     SlicePoint<J> p;
     // a ⟂ h: (R h)″ = −h
     p.h = Vec3<J>(make_jet<J>(f.h.x, f.a_x_h.x, -f.h.x), make_jet<J>(f.h.y, f.a_x_h.y, -f.h.y),
@@ -149,14 +149,14 @@ SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
 
 /// (cos ε, sin ε) at ε = 0 seeded for first derivatives: cos = 1 + 0ε, sin = 0 + 1ε.
 template <class T>
-constexpr void seed_first(Dual<T>& c, Dual<T>& s) {
+LOCALSIGMA_HOST_DEVICE constexpr void seed_first(Dual<T>& c, Dual<T>& s) {
     c = Dual<T>(T(1), T(0));
     s = Dual<T>(T(0), T(1));
 }
 /// Seeded for second derivatives: cos ε = 1 − ε²/2, sin ε = ε + O(ε³), as Dual<Dual<T>>
 /// with value part (x, x′) and derivative part (x′, x″).
 template <class T>
-constexpr void seed_second(Dual<Dual<T>>& c, Dual<Dual<T>>& s) {
+LOCALSIGMA_HOST_DEVICE constexpr void seed_second(Dual<Dual<T>>& c, Dual<Dual<T>>& s) {
     c = Dual<Dual<T>>(Dual<T>(T(1), T(0)), Dual<T>(T(0), T(-1)));
     s = Dual<Dual<T>>(Dual<T>(T(0), T(1)), Dual<T>(T(1), T(0)));
 }
@@ -182,7 +182,7 @@ struct SliceJet {
 };
 
 template <class J>
-SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
     SliceJet<J> j;
     j.slice = slice;
     j.cos_d_constant = slice == Slice::difference;

@@ -28,30 +28,30 @@ using Rgb = glm::vec<3, S, glm::defaultp>;
 // these thin wrappers exist so that model code reads the same for every scalar and so that
 // conversions between scalars have one home.
 template <Scalar S>
-constexpr S dot(const Vec3<S>& a, const Vec3<S>& b) {
+LOCALSIGMA_HOST_DEVICE constexpr S dot(const Vec3<S>& a, const Vec3<S>& b) {
     return a.x * b.x + a.y * b.y + a.z * b.z;
 }
 template <Scalar S>
-constexpr Vec3<S> cross(const Vec3<S>& a, const Vec3<S>& b) {
+LOCALSIGMA_HOST_DEVICE constexpr Vec3<S> cross(const Vec3<S>& a, const Vec3<S>& b) {
     return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 template <Scalar S>
-S length(const Vec3<S>& a) {
+LOCALSIGMA_HOST_DEVICE S length(const Vec3<S>& a) {
     return sqrt(dot(a, a));
 }
 template <Scalar S>
-Vec3<S> normalize(const Vec3<S>& a) {
+LOCALSIGMA_HOST_DEVICE Vec3<S> normalize(const Vec3<S>& a) {
     return a * (S(1) / length(a));
 }
 /// Mirror reflection of the outgoing direction v about the unit normal n: 2(v·n)n − v.
 template <Scalar S>
-constexpr Vec3<S> reflect(const Vec3<S>& v, const Vec3<S>& n) {
+LOCALSIGMA_HOST_DEVICE constexpr Vec3<S> reflect(const Vec3<S>& v, const Vec3<S>& n) {
     return n * (S(2) * dot(v, n)) - v;
 }
 
 /// Convert a vector to another scalar type (value only: derivatives are zero).
 template <Scalar To, Scalar From>
-constexpr Vec3<To> vec_cast(const Vec3<From>& v) {
+LOCALSIGMA_HOST_DEVICE constexpr Vec3<To> vec_cast(const Vec3<From>& v) {
     return {To(value_of(v.x)), To(value_of(v.y)), To(value_of(v.z))};
 }
 
@@ -64,14 +64,14 @@ struct Frame {
     Vec3<S> s, t, n;
 
     /// Frame around a unit normal (Duff et al. 2017, "Building an orthonormal basis, revisited").
-    static Frame from_normal(const Vec3<S>& n) {
+    LOCALSIGMA_HOST_DEVICE static Frame from_normal(const Vec3<S>& n) {
         const S sign = value_of(n.z) >= 0 ? S(1) : S(-1);
         const S a = S(-1) / (sign + n.z);
         const S b = n.x * n.y * a;
         return {Vec3<S>(S(1) + sign * n.x * n.x * a, sign * b, -sign * n.x), Vec3<S>(b, sign + n.y * n.y * a, -n.y), n};
     }
-    Vec3<S> to_local(const Vec3<S>& v) const { return {dot(v, s), dot(v, t), dot(v, n)}; }
-    Vec3<S> to_world(const Vec3<S>& v) const { return s * v.x + t * v.y + n * v.z; }
+    LOCALSIGMA_HOST_DEVICE Vec3<S> to_local(const Vec3<S>& v) const { return {dot(v, s), dot(v, t), dot(v, n)}; }
+    LOCALSIGMA_HOST_DEVICE Vec3<S> to_world(const Vec3<S>& v) const { return s * v.x + t * v.y + n * v.z; }
 };
 
 }  // namespace localsigma

@@ -29,25 +29,27 @@ struct LogJet {
     Status status = Status::ok;
 };
 
-inline double reduce(const Rgb<double>& f, const Rgb<double>& w) { return f.x * w.x + f.y * w.y + f.z * w.z; }
+LOCALSIGMA_HOST_DEVICE inline double reduce(const Rgb<double>& f, const Rgb<double>& w) {
+    return f.x * w.x + f.y * w.y + f.z * w.z;
+}
 template <class J>
-J reduce(const Rgb<J>& f, const Rgb<double>& w) {
+LOCALSIGMA_HOST_DEVICE J reduce(const Rgb<J>& f, const Rgb<double>& w) {
     return f.x * J(w.x) + f.y * J(w.y) + f.z * J(w.z);
 }
 
-inline bool finite_all(double a, double b, double c) {
+LOCALSIGMA_HOST_DEVICE inline bool finite_all(double a, double b, double c) {
     return std::isfinite(a) && std::isfinite(b) && std::isfinite(c);
 }
 
 /// ln(v·c4) for v > DBL_MIN, c4 ∈ (0, 1]: one logarithm unless the product leaves the normal range.
-inline double log_scaled(double v, double c4) {
+LOCALSIGMA_HOST_DEVICE inline double log_scaled(double v, double c4) {
     const double p = v * c4;
     return p > std::numeric_limits<double>::min() ? std::log(p) : std::log(v) + std::log(c4);
 }
 
 /// From a jet of the reduced f (first or second order) to a LogJet of ln f; g0 = ln(f·c4)
 /// (c4 = cos⁴θh for the slope measure, 1 for the bsdf measure).
-inline LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
+LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
     LogJet r;
     if (!std::isfinite(f.v) || !std::isfinite(f.d)) {
         r.status = Status::non_finite;
@@ -61,7 +63,7 @@ inline LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
     r.g1 = f.d / f.v;
     return r;
 }
-inline LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
+LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
     LogJet r;
     if (!finite_all(f.v.v, f.v.d, f.d.d)) {
         r.status = Status::non_finite;
@@ -78,14 +80,14 @@ inline LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
 }
 
 /// cos⁴θh for the slope measure (folded into g0 by log_jet_from), 1 for the bsdf measure.
-inline double measure_scale(Measure measure, const SliceFrame& f) {
+LOCALSIGMA_HOST_DEVICE inline double measure_scale(Measure measure, const SliceFrame& f) {
     const double c2 = f.cos_h * f.cos_h;
     return measure == Measure::slope ? c2 * c2 : 1.0;
 }
 
 /// The measure's own term, added in closed form: ln cos⁴(θh + ε) has derivatives −4 tan θh and
 /// −4(1 + tan²θh) (its value, 4 ln cos θh, is already in g0 through measure_scale).
-inline void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
+LOCALSIGMA_HOST_DEVICE inline void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
     if (measure != Measure::slope) return;
     g.g1 -= 4 * f.t;
     g.g2 -= 4 * (1 + f.t * f.t);
@@ -93,12 +95,13 @@ inline void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
 
 /// The value part of an RGB jet (f at the configuration), into *out when out is given.
 template <class J>
-void store_value(const Rgb<J>& f, Rgb<double>* out) {
+LOCALSIGMA_HOST_DEVICE void store_value(const Rgb<J>& f, Rgb<double>* out) {
     if (out) *out = Rgb<double>(value_of(f.x), value_of(f.y), value_of(f.z));
 }
 
 template <class M>
-LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
+                                           Rgb<double>* f_out) {
     LogJet g;
     if (second) {
         const SlicePoint<Dual2> p = seeded_slice_point<Dual2>(f, opt.slice);
@@ -116,7 +119,8 @@ LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bo
 }
 
 template <class M>
-LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
+                                               Rgb<double>* f_out) {
     const double c4 = measure_scale(opt.measure, f);
     LogJet g;
     if (second) {
@@ -145,7 +149,8 @@ LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt
 ///      u(δ) − 2u(0) + u(−δ) = 2τ²(1 + t²)(1 + 3t² + t²τ²(1 − t²))/(1 − t²τ²)².
 /// Returned as an equivalent LogJet: g1 = u′·Δg/Δu, g2 = u″·Δ²g/Δ²u.
 template <class M>
-LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second, Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
+                                         Rgb<double>* f_out) {
     const double eps = std::numeric_limits<double>::epsilon();
     double delta, cd, sd;  // δ, cos δ, sin δ (the default steps' folded at compile time)
     if (opt.fd_step > 0) {
@@ -208,7 +213,7 @@ LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool
     return g;
 }
 
-inline bool valid_options(const SigmaOptions& o) {
+LOCALSIGMA_HOST_DEVICE inline bool valid_options(const SigmaOptions& o) {
     const auto& w = o.channel_weights;
     return std::isfinite(o.sigma_min) && std::isfinite(o.sigma_max) && o.sigma_min > 0 && o.sigma_max >= o.sigma_min &&
            std::isfinite(o.t_switch) && o.t_switch >= 0 && std::isfinite(o.fd_t_switch) && o.fd_t_switch >= 0 &&
@@ -217,7 +222,7 @@ inline bool valid_options(const SigmaOptions& o) {
 }
 
 /// Validate and normalise a direction; returns the status it earns.
-inline Status prepare_direction(Vec3<double>& v) {
+LOCALSIGMA_HOST_DEVICE inline Status prepare_direction(Vec3<double>& v) {
     if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Status::invalid_direction;
     // Fast path: |v|² comfortably inside the normal range (every direction a renderer passes).
     const double len2 = v.x * v.x + v.y * v.y + v.z * v.z;
@@ -235,7 +240,7 @@ inline Status prepare_direction(Vec3<double>& v) {
     return Status::ok;
 }
 
-inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
+LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
     const bool valid = valid_options(opt);
     r.status = s;
     r.sigma = valid ? opt.sigma_max : 1.0;
@@ -246,7 +251,8 @@ inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
 }
 
 /// σ from the log-jet (shared by every method).
-inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f, const SigmaOptions& opt, bool second) {
+LOCALSIGMA_HOST_DEVICE inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f,
+                                                const SigmaOptions& opt, bool second) {
     if (g.status != Status::ok) return fallback(r, g.status, opt);
     const double t = f.t, t2 = t * t;
     const double num = second ? 2 * (1 + t2) * (1 + 3 * t2) : 2 * t * (1 + t2);
@@ -282,7 +288,7 @@ inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f, con
 
 /// The best method a model supports: analytic, else dual, else finite differences.
 template <Bsdf M>
-constexpr Method best_method() {
+LOCALSIGMA_HOST_DEVICE constexpr Method best_method() {
     if constexpr (AnalyticBsdf<M>)
         return Method::analytic;
     else if constexpr (DualDifferentiableBsdf<M>)
@@ -293,7 +299,7 @@ constexpr Method best_method() {
 
 /// Whether `method` is available for M (the concept it needs is satisfied).
 template <Bsdf M>
-constexpr bool supports(Method method) {
+LOCALSIGMA_HOST_DEVICE constexpr bool supports(Method method) {
     switch (method) {
         case Method::analytic:
             return AnalyticBsdf<M>;
@@ -320,7 +326,7 @@ namespace detail {
 /// The compile-time check behind local_sigma<method> and eval_with_sigma<method>: a readable
 /// error instead of a failed overload resolution.
 template <Method method, class M>
-constexpr void require_method() {
+LOCALSIGMA_HOST_DEVICE constexpr void require_method() {
     static_assert(method != Method::analytic || AnalyticBsdf<M>,
                   "localsigma: Method::analytic needs the model's eval_jet(const SliceJet<J>&) -> Rgb<J> for "
                   "J = Dual1 and Dual2 (concept AnalyticBsdf, docs/conventions.md section 5). Use Method::dual, "
@@ -339,7 +345,8 @@ inline constexpr bool method_supported = method == Method::finite_difference ||
 /// One estimate with the method fixed at compile time (supported by M). When f_out is given it
 /// receives f at the normalised (i, o) from the same evaluations.
 template <Method method, class M>
-LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt, Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt,
+                                           Rgb<double>* f_out) {
     LocalSigma r;
     r.method = method;
     const bool options_ok = valid_options(opt);
@@ -370,7 +377,8 @@ LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaO
 /// (shading frame, both directions pointing away from the surface; need not be unit length).
 /// A method the model does not support is a compile error. Never returns NaN; see Status.
 template <Method method, Bsdf M>
-LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              const SigmaOptions& opt = {}) {
     detail::require_method<method, M>();
     if constexpr (detail::method_supported<method, M>)
         return detail::estimate<method>(model, i, o, opt, nullptr);
@@ -380,15 +388,16 @@ LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>
 
 /// Same, with the best method the model supports (best_method<M>()).
 template <Bsdf M>
-LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              const SigmaOptions& opt = {}) {
     return local_sigma<best_method<M>()>(model, i, o, opt);
 }
 
 /// The method chosen at run time (the probe, JSON materials, a renderer's setting): a method
 /// the model does not support gives Status::unsupported_method (σ = σ_max, k = 0).
 template <Bsdf M>
-LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o, Method method,
-                       const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              Method method, const SigmaOptions& opt = {}) {
     switch (method) {
         case Method::analytic:
             if constexpr (AnalyticBsdf<M>) return local_sigma<Method::analytic>(model, i, o, opt);
@@ -407,16 +416,18 @@ LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>
 /// Float directions (a float renderer's), in each of the three forms: converted exactly to
 /// double; the estimate is the same.
 template <Method method, Bsdf M, std::same_as<float> R>
-LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                              const SigmaOptions& opt = {}) {
     return local_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
 }
 template <Bsdf M, std::same_as<float> R>
-LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                              const SigmaOptions& opt = {}) {
     return local_sigma<best_method<M>()>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
 }
 template <Bsdf M, std::same_as<float> R>
-LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Method method,
-                       const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Method method,
+                                              const SigmaOptions& opt = {}) {
     return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), method, opt);
 }
 
@@ -424,8 +435,8 @@ LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Metho
 /// renderer that evaluates f at the vertex anyway pays for σ is the difference
 /// (docs/performance.md). The method is fixed at compile time, as for local_sigma<method>.
 template <Method method, Bsdf M>
-BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
-                                          const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i,
+                                                                 const Vec3<double>& o, const SigmaOptions& opt = {}) {
     detail::require_method<method, M>();
     BsdfValueAndSigma<double> out;
     if constexpr (detail::method_supported<method, M>) out.sigma = detail::estimate<method>(model, i, o, opt, &out.f);
@@ -433,18 +444,20 @@ BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i,
 }
 /// Same, with the best method the model supports.
 template <Bsdf M>
-BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
-                                          const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i,
+                                                                 const Vec3<double>& o, const SigmaOptions& opt = {}) {
     return eval_with_sigma<best_method<M>()>(model, i, o, opt);
 }
 /// Float directions: f is returned as Rgb<float> (rounded from the double evaluation).
 template <Method method, Bsdf M, std::same_as<float> R>
-BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                                            const SigmaOptions& opt = {}) {
     const BsdfValueAndSigma<double> d = eval_with_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
     return {vec_cast<R>(d.f), d.sigma};
 }
 template <Bsdf M, std::same_as<float> R>
-BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, const SigmaOptions& opt = {}) {
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                                            const SigmaOptions& opt = {}) {
     return eval_with_sigma<best_method<M>()>(model, i, o, opt);
 }
 

@@ -68,7 +68,9 @@ struct LocalSigma {
     Status status = Status::ok;
 
     /// True when σ came from the local fit (possibly clamped), false for fallbacks and errors.
-    bool ok() const { return status == Status::ok || status == Status::clamped_min || status == Status::clamped_max; }
+    LOCALSIGMA_HOST_DEVICE bool ok() const {
+        return status == Status::ok || status == Status::clamped_min || status == Status::clamped_max;
+    }
 };
 
 constexpr std::string_view to_string(Status s) {
