@@ -14,6 +14,8 @@ include(CMakePackageConfigHelpers)
 option(LOCALSIGMA_BUILD_TESTS      "Build the localsigma tests"      ${PROJECT_IS_TOP_LEVEL})
 option(LOCALSIGMA_BUILD_EXAMPLES   "Build the localsigma examples"   ${PROJECT_IS_TOP_LEVEL})
 option(LOCALSIGMA_BUILD_BENCHMARKS "Build the localsigma benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(LOCALSIGMA_BUILD_PROBE      "Build localsigma-probe (needs nlohmann/json only, not the other examples' dependencies)"
+  ${PROJECT_IS_TOP_LEVEL})
 option(LOCALSIGMA_WARNINGS_AS_ERRORS "Treat warnings as errors in localsigma's own targets" OFF)
 option(LOCALSIGMA_SANITIZE "Build localsigma's own targets with ASan + UBSan" OFF)
 
@@ -102,6 +104,10 @@ install(FILES LICENSE README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} OPTIONAL)
 if(LOCALSIGMA_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(LOCALSIGMA_BUILD_PROBE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/probe/CMakeLists.txt)
+  add_subdirectory(examples/probe)
 endif()
 
 if(LOCALSIGMA_BUILD_EXAMPLES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/CMakeLists.txt)
