@@ -25,6 +25,9 @@
 // G2(h, h) = 1/(1 + 2Λ) ≠ G1), so they are not done.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -205,3 +208,5 @@ GlobalSigma global_sigma(const M& model, const GlobalFitOptions& opt = {}) {
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

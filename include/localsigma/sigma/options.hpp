@@ -1,6 +1,9 @@
 // localsigma — options, result and status of the local σ estimators.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <string_view>
@@ -65,7 +68,9 @@ struct LocalSigma {
     Status status = Status::ok;
 
     /// True when σ came from the local fit (possibly clamped), false for fallbacks and errors.
-    bool ok() const { return status == Status::ok || status == Status::clamped_min || status == Status::clamped_max; }
+    LOCALSIGMA_HOST_DEVICE bool ok() const {
+        return status == Status::ok || status == Status::clamped_min || status == Status::clamped_max;
+    }
 };
 
 constexpr std::string_view to_string(Status s) {
@@ -108,3 +113,5 @@ constexpr std::string_view to_string(Slice s) { return s == Slice::difference ? 
 constexpr std::string_view to_string(Measure m) { return m == Measure::slope ? "slope" : "bsdf"; }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20

@@ -1,0 +1,28 @@
+// localsigma — language check and portability macros, included first by every public header.
+//
+// Below C++20 the compiler stops with the one line below: every public header's body is inside
+// `#if LOCALSIGMA_CXX20 ... #endif`, so no follow-up errors are produced.
+#pragma once
+
+#if defined(_MSVC_LANG) && _MSVC_LANG > __cplusplus
+#define LOCALSIGMA_CPLUSPLUS _MSVC_LANG
+#else
+#define LOCALSIGMA_CPLUSPLUS __cplusplus
+#endif
+
+#if LOCALSIGMA_CPLUSPLUS >= 202002L
+#define LOCALSIGMA_CXX20 1
+#else
+#define LOCALSIGMA_CXX20 0
+#error \
+    "localsigma requires C++20: compile with -std=c++20 (CMake: link localsigma::localsigma, which requests cxx_std_20)"
+#endif
+
+/// Functions on the analytic path (core, the analytic models, the estimators) are host and
+/// device functions under a CUDA compiler (nvcc, clang -x cuda) and plain functions otherwise.
+/// GLM marks its own functions the same way (GLM_CUDA_FUNC_DEF).
+#if defined(__CUDACC__)
+#define LOCALSIGMA_HOST_DEVICE __host__ __device__
+#else
+#define LOCALSIGMA_HOST_DEVICE
+#endif
