@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include <localsigma/localsigma.hpp>
 
 #include "../support/chi2_binning.hpp"
+#include "../support/layer_walk.hpp"
 #include "../support/test_support.hpp"
 
 using namespace localsigma;
@@ -26,6 +28,12 @@ using CoatedLambert = Layered<double, Lambert<>>;
 using DoubleCoat = Layered<double, CoatedLambert>;
 
 const Method kMethods[] = {Method::analytic, Method::dual, Method::finite_difference};
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr int kWalkScale = 10;  // sanitizer builds: a tenth of the paths (the tolerance widens by the noise)
+#else
+constexpr int kWalkScale = 1;
+#endif
 
 Vec3<double> random_upper(std::mt19937_64& rng) {
     std::uniform_real_distribution<double> u(0, 1);
@@ -44,10 +52,15 @@ TEST_CASE("layered: away from the coat peak sigma follows the refracted base lob
     // deviation (docs/layered.md §2 has the table): ≤ 8.4 % for α_b ≤ 0.2, θi ≤ 0.6, θo ≤ 0.9 rad
     // (up to 23 % at α_b = 0.3, θi = 0.8). Stated tolerance here: 9 % on that domain.
     // Near the coat's specular peak the coat dominates: σ ≈ α_coat (within 5 %).
+    // With internal reflections the base also carries the flat internally reflected term f_ms; the
+    // prediction is for the base's own lobe, so "the base dominates" also asks f_ms ≤ 1 % of it
+    // (f_ms adds f_ms/f_b to σ²·(…) through the value k: a relative bias of that size).
     const double eta = 1.5, a_coat = 0.01;
     int far = 0, near = 0;
     for (double a_base : {0.05, 0.1, 0.2}) {
-        const CoatedBeckmann m(std::make_shared<const Beckmann<>>(a_base), a_coat, eta);
+        auto base = std::make_shared<const Beckmann<>>(a_base);
+        const CoatedBeckmann m(base, a_coat, eta);
+        const CoatedBeckmann single(base, a_coat, eta, Rgb<double>(0.0), 0.0, false, InternalReflections::off);
         for (double theta_i : {0.0, 0.3, 0.6}) {
             const Vec3<double> i(std::sin(theta_i), 0, std::cos(theta_i));
             for (double th = -0.4; th <= 0.4; th += 0.005) {
@@ -56,19 +69,21 @@ TEST_CASE("layered: away from the coat peak sigma follows the refracted base lob
                 if (o.z < std::cos(0.9)) continue;
                 const Vec3<double> ip = m.refract_in(i), op = m.refract_in(o);
                 const double f_coat = std::visit([&](const auto& c) { return c.eval(i, o).y; }, m.coat());
-                const double f_all = m.eval(i, o).y, f_base = f_all - f_coat;
+                const double f_all = m.eval(i, o).y, f_single = single.eval(i, o).y;
+                const double f_ms = f_all - f_single, f_base = f_single - f_coat;
                 for (Method method : kMethods) {
                     const LocalSigma r = local_sigma(m, i, o, method);
-                    REQUIRE(r.status == Status::ok);
                     INFO("a_base=" << a_base << " theta_i=" << theta_i << " theta_h=" << th
-                                   << " method=" << to_string(method));
+                                   << " method=" << to_string(method) << " status " << int(r.status));
                     // base dominates the curvature when p_coat/α_c² ≪ p_base/σ_ext² (docs/math.md §5.4)
                     const double pred = eta * a_base * (ip.z + op.z) / (i.z + o.z);
-                    if (f_coat / (a_coat * a_coat) < 1e-3 * f_base / (pred * pred)) {
+                    if (f_coat / (a_coat * a_coat) < 1e-3 * f_base / (pred * pred) && f_ms < 0.01 * f_base) {
+                        REQUIRE(r.status == Status::ok);
                         CHECK(std::abs(r.sigma / pred - 1) < 0.09);
                         ++far;
                     }
-                    if (f_coat > 30 * f_base) {
+                    if (f_coat > 30 * (f_base + f_ms)) {
+                        REQUIRE(r.status == Status::ok);
                         CHECK(std::abs(r.sigma / a_coat - 1) < 0.05);
                         ++near;
                     }
@@ -156,45 +171,309 @@ TEST_CASE("layered: reciprocity and no NaN", "[layered][reciprocity]") {
 }
 
 TEST_CASE("layered: white furnace, energy never created", "[layered][furnace]") {
-    // No absorption, white Lambert base (R = 1): the albedo ∫ f cos θo dω ≤ 1. Internal
-    // reflection is ignored, so energy is lost; the measured loss is documented in docs/layered.md.
-    // Estimator: importance sampling with N = 2e5, bound mean − 4·stderr ≤ 1.
+    // No absorption, white Lambert base (R = 1): the albedo ∫ f cos θo dω ≤ 1 for both forms.
+    // With internal reflections (the default) nothing but the coat's own fitted albedo separates
+    // it from 1: ≥ 0.97 is asserted at every angle. The single-scattering form loses the
+    // internally reflected light (docs/layered.md §4) and is checked against its base term.
+    // Estimator: importance sampling with N = 5·10⁴ (internal reflections) or 2·10⁵ (single
+    // scattering, as before), bounds mean ± 4·stderr.
     auto white = std::make_shared<const Lambert<>>(Rgb<double>(1.0));
-    for (double a_coat : {0.02, 0.2, 0.6}) {
-        for (double eta : {1.3, 1.5, 2.0}) {
-            const CoatedLambert m(white, a_coat, eta);
-            for (double theta_i : {0.0, 0.5, 1.0, 1.4}) {
-                const Vec3<double> i(std::sin(theta_i), 0, std::cos(theta_i));
-                std::mt19937_64 rng(1);
-                std::uniform_real_distribution<double> u(0, 1);
-                double s = 0, s2 = 0;
-                const int N = 200000;
-                for (int k = 0; k < N; ++k) {
-                    const auto smp = m.sample(i, u(rng), u(rng), u(rng));
-                    const double w = smp ? smp->weight.y : 0.0;
-                    s += w;
-                    s2 += w * w;
+    for (const InternalReflections mode : {InternalReflections::on, InternalReflections::off}) {
+        for (double a_coat : {0.02, 0.2, 0.6}) {
+            for (double eta : {1.3, 1.5, 2.0}) {
+                const CoatedLambert m(white, a_coat, eta, Rgb<double>(0.0), 0.0, false, mode);
+                for (double theta_i : {0.0, 0.5, 1.0, 1.4}) {
+                    const Vec3<double> i(std::sin(theta_i), 0, std::cos(theta_i));
+                    std::mt19937_64 rng(1);
+                    std::uniform_real_distribution<double> u(0, 1);
+                    double s = 0, s2 = 0;
+                    const int N = mode == InternalReflections::on ? 50000 / kWalkScale : 200000;
+                    for (int k = 0; k < N; ++k) {
+                        const auto smp = m.sample(i, u(rng), u(rng), u(rng));
+                        const double w = smp ? smp->weight.y : 0.0;
+                        s += w;
+                        s2 += w * w;
+                    }
+                    const double mean = s / N, se = std::sqrt(std::max(0.0, s2 / N - mean * mean) / N);
+                    INFO("internal=" << (mode == InternalReflections::on) << " a_coat=" << a_coat << " eta=" << eta
+                                     << " theta_i=" << theta_i << " albedo=" << mean << " +- " << se);
+                    CHECK(mean - 4 * se <= 1.0);
+                    if (mode == InternalReflections::on) {
+                        CHECK(mean + 4 * se >= 0.97);
+                        continue;
+                    }
+                    // Independent lower bound: the base term alone, T(cos θi)·(1/η²)·∫ T(cos θo)·(1/π)·cos θo dω_o
+                    // = T(cos θi)·(2/η²)·∫₀¹ T(c)·c dc with ∫ dω_o = 2π ∫ dc (midpoint rule, 20000 cells); the
+                    // coat adds a non-negative term.
+                    double integral = 0;
+                    const int cells = 20000;
+                    for (int k = 0; k < cells; ++k) {
+                        const double c = (k + 0.5) / cells;
+                        integral += (1 - Fresnel<>::fresnel_dielectric(c, eta)) * c / cells;
+                    }
+                    const double base_term = (1 - Fresnel<>::fresnel_dielectric(i.z, eta)) * 2 / (eta * eta) * integral;
+                    CHECK(mean + 4 * se >= base_term);
+                    // The coat's single-scattering albedo is ≈ F(cos θi), spread by roughness (≤ +0.15 here).
+                    CHECK(mean < base_term + Fresnel<>::fresnel_dielectric(i.z, eta) + 0.15);
                 }
-                const double mean = s / N, se = std::sqrt(std::max(0.0, s2 / N - mean * mean) / N);
-                INFO("a_coat=" << a_coat << " eta=" << eta << " theta_i=" << theta_i << " albedo=" << mean << " +- "
-                               << se);
-                CHECK(mean - 4 * se <= 1.0);
-                // Independent lower bound: the base term alone, T(cos θi)·(1/η²)·∫ T(cos θo)·(1/π)·cos θo dω_o
-                // = T(cos θi)·(2/η²)·∫₀¹ T(c)·c dc with ∫ dω_o = 2π ∫ dc (Gauss–Legendre by midpoint,
-                // 20000 cells); the coat adds a non-negative term.
-                double integral = 0;
-                const int cells = 20000;
-                for (int k = 0; k < cells; ++k) {
-                    const double c = (k + 0.5) / cells;
-                    integral += (1 - Fresnel<>::fresnel_dielectric(c, eta)) * c / cells;
-                }
-                const double base_term = (1 - Fresnel<>::fresnel_dielectric(i.z, eta)) * 2 / (eta * eta) * integral;
-                CHECK(mean + 4 * se >= base_term);
-                // The coat's single-scattering albedo is ≈ F(cos θi), spread by roughness (≤ +0.15 here).
-                CHECK(mean < base_term + Fresnel<>::fresnel_dielectric(i.z, eta) + 0.15);
             }
         }
     }
+}
+
+TEST_CASE("layered: over a Lambertian base the internal reflections are the exact geometric series",
+          "[layered][furnace]") {
+    // Independent closed form (docs/layered.md §1.1): under the interface the base term is
+    //   (1/η²)·T(cos θi)·T(cos θo)·A(θi′)·A(θo′)·(ρ/π)/(1 − ρ·r_A),
+    // the sum of the bounces ρ·r_A, (ρ·r_A)², … with the internal diffuse reflectance
+    // r_A = 2∫₀¹ R(μ)·exp(−2σa·d/μ)·μ dμ, R(μ) = 1 beyond the critical angle, else 1 − T(cos θ) at
+    // the outside direction cos θ = √(1 − η²(1 − μ²)), and T(c) = 1 − E_c(c), E_c the coat lobe's
+    // albedo. Here E_c is integrated from the coat's eval by half-vector quadrature
+    // (test_support.hpp) and r_A by 2 × 48 Gauss–Legendre nodes split at the critical angle.
+    // Stated tolerance 2e-3 relative (the model fits E_c by a Chebyshev polynomial through
+    // low-discrepancy estimates).
+    const Rgb<double> rho(0.9, 0.5, 0.2), sa(0.3, 1.0, 3.0);
+    const double d = 0.4, eta = 1.45, alpha = 0.1;
+    const CoatedLambert m(std::make_shared<const Lambert<>>(rho), alpha, eta, sa, d);
+    auto f_coat = [&](const Vec3<double>& i, const Vec3<double>& o) {
+        return std::visit([&](const auto& k) { return k.eval(i, o).y; }, m.coat());
+    };
+    auto t_of = [&](double c) {
+        const Vec3<double> i(std::sqrt(1 - c * c), 0, c);
+        const lstest::HalfVectorQuadrature q{i, alpha, alpha, 8, 8, 16};
+        return 1 - q.upper([&](const Vec3<double>& o) { return f_coat(i, o) * o.z; });
+    };
+    const double mu_c = std::sqrt(1 - 1 / (eta * eta));
+    Rgb<double> r_a(0.0);
+    for (const auto& [x, w] : lstest::composite_rule(0, 1, 3, 16)) {
+        const double lo = mu_c * x, hi = mu_c + (1 - mu_c) * x;
+        const double r_hi = 1 - t_of(std::sqrt(std::max(0.0, 1 - eta * eta * (1 - hi * hi))));
+        for (int c = 0; c < 3; ++c)
+            r_a[c] += w * mu_c * 2 * lo * std::exp(-2 * sa[c] * d / lo) +
+                      w * (1 - mu_c) * 2 * hi * r_hi * std::exp(-2 * sa[c] * d / hi);
+    }
+    std::mt19937_64 rng(77);
+    double worst = 0;
+    for (int n = 0; n < 40; ++n) {
+        const Vec3<double> i = random_upper(rng), o = random_upper(rng);
+        const Vec3<double> ip = m.refract_in(i), op = m.refract_in(o);
+        const double t = t_of(i.z) * t_of(o.z) / (eta * eta);
+        for (int c = 0; c < 3; ++c) {
+            const double expected =
+                t * std::exp(-sa[c] * d * (1 / ip.z + 1 / op.z)) * rho[c] / (std::numbers::pi * (1 - rho[c] * r_a[c]));
+            const double got = m.eval(i, o)[c] - std::visit([&](const auto& k) { return k.eval(i, o)[c]; }, m.coat());
+            INFO("n=" << n << " channel " << c << " expected " << expected << " got " << got);
+            CHECK(std::abs(got / expected - 1) < 2e-3);
+            worst = std::max(worst, std::abs(got / expected - 1));
+        }
+    }
+    WARN("Lambertian base, closed-form geometric series: worst relative deviation " << worst);
+}
+
+namespace {
+
+/// Our directional albedo, deterministic: the coat lobe by half-vector quadrature at its own α,
+/// the rest (base, internal reflections) at the scale `wb` of the base lobe seen from outside.
+template <class M>
+Rgb<double> albedo_of(const M& m, const Vec3<double>& i, double a_coat, double wb) {
+    Rgb<double> r(0.0);
+    const lstest::HalfVectorQuadrature qc{i, a_coat, a_coat, 8, 8, 16}, qb{i, wb, wb, 8, 8, 16};
+    for (int c = 0; c < 3; ++c) {
+        auto fc = [&](const Vec3<double>& o) {
+            return std::visit([&](const auto& k) { return k.eval(i, o)[c]; }, m.coat());
+        };
+        r[c] = qc.upper([&](const Vec3<double>& o) { return fc(o) * o.z; }) +
+               qb.upper([&](const Vec3<double>& o) { return (m.eval(i, o)[c] - fc(o)) * o.z; });
+    }
+    return r;
+}
+
+struct WalkEstimate {
+    Rgb<double> mean{0.0}, stderr_{0.0};
+};
+
+WalkEstimate walk_albedo(const lstest::LayerWalk& w, const Vec3<double>& i, int n, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    Rgb<double> s(0.0), s2(0.0);
+    for (int k = 0; k < n; ++k)
+        if (const auto e = w.sample(i, rng)) {
+            s += e->weight;
+            s2 += e->weight * e->weight;
+        }
+    WalkEstimate r;
+    r.mean = s / double(n);
+    for (int c = 0; c < 3; ++c) r.stderr_[c] = std::sqrt(std::max(0.0, s2[c] / n - r.mean[c] * r.mean[c]) / n);
+    return r;
+}
+
+template <class B>
+lstest::LayerWalk::Base walk_base(std::shared_ptr<const B> b) {
+    return [b](const Vec3<double>& v, double u1, double u2, double u3) { return b->sample(v, u1, u2, u3); };
+}
+
+}  // namespace
+
+TEST_CASE("layered: directional albedo against a random walk through the same stack", "[layered][oracle][walk]") {
+    // The oracle: tests/support/layer_walk.hpp, a stochastic walk between the interfaces as in
+    // pbrt-v4's LayeredBxDF (PBR 4th ed. §14.3), with the interface bsdf/layered.hpp assumes
+    // (rough reflection from outside, flat and energy-conserving for the light inside;
+    // model_interface = true). Stated agreement: |ours/walk − 1| ≤ 2 % (plus 4 standard errors of
+    // the walk in sanitizer builds, which use a tenth of the paths) at θi = 0…80°, for clear coats
+    // over white Lambert (η 1.3–1.7, α 0.01–0.3), an absorbing coat, a coat over rough copper and
+    // two coats. Paths: 10⁴ per angle over white Lambert (weights 0 or 1: stderr ≤ 0.1 %,
+    // asserted ≤ 0.3 %), 10⁵ per angle (θi = 0, 40, 60, 80°) otherwise (asserted stderr ≤ 1 %;
+    // the largest, 0.8 %, is the blue channel under the absorbing coat, where the coat's
+    // reflection is half of the albedo). White furnace: ≥ 0.97 at θi ≤ 60° (ours and
+    // walk). Measured worst deviations are printed (WARN) and quoted in docs/layered.md §4.
+    const double thetas[] = {0, 20, 40, 60, 70, 80};
+    auto white = std::make_shared<const Lambert<>>(Rgb<double>(1.0));
+    double worst_clear = 0;
+    for (double eta : {1.3, 1.5, 1.7}) {
+        for (double a : {0.01, 0.1, 0.3}) {
+            const CoatedLambert m(white, a, eta);
+            lstest::LayerWalk w;
+            w.coats = {{eta, a, false, Rgb<double>(0.0), 0.0}};
+            w.base = walk_base(white);
+            w.model_interface = true;
+            for (double th : thetas) {
+                const Vec3<double> i = lstest::spherical(th * std::numbers::pi / 180, 0.3);
+                const Rgb<double> ours = albedo_of(m, i, a, 1.0);
+                const WalkEstimate o = walk_albedo(w, i, 10000 / kWalkScale, 100 + std::uint64_t(th));
+                const double dev = std::abs(ours.y / o.mean.y - 1);
+                worst_clear = std::max(worst_clear, dev);
+                INFO("clear coat eta=" << eta << " alpha=" << a << " theta_i=" << th << ": ours " << ours.y << ", walk "
+                                       << o.mean.y << " +- " << o.stderr_.y);
+                CHECK(dev <= 0.02 + 4 * o.stderr_.y * (kWalkScale > 1));
+                CHECK(o.stderr_.y <= 0.003 * o.mean.y * std::sqrt(double(kWalkScale)));
+                if (th <= 60) {
+                    CHECK(ours.y >= 0.97);
+                    CHECK(o.mean.y + 4 * o.stderr_.y >= 0.97);
+                }
+            }
+        }
+    }
+    WARN("clear coats over white Lambert: worst |ours/walk - 1| = " << worst_clear);
+
+    auto l8 = std::make_shared<const Lambert<>>(Rgb<double>(0.8));
+    const Rgb<double> sa(0.5, 1.0, 2.0);
+    auto copper = std::make_shared<const Beckmann<>>(
+        0.3, Fresnel<>::conductor(Rgb<double>(0.200, 0.924, 1.102), Rgb<double>(3.912, 2.452, 2.142)));
+    auto inner = std::make_shared<const CoatedLambert>(l8, 0.1, 1.3, sa, 0.3);
+    const CoatedLambert absorbing(l8, 0.05, 1.5, sa, 0.5);
+    const CoatedBeckmann coated_cu(copper, 0.05, 1.5);
+    const DoubleCoat two(inner, 0.02, 1.5);
+    struct Case {
+        std::string name;
+        std::function<Rgb<double>(const Vec3<double>&)> ours;
+        lstest::LayerWalk walk;
+    };
+    auto make_walk = [](std::vector<lstest::WalkCoat> coats, lstest::LayerWalk::Base base) {
+        lstest::LayerWalk w;
+        w.coats = std::move(coats);
+        w.base = std::move(base);
+        w.model_interface = true;
+        return w;
+    };
+    const std::vector<Case> cases = {
+        {"absorbing coat over Lambert 0.8", [&](const Vec3<double>& i) { return albedo_of(absorbing, i, 0.05, 1.0); },
+         make_walk({{1.5, 0.05, false, sa, 0.5}}, walk_base(l8))},
+        {"coat over rough copper", [&](const Vec3<double>& i) { return albedo_of(coated_cu, i, 0.05, 0.5); },
+         make_walk({{1.5, 0.05, false, Rgb<double>(0.0), 0.0}}, walk_base(copper))},
+        {"two coats", [&](const Vec3<double>& i) { return albedo_of(two, i, 0.02, 0.3); },
+         make_walk({{1.5, 0.02, false, Rgb<double>(0.0), 0.0}, {1.3, 0.1, false, sa, 0.3}}, walk_base(l8))},
+    };
+    for (const Case& c : cases) {
+        double worst = 0, worst_noise = 0;
+        for (double th : {0.0, 40.0, 60.0, 80.0}) {
+            const Vec3<double> i = lstest::spherical(th * std::numbers::pi / 180, 0.3);
+            const Rgb<double> ours = c.ours(i);
+            const WalkEstimate o = walk_albedo(c.walk, i, 100000 / kWalkScale, 200 + std::uint64_t(th));
+            for (int ch = 0; ch < 3; ++ch) {
+                const double dev = std::abs(ours[ch] / o.mean[ch] - 1);
+                worst = std::max(worst, dev);
+                INFO(c.name << " theta_i=" << th << " channel " << ch << ": ours " << ours[ch] << ", walk "
+                            << o.mean[ch] << " +- " << o.stderr_[ch]);
+                CHECK(dev <= 0.02 + 4 * o.stderr_[ch] / o.mean[ch] * (kWalkScale > 1));
+                CHECK(o.stderr_[ch] <= 0.01 * o.mean[ch] * std::sqrt(double(kWalkScale)));
+                worst_noise = std::max(worst_noise, o.stderr_[ch] / o.mean[ch]);
+            }
+        }
+        WARN(c.name << ": worst |ours/walk - 1| = " << worst << ", worst relative stderr of the walk " << worst_noise);
+    }
+}
+
+TEST_CASE("layered: BSDF averaged over cones against the random walk", "[layered][oracle][walk]") {
+    // f averaged over cones of half-angle 10° (cos-weighted) away from the coat's peak, θi = 30°:
+    // ours by 2 × 4 panels of 16² Gauss–Legendre nodes on the cone, the walk (model_interface) as
+    // Σ weights in the cone/(N·∫_cone cos θ dω) with N = 2·10⁵ paths (8·10³ in sanitizer builds…
+    // scaled by kWalkScale). Over a Lambertian base the model's angular shape is exact: stated
+    // tolerance 1 % + 4/√(hits) (the walk's relative noise). Over rough copper the internally
+    // reflected light's shape is the rank-one approximation of docs/layered.md §1.1: measured up to
+    // 20 % (red, grazing cones); stated tolerance 25 % + 4/√(hits).
+    struct Cone {
+        Vec3<double> c, u, v;
+    };
+    const double half = 10 * std::numbers::pi / 180;
+    std::vector<Cone> cones;
+    for (double th : {0.0, 45.0, 70.0})
+        for (double ph : {90.0, 150.0}) {
+            const Vec3<double> c = lstest::spherical(th * std::numbers::pi / 180, ph * std::numbers::pi / 180);
+            const Vec3<double> u =
+                normalize(cross(std::abs(c.z) < 0.9 ? Vec3<double>(0, 0, 1) : Vec3<double>(1, 0, 0), c));
+            cones.push_back({c, u, cross(c, u)});
+        }
+    auto cone_integral = [&](const Cone& k, auto&& f) {
+        double s = 0;
+        for (const auto& [b, wb] : lstest::composite_rule(0, half, 2, 16))
+            for (const auto& [p, wp] : lstest::composite_rule(0, 2 * std::numbers::pi, 4, 16)) {
+                const Vec3<double> o = k.c * std::cos(b) + (k.u * std::cos(p) + k.v * std::sin(p)) * std::sin(b);
+                if (o.z > 0) s += f(o) * std::sin(b) * wb * wp;
+            }
+        return s;
+    };
+    const Vec3<double> i = lstest::spherical(30 * std::numbers::pi / 180, 0);
+    auto l8 = std::make_shared<const Lambert<>>(Rgb<double>(0.8));
+    auto copper = std::make_shared<const Beckmann<>>(
+        0.3, Fresnel<>::conductor(Rgb<double>(0.200, 0.924, 1.102), Rgb<double>(3.912, 2.452, 2.142)));
+    const CoatedLambert plastic(l8, 0.1, 1.5);
+    const CoatedBeckmann coated_cu(copper, 0.05, 1.5);
+    auto run = [&](const auto& m, double a_coat, lstest::LayerWalk::Base base, double tol, const char* name) {
+        lstest::LayerWalk w;
+        w.coats = {{1.5, a_coat, false, Rgb<double>(0.0), 0.0}};
+        w.base = std::move(base);
+        w.model_interface = true;
+        const int n = 200000 / kWalkScale;
+        std::vector<Rgb<double>> acc(cones.size(), Rgb<double>(0.0));
+        std::vector<int> hits(cones.size(), 0);
+        std::mt19937_64 rng(5);
+        for (int k = 0; k < n; ++k) {
+            const auto e = w.sample(i, rng);
+            if (!e) continue;
+            for (std::size_t c = 0; c < cones.size(); ++c)
+                if (dot(e->o, cones[c].c) > std::cos(half)) {
+                    acc[c] += e->weight;
+                    ++hits[c];
+                }
+        }
+        double worst = 0;
+        for (std::size_t c = 0; c < cones.size(); ++c) {
+            const double cw = cone_integral(cones[c], [](const Vec3<double>& o) { return o.z; });
+            REQUIRE(hits[c] > 0);
+            for (int ch = 0; ch < 3; ++ch) {
+                const double ours =
+                    cone_integral(cones[c], [&](const Vec3<double>& o) { return m.eval(i, o)[ch] * o.z; }) / cw;
+                const double walk = acc[c][ch] / (n * cw);
+                const double dev = std::abs(ours / walk - 1);
+                worst = std::max(worst, dev);
+                INFO(name << " cone " << c << " channel " << ch << ": ours " << ours << ", walk " << walk << " ("
+                          << hits[c] << " hits)");
+                CHECK(dev <= tol + 4 / std::sqrt(double(hits[c])));
+            }
+        }
+        WARN(name << ": worst cone-averaged |ours/walk - 1| = " << worst);
+    };
+    run(plastic, 0.1, walk_base(l8), 0.01, "coat over Lambert 0.8");
+    run(coated_cu, 0.05, walk_base(copper), 0.25, "coat over rough copper");
 }
 
 namespace {

@@ -439,6 +439,27 @@ TEST_CASE("layered materials parse to the same model as built in C++, and nest",
     for (int c = 0; c < 3; ++c) CHECK(parsed.eval(i, o)[c] == direct.eval(i, o)[c]);
     CHECK(local_sigma(parsed, i, o).sigma == local_sigma(direct, i, o).sigma);
 
+    // "internal_reflections": false is the single-scattering form; the default follows them.
+    const AnyBsdf<double> single = parse_material(
+        R"({"type":"layered","coat":{"alpha":0.05,"eta":1.5},"internal_reflections":false,"base":{"type":"lambert"}})");
+    const AnyBsdf<double> multi = parse_material(
+        R"({"type":"layered","coat":{"alpha":0.05,"eta":1.5},"internal_reflections":true,"base":{"type":"lambert"}})");
+    const AnyBsdf<double> deflt =
+        parse_material(R"({"type":"layered","coat":{"alpha":0.05,"eta":1.5},"base":{"type":"lambert"}})");
+    auto lambert = std::make_shared<const AnyBsdf<double>>(Lambert<double>());
+    const Layered<double, AnyBsdf<double>> single_direct(lambert, 0.05, 1.5, Rgb<double>(0.0), 0.0, false,
+                                                         InternalReflections::off);
+    const Layered<double, AnyBsdf<double>> multi_direct(lambert, 0.05, 1.5);
+    for (int c = 0; c < 3; ++c) {
+        CHECK(single.eval(i, o)[c] == single_direct.eval(i, o)[c]);
+        CHECK(multi.eval(i, o)[c] == multi_direct.eval(i, o)[c]);
+        CHECK(deflt.eval(i, o)[c] == multi_direct.eval(i, o)[c]);
+        CHECK(multi.eval(i, o)[c] > single.eval(i, o)[c]);
+    }
+    check_error(
+        R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5},"internal_reflections":1,"base":{"type":"lambert"}})",
+        "material.internal_reflections", "expected true or false, got 1");
+
     check_error(R"({"type":"layered","coat":{"alpha":0.1,"eta":1.5}})", "material", "missing key \"base\"");
     check_error(R"({"type":"layered","coat":{"alpha":0.1,"eta":1.0},"base":{"type":"lambert"}})", "material.coat.eta",
                 "expected a number in (1, 4]");

@@ -5,6 +5,7 @@
 // L(μ) series).
 #pragma once
 
+#include <optional>
 #include <utility>
 #include <variant>
 
@@ -50,5 +51,12 @@ public:
 private:
     Variant v_;
 };
+
+/// A Lambertian AnyBsdf's reflectance (Layered sums its internal reflections exactly over it).
+template <class T>
+std::optional<Rgb<double>> lambertian_reflectance(const AnyBsdf<T>& m) {
+    if (const auto* l = std::get_if<Lambert<T>>(&m.variant())) return lambertian_reflectance(*l);
+    return std::nullopt;
+}
 
 }  // namespace localsigma

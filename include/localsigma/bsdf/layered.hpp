@@ -10,21 +10,87 @@
 // 1/η²: radiance compression into the denser layer, dω′/dω = cos θ/(η² cos θ′), which together
 // with the base's own cos θi′ makes the sum reciprocal (docs/research/ctd-and-layered-notes.md
 // §2; the structure of Mitsuba 0.6's roughcoating and Weidlich & Wilkie 2007). Internal
-// reflections at the interface are ignored: energy is lost, never created (white furnace,
-// docs/layered.md).
+// reflections at the interface are followed by default (InternalReflections::on): light the
+// base sends up that the interface reflects back down is summed over all its round trips,
+//
+//   f += (1/η²)·T(cos θi)·T(cos θo)·A(θi′)·A(θo′)·X(cos θi′)·X(cos θo′)/(π·N),
+//
+// X(μ) the fraction of the light reaching the base at μ that is reflected down at least once and
+// eventually leaves, N its normalisation: the exact geometric series for a Lambertian base
+// (Kelemen & Szirmay-Kalos 2001, Weidlich & Wilkie 2007, Mitsuba 0.6 roughplastic's "nonlinear"
+// form) and, for any isotropic base, exact energy with an approximate angular shape
+// (docs/layered.md §1.1 has the derivation and the limits).
+// InternalReflections::off is the single-scattering form: energy is lost, never created.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <stdexcept>
+#include <utility>
 #include <variant>
+#include <vector>
 
 #include "../core/slice.hpp"
 #include "fresnel.hpp"
+#include "lambert.hpp"
 #include "microfacet_reflection.hpp"
 
 namespace localsigma {
+
+/// Whether a coat follows the light its interface reflects back down into the layer
+/// (docs/layered.md §1.1). off: the single-scattering form (that light is lost).
+enum class InternalReflections { off, on };
+
+/// The reflectance of a Lambertian base, nullopt for any other model. Layered uses it to sum the
+/// internal reflections exactly over a Lambertian base; other model holders (AnyBsdf) overload
+/// it (found by argument-dependent lookup).
+template <class M>
+std::optional<Rgb<double>> lambertian_reflectance(const M&) {
+    return std::nullopt;
+}
+template <class T>
+std::optional<Rgb<double>> lambertian_reflectance(const Lambert<T>& m) {
+    return Rgb<double>(double(m.reflectance.x), double(m.reflectance.y), double(m.reflectance.z));
+}
+
+namespace detail {
+/// n-point Gauss–Legendre rule on [0, 1]: nodes are the roots of P_n (Newton's method from
+/// cos(π(k + 3/4)/(n + 1/2))), weights 1/((1 − x²)P_n′(x)²) on [−1, 1] halved (Abramowitz &
+/// Stegun 1964, 25.4.29).
+template <class T, std::size_t N>
+void gauss_legendre01(std::array<T, N>& x01, std::array<T, N>& w01) {
+    const int n = int(N);
+    for (int k = 0; k < n; ++k) {
+        double x = std::cos(3.141592653589793 * (k + 0.75) / (n + 0.5)), p0 = 1, p1 = x;
+        for (int it = 0; it < 100; ++it) {
+            p0 = 1;
+            p1 = x;
+            for (int j = 1; j < n; ++j) {  // (j+1)P_{j+1} = (2j+1)x P_j − j P_{j−1}
+                const double p2 = ((2 * j + 1) * x * p1 - j * p0) / (j + 1);
+                p0 = p1;
+                p1 = p2;
+            }
+            const double dx = p1 / (n * (x * p1 - p0) / (x * x - 1));
+            x -= dx;
+            if (std::abs(dx) < 1e-15) break;
+        }
+        p0 = 1;
+        p1 = x;
+        for (int j = 1; j < n; ++j) {
+            const double p2 = ((2 * j + 1) * x * p1 - j * p0) / (j + 1);
+            p0 = p1;
+            p1 = p2;
+        }
+        const double dp = n * (x * p1 - p0) / (x * x - 1);
+        x01[std::size_t(k)] = T(0.5 * (x + 1));
+        w01[std::size_t(k)] = T(1.0 / ((1 - x * x) * dp * dp));
+    }
+}
+}  // namespace detail
 
 template <class T, class Base>
 class Layered {
@@ -33,9 +99,16 @@ public:
 
     /// η: index of the coat relative to the outside, in (1, 4]; sigma_a: absorption
     /// coefficient (1/length) per channel, ≥ 0; thickness d ≥ 0 in the same length unit.
+    /// internal: follow the light reflected back down at the interface (default) or drop it
+    /// (the single-scattering form of earlier versions; docs/layered.md §1.1).
     Layered(std::shared_ptr<const Base> base, T coat_alpha, T eta, Rgb<T> sigma_a = Rgb<T>(T(0)), T thickness = T(0),
-            bool ggx_coat = false)
-        : base_(std::move(base)), eta_(eta), sigma_a_(sigma_a), thickness_(thickness) {
+            bool ggx_coat = false, InternalReflections internal = InternalReflections::on)
+        : base_(std::move(base)),
+          eta_(eta),
+          sigma_a_(sigma_a),
+          thickness_(thickness),
+          internal_(internal),
+          coat_alpha_(coat_alpha) {
         if (!base_) throw std::invalid_argument("localsigma::Layered: base must not be null");
         if (!(eta > T(1) && eta <= T(4))) throw std::invalid_argument("localsigma::Layered: eta must be in (1, 4]");
         if (!(coat_alpha > T(0) && coat_alpha <= T(4)))
@@ -48,11 +121,20 @@ public:
             coat_ = Ggx<T>(coat_alpha, f);
         else
             coat_ = Beckmann<T>(coat_alpha, f);
+        if (internal_ == InternalReflections::on) init_internal_reflections();
     }
 
     const Base& base() const { return *base_; }
     T eta() const { return eta_; }
     const Coat& coat() const { return coat_; }
+    InternalReflections internal_reflections() const { return internal_; }
+    /// X(cos θ′) of docs/layered.md §1.1: of the light reaching the base at cos θ′ inside the
+    /// layer, the fraction that is reflected down by the interface at least once and eventually
+    /// leaves (per channel; 0 when internal reflections are off).
+    Rgb<T> internal_reflection_albedo(T cos_inside) const { return returned(cos_inside); }
+    /// The interface's transmittance from outside at cos θ: 1 − E_c(cos θ) with internal reflections
+    /// (E_c the coat lobe's directional albedo, fitted at construction), 1 − F(cos θ) without.
+    T coat_transmittance(T cos_theta) const { return transmittance(cos_theta); }
 
     /// The direction inside the layer: (v_xy/η, √(1 − |v_xy|²/η²)).
     template <Scalar S>
@@ -67,7 +149,7 @@ public:
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         const Rgb<S> coat = std::visit([&](const auto& c) { return c.eval(i, o); }, coat_);
         const Vec3<S> ip = refract_in(i), op = refract_in(o);
-        return coat + base_->eval(ip, op) * through_layer(i.z, o.z, ip.z, op.z);
+        return coat + (base_->eval(ip, op) + internal_term(ip.z, op.z)) * through_layer(i.z, o.z, ip.z, op.z);
     }
 
     /// Analytic jets: the coat's own closed-form jets, and the base's jets on the refracted
@@ -87,12 +169,14 @@ public:
         inner.u = (s.x * s.x + s.y * s.y) / (s.z * s.z);
         inner.cos_phi_h = j.cos_phi_h;
         inner.sin_phi_h = j.sin_phi_h;
-        return coat + base_->eval_jet(inner) * through_layer(j.p.i.z, j.p.o.z, inner.p.i.z, inner.p.o.z);
+        return coat + (base_->eval_jet(inner) + internal_term(inner.p.i.z, inner.p.o.z)) *
+                          through_layer(j.p.i.z, j.p.o.z, inner.p.i.z, inner.p.o.z);
     }
 
     /// Lobe choice: the coat with probability P_c = F/(F + (1 − F)·A), F = F(cos θi), A the
-    /// luminance of the absorption along i′ down and back; else the base at i′, refracted out
-    /// (no sample when o′ cannot leave the layer: total internal reflection).
+    /// luminance of the absorption along i′ down and back; else, with probability P_m
+    /// (internal_probability), the internal-reflection term by cosine-weighted o; else the base at
+    /// i′, refracted out (no sample when o′ cannot leave the layer: total internal reflection).
     std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
         if (!(i.z > 0)) return std::nullopt;
         const T pc = coat_probability(i);
@@ -101,9 +185,15 @@ public:
             const auto s = std::visit([&](const auto& c) { return c.sample(i, u1, u2, T(0)); }, coat_);
             if (s) o = s->o;
         } else {
-            const T u_base = std::min((u_lobe - pc) / (T(1) - pc), T(1) - std::numeric_limits<T>::epsilon());
-            const auto s = base_->sample(refract_in(i), u1, u2, u_base);
-            if (s) o = refract_out(s->o);
+            const T pm = internal_probability(i);
+            const T v = (u_lobe - pc) / (T(1) - pc);
+            if (v < pm) {
+                o = detail::sample_cosine_hemisphere(u1, u2);
+            } else {
+                const T u_base = std::min((v - pm) / (T(1) - pm), T(1) - std::numeric_limits<T>::epsilon());
+                const auto s = base_->sample(refract_in(i), u1, u2, u_base);
+                if (s) o = refract_out(s->o);
+            }
         }
         if (!o || !(o->z > 0)) return std::nullopt;
         const T p = pdf(i, *o);
@@ -111,7 +201,7 @@ public:
         return BsdfSample{*o, eval(i, *o) * (o->z / p), p};
     }
 
-    /// P_c·pdf_coat(i, o) + (1 − P_c)·pdf_base(i′, o′)·cos θo/(η² cos θo′)
+    /// P_c·pdf_coat(i, o) + (1 − P_c)·((1 − P_m)·pdf_base(i′, o′)·cos θo/(η² cos θo′) + P_m·cos θo/π)
     /// (dω_o′/dω_o = cos θo/(η² cos θo′) from Snell's law η sin θo′ = sin θo).
     T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         if (!(i.z > 0 && o.z > 0)) return T(0);
@@ -119,16 +209,16 @@ public:
         const T p_coat = std::visit([&](const auto& c) { return c.pdf(i, o); }, coat_);
         const Vec3<T> ip = refract_in(i), op = refract_in(o);
         const T p_base = base_->pdf(ip, op) * o.z / (eta_ * eta_ * op.z);
-        return pc * p_coat + (T(1) - pc) * p_base;
+        const T pm = internal_probability(i);
+        return pc * p_coat + (T(1) - pc) * ((T(1) - pm) * p_base + pm * o.z / std::numbers::pi_v<T>);
     }
 
 private:
-    /// (1/η²)·T(cos θi)·T(cos θo)·exp(−σa·d·(1/cos θi′ + 1/cos θo′)), per channel.
+    /// (1/η²)·T(cos θi)·T(cos θo)·exp(−σa·d·(1/cos θi′ + 1/cos θo′)), per channel (T: transmittance).
     template <Scalar S>
     Rgb<S> through_layer(const S& ci, const S& co, const S& cip, const S& cop) const {
         const S e = S(eta_);
-        const S t =
-            (S(1) - Fresnel<T>::fresnel_dielectric(ci, e)) * (S(1) - Fresnel<T>::fresnel_dielectric(co, e)) / (e * e);
+        const S t = transmittance(ci) * transmittance(co) / (e * e);
         const S path = S(thickness_) * (S(1) / cip + S(1) / cop);
         return {t * exp(-S(sigma_a_.x) * path), t * exp(-S(sigma_a_.y) * path), t * exp(-S(sigma_a_.z) * path)};
     }
@@ -152,11 +242,260 @@ private:
         return Vec3<T>(x, y, std::sqrt(z2));
     }
 
+    // ---- internal reflections (docs/layered.md §1.1) ----------------------------------------
+    // The interface is flat for the light inside (refraction through the macro normal keeps μ)
+    // and conserves energy: from outside at cos θ it reflects the coat lobe's albedo E_c(cos θ)
+    // and passes T = 1 − E_c(cos θ); from inside at cos θ′ = μ it passes the same T (reciprocity)
+    // and reflects R(μ) = 1 − T specularly, R = 1 beyond the critical angle (μ < μc = √(1 − 1/η²)).
+    // The layer absorbs A(μ) = exp(−σa·d/μ) per crossing. For an isotropic base the energy budget
+    // is then a Markov chain on μ alone: s(μ), the fraction of the flux that reaches the base at μ
+    // and eventually leaves the layer, solves
+    //   s(μ) = ∫ f_base(μ, w)·[(1 − R(μw))·A(μw) + R(μw)·A(μw)²·s(μw)]·cos θw dω_w,
+    // and the light that is reflected down at least once and eventually leaves is
+    //   X(μi′) = ∫ f_base(i′, w)·R(μw)·A(μw)²·s(μw)·cos θw dω_w.
+    // The term added to the base under the interface is the reciprocal rank-one lobe
+    //   f_ms(i′, o′) = X(μi′)·X(μo′)/(π·N),  N = 2∫_{μc}¹ X(μ)·(1 − R(μ))·A(μ)·μ dμ,
+    // which sends exactly X(μi′) out for every i (its angular shape is the approximation).
+    // Lambertian base (ρ): s = ρ·t_A/(1 − ρ·r_A) with the internal diffuse reflectance
+    // r_A = 2∫₀¹ R(μ)·A(μ)²·μ dμ and t_A = 2∫_{μc}¹ (1 − R(μ))·A(μ)·μ dμ, X = ρ·r_A·s, and
+    // f_base + f_ms = (ρ/π)/(1 − ρ·r_A): the exact geometric series of bounces (Kelemen &
+    // Szirmay-Kalos 2001; Weidlich & Wilkie 2007; Mitsuba 0.6 roughplastic's "nonlinear" option).
+    // Other bases: s at 2·kChainHalf Gauss–Legendre nodes of μ by fixed-point iteration over the
+    // base's own samples (kSamples fixed low-discrepancy points per node, incidence in the xz
+    // plane; s between nodes by linear interpolation), X at kReturnNodes Chebyshev nodes on
+    // [μc, 1], interpolated by its Chebyshev polynomial (smooth: all three σ methods see the same
+    // derivatives). Integrals in μ: Gauss–Legendre, on [μc, 1] in μ = μc + (1 − μc)u².
+
+    static constexpr std::size_t kReturnNodes = 8;
+    static constexpr std::size_t kCoatNodes = 12;
+    static constexpr std::size_t kQuadratureNodes = 24;
+    static constexpr std::size_t kChainHalf = 12;  ///< s nodes on [0, μc] and on [μc, 1] each
+    static constexpr std::size_t kSamples = 2048;
+
+    /// exp(−σa·d·legs/μ) per channel.
+    Rgb<T> absorption(T mu, T legs) const {
+        const T path = thickness_ * legs / mu;
+        return {std::exp(-sigma_a_.x * path), std::exp(-sigma_a_.y * path), std::exp(-sigma_a_.z * path)};
+    }
+    /// The interface's reflectance for light arriving from inside at cos θ′ = μ: 1 beyond the
+    /// critical angle (μ < μc), else 1 − T(cos θ) at the outside direction cos θ = √(1 − η²(1 − μ²))
+    /// (the interface is reciprocal: what passes out at μ is what passes in at cos θ).
+    T internal_fresnel(T mu) const {
+        const T c2 = T(1) - eta_ * eta_ * (T(1) - mu * mu);
+        if (!(c2 > T(0))) return T(1);
+        return T(1) - transmittance(std::sqrt(c2));
+    }
+
+    struct BaseSample {
+        T mu;
+        Rgb<T> weight;
+    };
+    /// The base's samples (cos θw, f·cos/pdf) for incidence at cos θ′ = μ, driven by the first
+    /// kSamples points of Roberts' R3 low-discrepancy sequence u_k = frac(½ + k·(1/g, 1/g², 1/g³)),
+    /// g⁴ = g + 1 (M. Roberts, "The unreasonable effectiveness of quasirandom sequences", 2018):
+    /// 0.1 % on a Lambertian's internal diffuse reflectance at 2048 points, where a 32 × 32 midpoint
+    /// grid misses by 2 % (the Fresnel factor's kink at the critical angle).
+    std::vector<BaseSample> base_samples(T mu) const {
+        const Vec3<T> ip(std::sqrt(std::max(T(0), T(1) - mu * mu)), T(0), mu);
+        constexpr double g = 1.2207440845571, a1 = 1 / g, a2 = a1 / g, a3 = a2 / g;
+        std::vector<BaseSample> out;
+        out.reserve(kSamples);
+        for (std::size_t k = 0; k < kSamples; ++k) {
+            const double kk = double(k);
+            const auto s = base_->sample(ip, T(std::fmod(0.5 + a1 * kk, 1.0)), T(std::fmod(0.5 + a2 * kk, 1.0)),
+                                         T(std::fmod(0.5 + a3 * kk, 1.0)));
+            if (!s || !(s->o.z > 0) || !std::isfinite(s->weight.x + s->weight.y + s->weight.z)) continue;
+            out.push_back({T(s->o.z), Rgb<T>(T(s->weight.x), T(s->weight.y), T(s->weight.z))});
+        }
+        return out;
+    }
+
+    void init_internal_reflections() {
+        init_coat_albedo();
+        mu_c_ = std::sqrt(T(1) - T(1) / (eta_ * eta_));
+        std::array<T, kQuadratureNodes> gx{}, gw{};
+        detail::gauss_legendre01(gx, gw);
+        // ∫_{μc}¹ g(μ) dμ with μ = μc + (1 − μc)u², dμ = 2(1 − μc)u du
+        auto integrate_hi = [&](auto&& g) {
+            Rgb<T> s(T(0));
+            for (std::size_t k = 0; k < kQuadratureNodes; ++k)
+                s += g(mu_c_ + (T(1) - mu_c_) * gx[k] * gx[k]) * (gw[k] * T(2) * (T(1) - mu_c_) * gx[k]);
+            return s;
+        };
+        auto integrate_lo = [&](auto&& g) {
+            Rgb<T> s(T(0));
+            for (std::size_t k = 0; k < kQuadratureNodes; ++k) s += g(mu_c_ * gx[k]) * (gw[k] * mu_c_);
+            return s;
+        };
+        auto leave = [&](T mu) { return absorption(mu, T(1)) * ((T(1) - internal_fresnel(mu)) * T(2) * mu); };
+        const Rgb<T> t_a = integrate_hi(leave);
+        ret_cheb_.fill(Rgb<T>(T(0)));
+        if (const auto rho = lambertian_reflectance(*base_)) {
+            const Rgb<T> r(T(rho->x), T(rho->y), T(rho->z));
+            auto back = [&](T mu) { return absorption(mu, T(2)) * (internal_fresnel(mu) * T(2) * mu); };
+            const Rgb<T> r_a = integrate_lo(back) + integrate_hi(back);
+            const Rgb<T> s = r * t_a / (Rgb<T>(T(1)) - r * r_a);
+            ret_cheb_[0] = r * r_a * s;
+        } else {
+            // s(μ) at Gauss–Legendre nodes of [0, μc] and [μc, 1] (increasing μ), by fixed-point
+            // iteration; it converges geometrically (each round trip keeps at most max F·a_b < 1)
+            std::array<T, kChainHalf> cx{}, cw{};
+            detail::gauss_legendre01(cx, cw);
+            std::array<T, 2 * kChainHalf> nodes{};
+            for (std::size_t k = 0; k < kChainHalf; ++k) {
+                nodes[k] = mu_c_ * cx[kChainHalf - 1 - k];
+                nodes[kChainHalf + k] = mu_c_ + (T(1) - mu_c_) * cx[kChainHalf - 1 - k] * cx[kChainHalf - 1 - k];
+            }
+            std::sort(nodes.begin(), nodes.end());
+            std::vector<std::vector<BaseSample>> samples;
+            for (T mu : nodes) samples.push_back(base_samples(mu));
+            std::array<Rgb<T>, 2 * kChainHalf> s{};
+            auto s_at = [&](T mu) {  // linear interpolation, constant beyond the end nodes
+                if (mu <= nodes.front()) return s.front();
+                if (mu >= nodes.back()) return s.back();
+                const std::size_t k = std::size_t(std::upper_bound(nodes.begin(), nodes.end(), mu) - nodes.begin());
+                const T w = (mu - nodes[k - 1]) / (nodes[k] - nodes[k - 1]);
+                return s[k - 1] * (T(1) - w) + s[k] * w;
+            };
+            auto step = [&](const std::vector<BaseSample>& smp, bool first_leaves) {
+                Rgb<T> acc(T(0));
+                for (const BaseSample& b : smp) {
+                    const T f = internal_fresnel(b.mu);
+                    const Rgb<T> down = absorption(b.mu, T(2)) * f * s_at(b.mu);
+                    acc += b.weight * (first_leaves ? absorption(b.mu, T(1)) * (T(1) - f) + down : down);
+                }
+                return acc * (T(1) / T(kSamples));
+            };
+            for (int it = 0; it < 4000; ++it) {
+                std::array<Rgb<T>, 2 * kChainHalf> next{};
+                T change = 0;
+                for (std::size_t k = 0; k < nodes.size(); ++k) {
+                    // s ≤ 1 for a base that conserves energy; the clamp keeps the quasi-random error of a
+                    // nearly lossless base from growing over the round trips of trapped light
+                    next[k] = glm::min(step(samples[k], true), Rgb<T>(T(1)));
+                    for (int c = 0; c < 3; ++c) change = std::max(change, std::abs(next[k][c] - s[k][c]));
+                }
+                s = next;
+                if (change < T(1e-9)) break;
+            }
+            // X at the Chebyshev nodes of [μc, 1], then c_j = (2/K)Σ_k X(μ_k)cos(πj(k + ½)/K), c_0 halved
+            std::array<Rgb<T>, kReturnNodes> at{};
+            const T mid = T(0.5) * (T(1) + mu_c_), half = T(0.5) * (T(1) - mu_c_);
+            for (std::size_t k = 0; k < kReturnNodes; ++k)
+                at[k] =
+                    step(base_samples(mid + half * T(std::cos(3.141592653589793 * (k + 0.5) / kReturnNodes))), false);
+            for (std::size_t j = 0; j < kReturnNodes; ++j) {
+                Rgb<T> c(T(0));
+                for (std::size_t k = 0; k < kReturnNodes; ++k)
+                    c += at[k] * T(std::cos(3.141592653589793 * double(j) * (k + 0.5) / kReturnNodes));
+                ret_cheb_[j] = c * T(j == 0 ? 1.0 / kReturnNodes : 2.0 / kReturnNodes);
+            }
+        }
+        const Rgb<T> n = integrate_hi([&](T mu) { return returned(mu) * leave(mu); });
+        for (int c = 0; c < 3; ++c) ms_norm_[c] = n[c] > T(0) ? T(1) / (std::numbers::pi_v<T> * n[c]) : T(0);
+    }
+    /// The interface's transmittance at cos θ from outside: 1 − F(cos θ) in the single-scattering
+    /// form; with internal reflections 1 − E_c(cos θ) = 1 − F − (E_c − F)(cos θ), E_c the coat's
+    /// directional albedo, so that
+    /// the interface passes exactly what its reflection lobe does not return (the coupling of
+    /// Kelemen & Szirmay-Kalos 2001, §3): a white lossless base under a clear coat then has albedo 1.
+    template <Scalar S>
+    S transmittance(const S& c) const {
+        const S t = S(1) - Fresnel<T>::fresnel_dielectric(c, S(eta_));
+        if (internal_ == InternalReflections::off) return t;
+        // y = (1 + α)μ/(μ + α) ∈ [0, 1]: E_c − F changes on the scale μ ~ α (masking near grazing)
+        const S y = S(T(1) + coat_alpha_) * c / (c + S(coat_alpha_));
+        return t - clenshaw(ec_cheb_, S(2) * y - S(1));
+    }
+
+    /// Σ_k c_k T_k(x) by Clenshaw's recurrence (c_0 already halved).
+    template <Scalar S, std::size_t K>
+    static S clenshaw(const std::array<T, K>& c, const S& x) {
+        S b1(0), b2(0);
+        for (std::size_t k = K - 1; k >= 1; --k) {
+            const S b0 = S(c[k]) + S(2) * x * b1 - b2;
+            b2 = b1;
+            b1 = b0;
+        }
+        return S(c[0]) + x * b1 - b2;
+    }
+
+    /// E_c(μ) = ∫ f_coat cos θo dω_o at kCoatNodes Chebyshev nodes of μ ∈ [0, 1], each by the coat's
+    /// visible-normal sampler (weight F·G2/G1) on the first kSamples points of Roberts' R2
+    /// sequence (g³ = g + 1); the Chebyshev coefficients are those of E_c − F (smooth and small:
+    /// the steep part of T stays the closed-form Fresnel factor).
+    void init_coat_albedo() {
+        constexpr double g = 1.32471795724474602596, a1 = 1 / g, a2 = a1 / g;
+        std::array<T, kCoatNodes> at{};
+        for (std::size_t k = 0; k < kCoatNodes; ++k) {
+            const T y = T(0.5 + 0.5 * std::cos(3.141592653589793 * (k + 0.5) / kCoatNodes));
+            const T mu = coat_alpha_ * y / (T(1) + coat_alpha_ - y);
+            const Vec3<T> i(std::sqrt(std::max(T(0), T(1) - mu * mu)), T(0), mu);
+            double sum = 0;
+            for (std::size_t n = 0; n < kSamples; ++n) {
+                const double u1 = std::fmod(0.5 + a1 * double(n), 1.0), u2 = std::fmod(0.5 + a2 * double(n), 1.0);
+                const auto s = std::visit([&](const auto& c) { return c.sample(i, T(u1), T(u2), T(0)); }, coat_);
+                if (s && std::isfinite(s->weight.y)) sum += s->weight.y;
+            }
+            at[k] = T(sum / double(kSamples)) - Fresnel<T>::fresnel_dielectric(mu, eta_);
+        }
+        for (std::size_t j = 0; j < kCoatNodes; ++j) {
+            double c = 0;
+            for (std::size_t k = 0; k < kCoatNodes; ++k)
+                c += double(at[k]) * std::cos(3.141592653589793 * double(j) * (k + 0.5) / kCoatNodes);
+            ec_cheb_[j] = T(c * (j == 0 ? 1.0 : 2.0) / double(kCoatNodes));
+        }
+    }
+
+    /// X(μ) by Clenshaw's recurrence on x = (2μ − (1 + μc))/(1 − μc); 0 where the fit is below 0.
+    template <Scalar S>
+    Rgb<S> returned(const S& mu) const {
+        if (internal_ == InternalReflections::off) return Rgb<S>(S(0));
+        const S x = (S(2) * mu - S(T(1) + mu_c_)) / S(T(1) - mu_c_);
+        Rgb<S> b1(S(0)), b2(S(0));
+        for (std::size_t k = kReturnNodes - 1; k >= 1; --k) {
+            const Rgb<S> ck(S(ret_cheb_[k].x), S(ret_cheb_[k].y), S(ret_cheb_[k].z));
+            const Rgb<S> b0 = ck + b1 * (S(2) * x) - b2;
+            b2 = b1;
+            b1 = b0;
+        }
+        const Rgb<S> r = Rgb<S>(S(ret_cheb_[0].x), S(ret_cheb_[0].y), S(ret_cheb_[0].z)) + b1 * x - b2;
+        return {select(value_of(r.x) > 0, r.x, S(0)), select(value_of(r.y) > 0, r.y, S(0)),
+                select(value_of(r.z) > 0, r.z, S(0))};
+    }
+
+    /// X(μi′)·X(μo′)/(π·N) per channel: the internal-reflection term under the interface.
+    template <Scalar S>
+    Rgb<S> internal_term(const S& cip, const S& cop) const {
+        if (internal_ == InternalReflections::off) return Rgb<S>(S(0));
+        return returned(cip) * returned(cop) * Rgb<S>(S(ms_norm_.x), S(ms_norm_.y), S(ms_norm_.z));
+    }
+
+    /// P_m: the internal-reflection term's share of the base's light at i, from its energy
+    /// X(μi′) against the single-scattering base term's ≈ A(μi′)² (luminance), in [0.05, 0.95];
+    /// 0 when internal reflections are off or X(μi′) = 0.
+    T internal_probability(const Vec3<T>& i) const {
+        if (internal_ == InternalReflections::off) return T(0);
+        const T cip = refract_in(i).z;
+        const Rgb<T> m = returned(cip);
+        const Rgb<T> s = absorption(cip, T(2));
+        const T lm = T(kLuminanceR) * m.x + T(kLuminanceG) * m.y + T(kLuminanceB) * m.z;
+        const T ls = T(kLuminanceR) * s.x + T(kLuminanceG) * s.y + T(kLuminanceB) * s.z;
+        if (!(lm > 0)) return T(0);
+        return std::clamp(lm / (lm + ls), T(0.05), T(0.95));
+    }
+
     std::shared_ptr<const Base> base_;
     Coat coat_;
     T eta_;
     Rgb<T> sigma_a_;
     T thickness_;
+    InternalReflections internal_ = InternalReflections::on;
+    T coat_alpha_ = T(0.1);
+    T mu_c_ = T(0);
+    std::array<Rgb<T>, kReturnNodes> ret_cheb_{};  ///< Chebyshev coefficients of X(μ) on [μc, 1]
+    std::array<T, kCoatNodes> ec_cheb_{};          ///< Chebyshev coefficients of E_c(μ) − F(μ) on [0, 1]
+    Rgb<T> ms_norm_{T(0)};                         ///< 1/(π·N)
 };
 
 }  // namespace localsigma

@@ -12,7 +12,7 @@
 //   {"type":"beckmann_ndf"|"ggx_ndf", "alpha":a | "alpha_x":ax,"alpha_y":ay}
 //   {"type":"mix", "lobes":[{"weight":w, "bsdf":{lambert|beckmann|ggx}}, ...]}
 //   {"type":"layered", "coat":{"alpha":a,"eta":η,"distribution":...}, "absorption":..,
-//    "thickness":d, "base":{any material}}
+//    "thickness":d, "internal_reflections":true|false, "base":{any material}}
 //   {"type":"merl", "path":"file.binary", "lookup":..., "negative":...}
 //   {"type":"ctd", "preset":NAME, "beta":β, "p":p, "fresnel":{...}, "masking":...,
 //    "sigma_s_um":σs, "corr_length_um":b, "spectrum_c":c, "wavelengths_um":λ | [r,g,b],
@@ -420,9 +420,10 @@ inline Mixture<double> parse_mix(const json& v, const std::string& path) {
 AnyBsdf<double> parse_any(const json& j, const std::string& path, std::size_t depth);
 
 /// {"type":"layered","coat":{"alpha":a,"eta":η,"distribution":"beckmann"|"ggx"},
-///  "absorption":σa | [r,g,b], "thickness":d, "base":{any material}}
+///  "absorption":σa | [r,g,b], "thickness":d, "internal_reflections":true|false (default true),
+///  "base":{any material}}
 inline Layered<double, AnyBsdf<double>> parse_layered(const json& v, const std::string& path, std::size_t depth) {
-    check_keys(v, path, {"type", "name", "coat", "base", "absorption", "thickness"});
+    check_keys(v, path, {"type", "name", "coat", "base", "absorption", "thickness", "internal_reflections"});
     check_name(v, path);
     const json* coat = find(v, "coat");
     const json* base = find(v, "base");
@@ -449,8 +450,14 @@ inline Layered<double, AnyBsdf<double>> parse_layered(const json& v, const std::
     if (const json* s = find(v, "absorption")) sigma_a = rgb_in(*s, key_path(path, "absorption"), kAbsorptionRange);
     double thickness = 0;
     if (const json* t = find(v, "thickness")) thickness = number_in(*t, key_path(path, "thickness"), kAbsorptionRange);
+    InternalReflections internal = InternalReflections::on;
+    if (const json* r = find(v, "internal_reflections")) {
+        if (!r->is_boolean())
+            fail(key_path(path, "internal_reflections"), "expected true or false, got " + describe(*r));
+        internal = r->get<bool>() ? InternalReflections::on : InternalReflections::off;
+    }
     auto b = std::make_shared<const AnyBsdf<double>>(parse_any(*base, key_path(path, "base"), depth + 1));
-    return Layered<double, AnyBsdf<double>>(std::move(b), alpha, eta, sigma_a, thickness, ggx);
+    return Layered<double, AnyBsdf<double>>(std::move(b), alpha, eta, sigma_a, thickness, ggx, internal);
 }
 
 /// {"type":"merl","path":P,"lookup":"interpolated"|"nearest","negative":"keep"|"zero"|"error"}:
