@@ -3,7 +3,8 @@
 // For each model (Lambert, Beckmann with conductor Fresnel and height-correlated masking, GGX
 // with dielectric Fresnel, the bare Beckmann NDF, a Lambert + Beckmann mixture and the same
 // Beckmann behind AnyBsdf; the CTD preset glossy_plastic — EPD, diffraction and
-// plastic diffuse — and a rough dielectric coat over the copper Beckmann) this measures the CPU
+// plastic diffuse — and a rough dielectric coat over the copper Beckmann, with and without
+// internal reflections, and a coated plastic, with and without) this measures the CPU
 // time of one `eval(i, o)` in double and of one
 // `local_sigma` with each method (analytic, dual, finite_difference) on the default
 // SigmaOptions (difference slice, slope measure). Every benchmark cycles through the same fixed
@@ -103,6 +104,27 @@ struct Models {
     ls::Layered<double, ls::Beckmann<double>> coat{
         std::make_shared<const ls::Beckmann<double>>(0.3, copper(), ls::Masking::height_correlated), 0.05, 1.5,
         ls::Rgb<double>(0.2, 0.4, 0.8), 0.5};
+    /// The same coat in the single-scattering form (internal reflections dropped).
+    ls::Layered<double, ls::Beckmann<double>> coat_single{
+        std::make_shared<const ls::Beckmann<double>>(0.3, copper(), ls::Masking::height_correlated),
+        0.05,
+        1.5,
+        ls::Rgb<double>(0.2, 0.4, 0.8),
+        0.5,
+        false,
+        ls::InternalReflections::off};
+    /// Coated plastic: a Beckmann coat α = 0.1, η = 1.5 over Lambert (0.8, 0.3, 0.2), with internal
+    /// reflections (the default: the exact series over a Lambertian) and without.
+    ls::Layered<double, ls::Lambert<double>> plastic{
+        std::make_shared<const ls::Lambert<double>>(ls::Rgb<double>(0.8, 0.3, 0.2)), 0.1, 1.5};
+    ls::Layered<double, ls::Lambert<double>> plastic_single{
+        std::make_shared<const ls::Lambert<double>>(ls::Rgb<double>(0.8, 0.3, 0.2)),
+        0.1,
+        1.5,
+        ls::Rgb<double>(0.0),
+        0.0,
+        false,
+        ls::InternalReflections::off};
 };
 
 const Models& models() {
@@ -155,12 +177,23 @@ const ConfigSet& config_set() {
     return set;
 }
 
+/// The configurations of the coated-plastic rows (both forms): the same stream, filtered by them.
+const ConfigSet& config_set_plastic();
+
 /// The configurations of the CTD and coat rows: the same stream, filtered by those two models
 /// (a separate array, so that adding them did not change the core rows' inputs).
 const ConfigSet& config_set_issue3() {
     static const ConfigSet set = draw_configs([](const Config& cfg) {
         const Models& m = models();
         return valid_for(m.ctd, cfg) && valid_for(m.coat, cfg);
+    });
+    return set;
+}
+
+const ConfigSet& config_set_plastic() {
+    static const ConfigSet set = draw_configs([](const Config& cfg) {
+        const Models& m = models();
+        return valid_for(m.plastic, cfg) && valid_for(m.plastic_single, cfg);
     });
     return set;
 }
@@ -393,8 +426,12 @@ void print_summary(const SummaryReporter& rep) {
         set.configs.size(), static_cast<unsigned long long>(kSeed), set.rejected);
     std::printf(
         "  CtdPlastic (CTD glossy_plastic: diffraction + diffuse) and CoatOnCopper (coat a 0.05, eta 1.5\n"
-        "  over the copper Beckmann): their own %zu configurations (same seed, %zu draws rejected)\n",
-        config_set_issue3().configs.size(), config_set_issue3().rejected);
+        "  over the copper Beckmann; CoatCuSingle: the same without internal reflections): their own %zu\n"
+        "  configurations (same seed, %zu draws rejected); CoatPlastic, CoatPlSingle (coat a 0.1, eta 1.5\n  over "
+        "Lambert, with and without): %zu\n"
+        "  (%zu rejected)\n",
+        config_set_issue3().configs.size(), config_set_issue3().rejected, config_set_plastic().configs.size(),
+        config_set_plastic().rejected);
     std::printf("  targets: analytic <= %.1fx, dual <= %.1fx, finite_difference <= %.1fx one eval\n",
                 target_of(ls::Method::analytic), target_of(ls::Method::dual), target_of(ls::Method::finite_difference));
     const std::string primary = repeated ? "median" : "single";
@@ -436,6 +473,9 @@ void print_summary(const SummaryReporter& rep) {
     print_agreement("AnyBsdf", m.any_beckmann);
     print_agreement("CtdPlastic", m.ctd, config_set_issue3());
     print_agreement("CoatOnCopper", m.coat, config_set_issue3());
+    print_agreement("CoatCuSingle", m.coat_single, config_set_issue3());
+    print_agreement("CoatPlastic", m.plastic, config_set_plastic());
+    print_agreement("CoatPlSingle", m.plastic_single, config_set_plastic());
 }
 
 }  // namespace
@@ -446,6 +486,7 @@ int main(int argc, char** argv) {
 
     (void)config_set();  // draw the configurations before any timing
     (void)config_set_issue3();
+    (void)config_set_plastic();
     const Models& m = models();
     configure(benchmark::RegisterBenchmark("overhead/loop", bench_overhead));
     register_model("Lambert", m.lambert);
@@ -456,6 +497,9 @@ int main(int argc, char** argv) {
     register_model("AnyBsdf", m.any_beckmann);
     register_model("CtdPlastic", m.ctd, config_set_issue3());
     register_model("CoatOnCopper", m.coat, config_set_issue3());
+    register_model("CoatCuSingle", m.coat_single, config_set_issue3());
+    register_model("CoatPlastic", m.plastic, config_set_plastic());
+    register_model("CoatPlSingle", m.plastic_single, config_set_plastic());
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

@@ -35,7 +35,8 @@ if(LOCALSIGMA_BUILD_TESTS)
       bad_flag
       stdin_bad_line
       hostile_input
-      ctd)
+      ctd
+      layered_internal_reflections)
     foreach(case IN LISTS _probe_cases)
       add_test(NAME probe_cli_${case}
         COMMAND ${LOCALSIGMA_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/probe/probe_cli_test.sh

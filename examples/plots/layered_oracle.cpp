@@ -8,15 +8,18 @@
 //  data files (written to the working directory) for docs/layered_coat.gp:
 //      layered_albedo.dat  directional albedo against θi of a coat over a Lambertian and over rough
 //                          copper: ours, the random walk through the same stack
-//                          (tests/support/layer_walk.hpp, 10⁶ paths per angle) with its standard
+//                          (tests/support/layer_walk.hpp, 2·10⁵ paths per angle) with its standard
 //                          error, the walk with microfacet transmission (pbrt-v4's
 //                          interface), and the single-scattering form
 //      layered_sigma.dat   local σ and f along t = tan θh (θd = 20°, φd = 90°, difference slice,
 //                          slope measure) of a coated plastic, both forms
+//  --white-walk: only the table of docs/layered.md §4 comparing a clear coat over white Lambert
+//      with the random walk through the microfacet interface (pbrt-v4's), 2·10⁵ paths per cell.
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <random>
+#include <string>
 #include <variant>
 
 #include <localsigma/localsigma.hpp>
@@ -68,6 +71,7 @@ void prediction_table(InternalReflections mode) {
                                                  InternalReflections::off);
         for (double theta_i : {0.0, 0.3, 0.6, 0.8}) {
             double worst = 0, at = 0;
+            int count = 0;
             const Vec3<double> i(std::sin(theta_i), 0, std::cos(theta_i));
             for (double th = -0.5; th <= 0.5; th += 0.005) {
                 const Vec3<double> o = reflect(i, Vec3<double>(std::sin(th), 0, std::cos(th)));
@@ -81,19 +85,50 @@ void prediction_table(InternalReflections mode) {
                 // reflected term is ≤ 1 % of it
                 if (!(f_coat / (a_coat * a_coat) < 1e-3 * f_base / (pred * pred)) || !(f_ms <= 0.01 * f_base)) continue;
                 const double e = local_sigma(m, i, o, Method::analytic).sigma / pred - 1;
+                ++count;
                 if (std::abs(e) > std::abs(worst)) {
                     worst = e;
                     at = th;
                 }
             }
-            std::printf("| %.2f | %.1f | %+.4f | %+.3f |\n", a_base, theta_i, worst, at);
+            if (count == 0)
+                std::printf("| %.2f | %.1f | — (no configuration where the base lobe dominates) | |\n", a_base,
+                            theta_i);
+            else
+                std::printf("| %.2f | %.1f | %+.4f | %+.3f |\n", a_base, theta_i, worst, at);
         }
     }
 }
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+    if (argc > 1 && std::string(argv[1]) == "--white-walk") {
+        const auto white = std::make_shared<const Lambert<>>(Rgb<double>(1.0));
+        std::printf(
+            "| eta | coat alpha | theta_i | ours | walk, same interface | walk, microfacet transmission |\n"
+            "|---|---|---|---|---|---|\n");
+        for (double e : {1.3, 1.5, 1.7})
+            for (double a : {0.01, 0.1, 0.3})
+                for (double th : {0.0, 60.0, 80.0}) {
+                    const Layered<double, Lambert<>> m(white, a, e);
+                    lstest::LayerWalk w;
+                    w.coats = {{e, a, false, Rgb<double>(0.0), 0.0}};
+                    w.base = [white](const Vec3<double>& v, double u1, double u2, double u3) {
+                        return white->sample(v, u1, u2, u3);
+                    };
+                    const Vec3<double> i(std::sin(th * std::numbers::pi / 180), 0,
+                                         std::cos(th * std::numbers::pi / 180));
+                    double m1, s1, m2, s2;
+                    w.model_interface = true;
+                    walk_albedo(w, i, 200000, m1, s1);
+                    w.model_interface = false;
+                    walk_albedo(w, i, 200000, m2, s2);
+                    std::printf("| %.1f | %.2f | %.0f | %.4f | %.4f ± %.4f | %.4f ± %.4f |\n", e, a, th,
+                                albedo_of(m, i, a, 1.0).y, m1, s1, m2, s2);
+                }
+        return 0;
+    }
     prediction_table(InternalReflections::on);
     prediction_table(InternalReflections::off);
 
@@ -131,8 +166,8 @@ int main() {
     std::fprintf(fa,
                  "# theta_i_deg plastic: ours walk walk_se walk_microfacet single | copper: ours walk walk_se "
                  "walk_microfacet single (luminance)\n");
-    const int n = 1000000;
-    for (double th = 0; th <= 85.01; th += 5) {
+    const int n = 200000;
+    for (double th = 0; th <= 80.01; th += 10) {
         const Vec3<double> i(std::sin(th * std::numbers::pi / 180), 0, std::cos(th * std::numbers::pi / 180));
         double m1, s1, m2, s2, m3, s3, m4, s4;
         walk_albedo(wp, i, n, m1, s1);

@@ -5,7 +5,7 @@
 #   probe_cli_test.sh /path/to/localsigma-probe <case>
 #
 # Cases: help, ndf_sigma_equals_alpha, query_formats_agree, bad_json, unknown_model,
-# bad_flag, stdin_bad_line, hostile_input, ctd. Exits 0 on success, 1 with a message otherwise.
+# bad_flag, stdin_bad_line, hostile_input, ctd, layered_internal_reflections. Exits 0 on success, 1 with a message otherwise.
 set -uo pipefail
 
 PROBE=${1:?usage: probe_cli_test.sh PROBE CASE}
@@ -285,6 +285,27 @@ ctd)
     expect_rc 0
     [ "$(grep -c '"status":"ok"' "$TMP/out")" -eq 2 ] || fail "layered over ctd: status not ok ($method)"
   done
+  ;;
+
+layered_internal_reflections)
+  # A coat follows its internal reflections by default; "internal_reflections": false is the
+  # single-scattering form. Over rough copper, away from the coat peak, the base lobe carries the
+  # extra inter-reflected light: both fit a Gaussian, and k is larger with internal reflections.
+  cu='"base":{"type":"beckmann","alpha":0.3,"fresnel":{"type":"conductor","preset":"copper"}}'
+  run --material "{\"type\":\"layered\",\"coat\":{\"alpha\":0.02,\"eta\":1.5},$cu}" --query-angles "15,0,20,90"
+  expect_rc 0
+  expect_out '"status":"ok"'
+  k_on=$(field k < "$TMP/out")
+  run --material "{\"type\":\"layered\",\"coat\":{\"alpha\":0.02,\"eta\":1.5},\"internal_reflections\":false,$cu}" \
+      --query-angles "15,0,20,90"
+  expect_rc 0
+  expect_out '"status":"ok"'
+  k_off=$(field k < "$TMP/out")
+  awk -v a="$k_on" -v b="$k_off" 'BEGIN { exit !(a > b && b > 0) }' || fail "k with internal reflections ($k_on) not above k without ($k_off)"
+  run --material '{"type":"layered","coat":{"alpha":0.02,"eta":1.5},"internal_reflections":"no","base":{"type":"lambert"}}' \
+      --query "0,0,1;0,0,1"
+  expect_rc 2
+  expect_err 'material.internal_reflections: expected true or false, got "no"'
   ;;
 
 *)
