@@ -280,7 +280,7 @@ private:
     /// The interface's reflectance for light arriving from inside at cos θ′ = μ: 1 beyond the
     /// critical angle (μ < μc), else 1 − T(cos θ) at the outside direction cos θ = √(1 − η²(1 − μ²))
     /// (the interface is reciprocal: what passes out at μ is what passes in at cos θ).
-    T internal_fresnel(T mu) const {
+    T internal_reflectance(T mu) const {
         const T c2 = T(1) - eta_ * eta_ * (T(1) - mu * mu);
         if (!(c2 > T(0))) return T(1);
         return T(1) - transmittance(std::sqrt(c2));
@@ -293,8 +293,9 @@ private:
     /// The base's samples (cos θw, f·cos/pdf) for incidence at cos θ′ = μ, driven by the first
     /// kSamples points of Roberts' R3 low-discrepancy sequence u_k = frac(½ + k·(1/g, 1/g², 1/g³)),
     /// g⁴ = g + 1 (M. Roberts, "The unreasonable effectiveness of quasirandom sequences", 2018):
-    /// 0.1 % on a Lambertian's internal diffuse reflectance at 2048 points, where a 32 × 32 midpoint
-    /// grid misses by 2 % (the Fresnel factor's kink at the critical angle).
+    /// 0.3 % on a Lambertian's internal diffuse reflectance at 2048 points, where a 32 × 32 midpoint
+    /// grid misses by 2 % (the Fresnel factor's kink at the critical angle); for a coated base (whose
+    /// sampler branches on u_lobe) it converges slower, ≈ 1 % at 2048 points (docs/layered.md §4).
     std::vector<BaseSample> base_samples(T mu) const {
         const Vec3<T> ip(std::sqrt(std::max(T(0), T(1) - mu * mu)), T(0), mu);
         constexpr double g = 1.2207440845571, a1 = 1 / g, a2 = a1 / g, a3 = a2 / g;
@@ -327,14 +328,20 @@ private:
             for (std::size_t k = 0; k < kQuadratureNodes; ++k) s += g(mu_c_ * gx[k]) * (gw[k] * mu_c_);
             return s;
         };
-        auto leave = [&](T mu) { return absorption(mu, T(1)) * ((T(1) - internal_fresnel(mu)) * T(2) * mu); };
+        auto leave = [&](T mu) { return absorption(mu, T(1)) * ((T(1) - internal_reflectance(mu)) * T(2) * mu); };
         const Rgb<T> t_a = integrate_hi(leave);
         ret_cheb_.fill(Rgb<T>(T(0)));
         if (const auto rho = lambertian_reflectance(*base_)) {
             const Rgb<T> r(T(rho->x), T(rho->y), T(rho->z));
-            auto back = [&](T mu) { return absorption(mu, T(2)) * (internal_fresnel(mu) * T(2) * mu); };
+            auto back = [&](T mu) { return absorption(mu, T(2)) * (internal_reflectance(mu) * T(2) * mu); };
             const Rgb<T> r_a = integrate_lo(back) + integrate_hi(back);
-            const Rgb<T> s = r * t_a / (Rgb<T>(T(1)) - r * r_a);
+            // s ≤ 1 for ρ ≤ 1; a base that creates energy (ρ·r_A ≥ 1 would diverge) is capped at s = 1,
+            // as in the general case
+            Rgb<T> s;
+            for (int c = 0; c < 3; ++c) {
+                const T den = T(1) - r[c] * r_a[c];
+                s[c] = den > T(0) ? std::min(r[c] * t_a[c] / den, T(1)) : T(1);
+            }
             ret_cheb_[0] = r * r_a * s;
         } else {
             // s(μ) at Gauss–Legendre nodes of [0, μc] and [μc, 1] (increasing μ), by fixed-point
@@ -360,7 +367,7 @@ private:
             auto step = [&](const std::vector<BaseSample>& smp, bool first_leaves) {
                 Rgb<T> acc(T(0));
                 for (const BaseSample& b : smp) {
-                    const T f = internal_fresnel(b.mu);
+                    const T f = internal_reflectance(b.mu);
                     const Rgb<T> down = absorption(b.mu, T(2)) * f * s_at(b.mu);
                     acc += b.weight * (first_leaves ? absorption(b.mu, T(1)) * (T(1) - f) + down : down);
                 }
