@@ -405,8 +405,8 @@ TEST_CASE("layered: directional albedo against a random walk through the same st
 TEST_CASE("layered: BSDF averaged over cones against the random walk", "[layered][oracle][walk]") {
     // f averaged over cones of half-angle 10° (cos-weighted) away from the coat's peak, θi = 30°:
     // ours by 2 × 4 panels of 16² Gauss–Legendre nodes on the cone, the walk (model_interface) as
-    // Σ weights in the cone/(N·∫_cone cos θ dω) with N = 2·10⁵ paths (8·10³ in sanitizer builds…
-    // scaled by kWalkScale). Over a Lambertian base the model's angular shape is exact: stated
+    // Σ weights in the cone/(N·∫_cone cos θ dω) with N = 2·10⁵ paths (2·10⁴ in sanitizer builds).
+    // Over a Lambertian base the model's angular shape is exact: stated
     // tolerance 1 % + 4/√(hits) (the walk's relative noise). Over rough copper the internally
     // reflected light's shape is the rank-one approximation of docs/layered.md §1.1: measured up to
     // 20 % (red, grazing cones); stated tolerance 25 % + 4/√(hits).
