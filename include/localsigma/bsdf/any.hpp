@@ -8,6 +8,7 @@
 #include "../core/config.hpp"
 #if LOCALSIGMA_CXX20
 
+#include <optional>
 #include <utility>
 #include <variant>
 
@@ -53,6 +54,13 @@ public:
 private:
     Variant v_;
 };
+
+/// A Lambertian AnyBsdf's reflectance (Layered sums its internal reflections exactly over it).
+template <class T>
+std::optional<Rgb<double>> lambertian_reflectance(const AnyBsdf<T>& m) {
+    if (const auto* l = std::get_if<Lambert<T>>(&m.variant())) return lambertian_reflectance(*l);
+    return std::nullopt;
+}
 
 }  // namespace localsigma
 
