@@ -69,7 +69,7 @@ template <class T, std::size_t N>
 void gauss_legendre01(std::array<T, N>& x01, std::array<T, N>& w01) {
     const int n = int(N);
     for (int k = 0; k < n; ++k) {
-        double x = std::cos(3.141592653589793 * (k + 0.75) / (n + 0.5)), p0 = 1, p1 = x;
+        double x = std::cos(std::numbers::pi * (k + 0.75) / (n + 0.5)), p0 = 1, p1 = x;
         for (int it = 0; it < 100; ++it) {
             p0 = 1;
             p1 = x;
@@ -395,13 +395,14 @@ private:
             std::array<Rgb<T>, kReturnNodes> at{};
             const T mid = T(0.5) * (T(1) + mu_c_), half = T(0.5) * (T(1) - mu_c_);
             for (std::size_t k = 0; k < kReturnNodes; ++k)
-                at[k] =
-                    step(base_samples(mid + half * T(std::cos(3.141592653589793 * (k + 0.5) / kReturnNodes))), false);
+                at[k] = step(
+                    base_samples(mid + half * T(std::cos(std::numbers::pi * (double(k) + 0.5) / double(kReturnNodes)))),
+                    false);
             for (std::size_t j = 0; j < kReturnNodes; ++j) {
                 Rgb<T> c(T(0));
                 for (std::size_t k = 0; k < kReturnNodes; ++k)
-                    c += at[k] * T(std::cos(3.141592653589793 * double(j) * (k + 0.5) / kReturnNodes));
-                ret_cheb_[j] = c * T(j == 0 ? 1.0 / kReturnNodes : 2.0 / kReturnNodes);
+                    c += at[k] * T(std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(kReturnNodes)));
+                ret_cheb_[j] = c * T(j == 0 ? 1.0 / double(kReturnNodes) : 2.0 / double(kReturnNodes));
             }
         }
         const Rgb<T> n = integrate_hi([&](T mu) { return returned(mu) * leave(mu); });
@@ -441,7 +442,7 @@ private:
         constexpr double g = 1.32471795724474602596, a1 = 1 / g, a2 = a1 / g;
         std::array<T, kCoatNodes> at{};
         for (std::size_t k = 0; k < kCoatNodes; ++k) {
-            const T y = T(0.5 + 0.5 * std::cos(3.141592653589793 * (k + 0.5) / kCoatNodes));
+            const T y = T(0.5 + 0.5 * std::cos(std::numbers::pi * (double(k) + 0.5) / double(kCoatNodes)));
             const T mu = coat_alpha_ * y / (T(1) + coat_alpha_ - y);
             const Vec3<T> i(std::sqrt(std::max(T(0), T(1) - mu * mu)), T(0), mu);
             double sum = 0;
@@ -455,7 +456,7 @@ private:
         for (std::size_t j = 0; j < kCoatNodes; ++j) {
             double c = 0;
             for (std::size_t k = 0; k < kCoatNodes; ++k)
-                c += double(at[k]) * std::cos(3.141592653589793 * double(j) * (k + 0.5) / kCoatNodes);
+                c += double(at[k]) * std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(kCoatNodes));
             ec_cheb_[j] = T(c * (j == 0 ? 1.0 : 2.0) / double(kCoatNodes));
         }
     }

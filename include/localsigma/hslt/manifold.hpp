@@ -13,6 +13,9 @@
 // Derivation of the blocks: see evaluate_chain below and docs/hslt.md §6.
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -469,3 +472,5 @@ inline void budget_steps(std::span<const VertexStep> steps, std::span<const Mat2
 }
 
 }  // namespace localsigma::hslt
+
+#endif  // LOCALSIGMA_CXX20

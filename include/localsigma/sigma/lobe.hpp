@@ -38,6 +38,9 @@
 // is returned. Directions are used as given (as eval uses them).
 #pragma once
 
+#include "../core/config.hpp"
+#if LOCALSIGMA_CXX20
+
 #include <cmath>
 #include <limits>
 #include <variant>
@@ -213,3 +216,5 @@ double lobe_roughness(const M& model, const Vec3<double>& i, const Vec3<double>&
 }
 
 }  // namespace localsigma
+
+#endif  // LOCALSIGMA_CXX20
