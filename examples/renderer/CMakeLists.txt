@@ -65,13 +65,14 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene)
+  foreach(_t IN ITEMS unbiased scene surface_param)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     target_include_directories(test_renderer_${_t} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
   endforeach()
   catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
   # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
   # them in the optimised build only (-LE statistical in the sanitizer build).
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
