@@ -55,7 +55,7 @@ endif()
 # Renderer: lsr_render (scene, geometry, integrators) + localsigma-render
 # ===========================================================================
 find_package(Threads REQUIRED)
-add_library(lsr_render STATIC scene.cpp integrator.cpp)
+add_library(lsr_render STATIC scene.cpp integrator.cpp hslt_move.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render
   PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
@@ -65,7 +65,7 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene surface_param)
+  foreach(_t IN ITEMS unbiased scene surface_param hslt_move)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -73,6 +73,7 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   endforeach()
   catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
   # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
   # them in the optimised build only (-LE statistical in the sanitizer build).
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)

@@ -2,6 +2,8 @@
 // transport with half-vector perturbations (docs/renderer.md §4–§5).
 #include "integrator.hpp"
 
+#include "hslt_move.hpp"
+
 #include <localsigma/sigma/local_sigma.hpp>
 
 #include <algorithm>
@@ -403,6 +405,7 @@ struct State {
     // (the forward step of the chain being perturbed, the reverse step at the proposal); the
     // chain is bit-identical to evaluating it for every state, at a fraction of the σ cost.
     bool sigma_eye = false, sigma_light = false;
+    HsltCache hslt;  ///< what the HSLT move needs of this state (keyed by the path)
 };
 
 int first_break(const Scene& s, const Path& p) {
@@ -715,6 +718,9 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             res.stats.sigma[m].log_hist.assign(200, 0);
         }
         Rng rng(opt.seed, std::uint64_t(t) + 1);
+        const HsltContext hctx{scene, opt.hslt, ctx.step, ctx.pixel_sigma,
+                               [&](const Material& m, const V3& i, const V3& o) { return vertex_sigma(ctx, m, i, o); }};
+        const bool hslt = opt.small_step == SmallStep::hslt;
         // seed: resample the bootstrap pool ∝ weight, regenerate that path from its stream
         State x;
         for (int attempt = 0; attempt < 64 && !(x.f > 0); ++attempt) {
@@ -725,7 +731,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             x.path = independent_path(ctx, r0);
             x.f = path_contribution(scene, x.path, x.rgb);
             x.pdf_ind = independent_pdf(ctx, x.path);
-            if (!annotate(ctx, x)) x.f = 0;
+            if (!hslt && !annotate(ctx, x)) x.f = 0;
         }
         if (!(x.f > 0)) return;
         const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(threads) +
@@ -746,12 +752,21 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 y.f = path_contribution(scene, y.path, y.rgb);
                 if (y.f > 0) {
                     y.pdf_ind = independent_pdf(ctx, y.path);
-                    valid = y.pdf_ind > 0 && annotate(ctx, y);
+                    // (the retrace move's annotations; the HSLT move keeps its own, per state)
+                    valid = y.pdf_ind > 0 && (hslt || annotate(ctx, y));
                     if (valid) {
                         // independence sampler: a = min(1, f(y)·p(x) / (f(x)·p(y)))
                         a = std::min(1.0, (y.f * x.pdf_ind) / (x.f * y.pdf_ind));
                     }
                 }
+            } else if (hslt) {
+                ++res.stats.small_steps;
+                double lr = 0;
+                valid = hslt_step(hctx, x.path, x.f, x.hslt, y.path, y.f, y.rgb, y.hslt, rng, lr, res.stats.hslt);
+                if (valid)
+                    a = hs::acceptance(lr);
+                else
+                    ++res.stats.small_invalid;
             } else {
                 ++res.stats.small_steps;
                 // the move is chosen by a number drawn on every small step (a stable stream)
@@ -775,6 +790,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 std::swap(x, y);
                 ++(large ? res.stats.large_accepted : res.stats.small_accepted);
                 if (caustic) ++res.stats.caustic_accepted;
+                if (hslt && !large && x.path.k() >= 2) ++res.stats.hslt.accepted;
             }
             ++res.steps;
             if ((n & 255) == 255) done += 256;
@@ -797,6 +813,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         stats.caustic_steps += r.stats.caustic_steps;
         stats.caustic_accepted += r.stats.caustic_accepted;
         stats.perturbed_vertices += r.stats.perturbed_vertices;
+        stats.hslt.add(r.stats.hslt);
         if (stats.sigma.empty())
             stats.sigma = r.stats.sigma;
         else

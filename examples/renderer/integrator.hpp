@@ -8,6 +8,7 @@
 // and pixel p measures I_p = ∫ 1_p(u) f(x) dμ(x): the radiance averaged over the pixel's area.
 #pragma once
 
+#include "hslt_options.hpp"
 #include "image.hpp"
 #include "scene.hpp"
 
@@ -47,6 +48,10 @@ struct Path {
 
 enum class SigmaSource { local, global };
 
+/// The MLT small step: the HSLT manifold move (docs/renderer.md §5.8) or the retrace move with the
+/// caustic move (§5.2, §5.7).
+enum class SmallStep { hslt, retrace };
+
 struct RenderOptions {
     std::string integrator = "pt";  ///< "pt" or "mlt"
     SigmaSource sigma = SigmaSource::local;
@@ -59,8 +64,10 @@ struct RenderOptions {
     int max_depth = -1;               ///< max scattering vertices; −1: the scene's
     // MLT
     double large_step_prob = 0.3;
-    std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds
-    double pixel_step = 0.01;              ///< std. deviation of the film-point step, × max(W, H)
+    std::size_t bootstrap = 100000;  ///< independent samples for the normalisation and seeds
+    double pixel_step = 0.01;        ///< std. deviation of the film-point step, × max(W, H)
+    SmallStep small_step = SmallStep::retrace;
+    HsltOptions hslt{};                    ///< the HSLT move's settings (--small-step hslt)
     double caustic_prob = 0.5;             ///< P(caustic move | small step, the path has a light-side chain)
     localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
     localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
@@ -90,6 +97,7 @@ struct RenderStats {
     double bootstrap_seconds = 0;
     bool interrupted = false;
     std::vector<SigmaStats> sigma;  ///< mlt, per material
+    HsltStats hslt;                 ///< mlt with --small-step hslt
 };
 
 /// Luminance f of a path (0 if invalid); the RGB contribution in `rgb`.

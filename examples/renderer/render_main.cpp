@@ -1,4 +1,5 @@
 // localsigma-render — the example renderer's command line (docs/renderer.md).
+#include "hslt_move.hpp"
 #include "image.hpp"
 #include "integrator.hpp"
 #include "scene.hpp"
@@ -46,6 +47,11 @@ Integrator
 MLT (--integrator mlt)
   --sigma local|global    half-vector step from local σ per vertex or one global σ per
                           material [local]
+  --small-step hslt|retrace   small step: the HSLT manifold move (every inner half vector
+                          perturbed, endpoints held, Newton walk) or the retrace move with the
+                          caustic move [retrace]
+  --hslt-footprint F      hslt: image-space budget of a step, F·max(W, H) pixels [0.02]
+  --hslt-iterations N     hslt: Newton iterations per walk [50]
   --large-step P          probability of an independent (large) step [0.3]
   --bootstrap N           independent samples for the normalisation and chain seeds [100000]
   --pixel-step F          film-point step: std. deviation F·max(W, H) pixels [0.01]
@@ -140,6 +146,12 @@ int main(int argc, char** argv) {
                 opt.seed = std::uint64_t(parse_number(f, value(), 0, 9e15));
             else if (f == "--sigma")
                 opt.sigma = choice({"local", "global"}) == "local" ? lsr::SigmaSource::local : lsr::SigmaSource::global;
+            else if (f == "--small-step")
+                opt.small_step = choice({"hslt", "retrace"}) == "hslt" ? lsr::SmallStep::hslt : lsr::SmallStep::retrace;
+            else if (f == "--hslt-footprint")
+                opt.hslt.footprint = parse_number(f, value(), 1e-6, 10);
+            else if (f == "--hslt-iterations")
+                opt.hslt.max_iterations = int(parse_number(f, value(), 1, 1000));
             else if (f == "--large-step")
                 opt.large_step_prob = parse_number(f, value(), 0, 1);
             else if (f == "--bootstrap")
@@ -250,6 +262,8 @@ int main(int argc, char** argv) {
             js["small_acceptance"] = double(stats.small_accepted) / std::max<double>(1, double(stats.small_steps));
             js["perturbed_vertices_per_small_step"] =
                 double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
+            if (opt.small_step == lsr::SmallStep::hslt) js["hslt"] = lsr::hslt_stats_json(stats.hslt);
+            js["small_step"] = opt.small_step == lsr::SmallStep::hslt ? "hslt" : "retrace";
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];

@@ -1,0 +1,367 @@
+// localsigma example renderer — the HSLT small step (docs/renderer.md §5.8).
+//
+// State space: a path x = (u; x_1 … x_k) in the renderer's measure du·dA(x_2)…dA(x_k) (x_1 is the
+// first hit of the camera ray through u). The move holds the camera x_0 and the light vertex x_k,
+// perturbs the slope-space half vector h_j of every inner vertex x_1 … x_{k−1} (Kaplanyan et al.
+// 2014, §4–5) and finds the path with those half vectors by a Newton walk on the constraint
+// manifold (Jakob & Marschner 2012, §4). The film point follows x_1 (no separate lens
+// perturbation: the "pure HSLT" variant). With T(x→y) = q(h(y) | h(x); L(x))·|∂h/∂(u, x_2…x_{k−1})|(y)
+//   ln a = ln f(y) − ln f(x) + ln|∂(u, x_2…)/∂h|(y) − ln|∂(u, x_2…)/∂h|(x)
+//          + ln q(h(x) | h(y); L(y)) − ln q(h(y) | h(x); L(x)),
+// |∂(u, x_2…x_{k−1})/∂h| = |det ∂u/∂x_1| / |det ∂h/∂(x_1…x_{k−1})| (the map (x_1, x_2…) → (u, x_2…)
+// is block-triangular). The step L is a deterministic function of the state (σ per vertex, cap
+// √(2/π)·σ, the image-space budget through ∂u/∂h_j), evaluated at y for the reverse density.
+#include "hslt_move.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace lsr {
+
+namespace ls = localsigma;
+namespace hs = localsigma::hslt;
+using Vec2 = ls::Vec2<double>;
+
+void HsltStats::add(const HsltStats& o) {
+    steps += o.steps;
+    film_only += o.film_only;
+    accepted += o.accepted;
+    newton_failures += o.newton_failures;
+    domain_failures += o.domain_failures;
+    singular_failures += o.singular_failures;
+    reverse_failures += o.reverse_failures;
+    occlusion_failures += o.occlusion_failures;
+    side_failures += o.side_failures;
+    film_failures += o.film_failures;
+    zero_contribution += o.zero_contribution;
+    state_failures += o.state_failures;
+    walks += o.walks;
+    iterations += o.iterations;
+    for (auto [a, b] : {std::pair{&glossy, &o.glossy}, std::pair{&diffuse, &o.diffuse}}) {
+        a->vertices += b->vertices;
+        a->capped += b->capped;
+        a->share += b->share;
+    }
+}
+
+bool HsltCache::matches(const Path& p) const {
+    if (p.x != key_x || p.y != key_y || key.size() != p.v.size()) return false;
+    for (std::size_t j = 0; j < key.size(); ++j)
+        if (key[j] != p.v[j].p) return false;
+    return true;
+}
+
+hs::SurfaceVertex surface_vertex(const Geometry& g, V2 uv, double orient) {
+    const SurfaceDifferential d = surface_differential(g, uv);
+    hs::SurfaceVertex v;
+    v.p = d.p;
+    v.dpdu = d.dpdu;
+    v.dpdv = d.dpdv;
+    v.n = d.n * orient;
+    v.dndu = d.dndu * orient;
+    v.dndv = d.dndv * orient;
+    v.d2pdu2 = d.d2pdu2;
+    v.d2pdudv = d.d2pdudv;
+    v.type = hs::VertexType::reflect();  // every library model is a BRDF (docs/renderer.md §9)
+    return v;
+}
+
+hs::Mat2 film_map(const Camera& cam, const V3& p, const V3& s, const V3& t) {
+    // film point (Camera::film_point): X = W/2 + F·(e·r)/(e·f), Y = H/2 − F·(e·up)/(e·f), e = p − c
+    const V3 e = p - cam.position;
+    const double c = glm::dot(e, cam.forward);
+    const double F = cam.focal_px;
+    const V3 dX = (cam.right * c - cam.forward * glm::dot(e, cam.right)) * (F / (c * c));
+    const V3 dY = (cam.up * c - cam.forward * glm::dot(e, cam.up)) * (-F / (c * c));
+    return hs::Mat2(glm::dot(dX, s), glm::dot(dY, s), glm::dot(dX, t), glm::dot(dY, t));
+}
+
+namespace {
+
+const Material* material_at(const Scene& s, int shape) {
+    const Shape& sh = s.shapes[std::size_t(shape)];
+    return sh.is_light() ? nullptr : &s.materials[std::size_t(sh.material)];
+}
+
+double max_error(const std::vector<Vec2>& h, const std::vector<Vec2>& target) {
+    double e = 0;
+    for (std::size_t i = 0; i < h.size(); ++i) e = std::max(e, glm::length(h[i] - target[i]));
+    return std::isfinite(e) ? e : std::numeric_limits<double>::infinity();
+}
+
+/// Singular values of a 2×2 matrix (λ₁ ≥ λ₂ ≥ 0) from |det| and the Frobenius norm.
+void singular_values(const hs::Step2& L, double& l1, double& l2) {
+    const double f2 = L.a * L.a + L.b * L.b + L.c * L.c + L.d * L.d, det = std::abs(L.det());
+    const double disc = std::sqrt(std::max(0.0, f2 * f2 - 4 * det * det));
+    l1 = std::sqrt(0.5 * (f2 + disc));
+    l2 = l1 > 0 ? det / l1 : 0.0;
+}
+
+}  // namespace
+
+WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, const std::vector<const Geometry*>& geo,
+                         const std::vector<double>& orient, std::vector<hs::SurfaceVertex>& sv, std::vector<V2>& uv,
+                         const std::vector<Vec2>& target, std::vector<Vec2>& h, int& iterations) {
+    const std::size_t n = sv.size();
+    hs::ChainJacobian J;
+    h.resize(n);
+    iterations = 0;
+    if (!hs::evaluate_chain(first, sv, last, h, &J)) return WalkResult::singular;
+    double err = max_error(h, target);
+    double tau = 1;
+    bool left = false;
+    hs::BlockTridiagonalLU lu;
+    std::vector<Vec2> rhs(n), delta(n), h_new(n);
+    std::vector<hs::SurfaceVertex> sv_new(n);
+    std::vector<V2> uv_new(n);
+    hs::ChainJacobian J_new;
+    bool factored = false;
+    while (err > o.tolerance) {
+        if (iterations >= o.max_iterations) return left ? WalkResult::left_domain : WalkResult::not_converged;
+        ++iterations;
+        if (!factored) {
+            if (!lu.factor(J)) return WalkResult::singular;
+            factored = true;
+        }
+        for (std::size_t i = 0; i < n; ++i) rhs[i] = (target[i] - h[i]) * tau;
+        lu.solve(rhs, delta);
+        bool inside = true;
+        for (std::size_t i = 0; i < n && inside; ++i) {
+            // tangent displacement (a, b) along the frame (s, t) → (du, dv): D = [s·∂p/∂u s·∂p/∂v;
+            // t·∂p/∂u t·∂p/∂v], then re-evaluate p(u, v) on the same shape (the re-projection)
+            const auto F = hs::tangent_frame(sv[i]);
+            const hs::Mat2 D(glm::dot(F.s, sv[i].dpdu), glm::dot(F.t, sv[i].dpdu), glm::dot(F.s, sv[i].dpdv),
+                             glm::dot(F.t, sv[i].dpdv));
+            const double det = glm::determinant(D);
+            if (!(std::abs(det) > 0)) return WalkResult::singular;
+            const Vec2 duv = glm::inverse(D) * delta[i];
+            uv_new[i] = uv[i] + V2(duv.x, duv.y);
+            inside = std::isfinite(uv_new[i].x) && std::isfinite(uv_new[i].y) && in_domain(*geo[i], uv_new[i]);
+            if (inside) sv_new[i] = surface_vertex(*geo[i], uv_new[i], orient[i]);
+        }
+        left = left || !inside;
+        // h first; the Jacobian only where the walk goes on from the new point
+        const bool ok = inside && hs::evaluate_chain(first, sv_new, last, h_new, nullptr);
+        const double err_new = ok ? max_error(h_new, target) : std::numeric_limits<double>::infinity();
+        if (!(err_new < err) || (err_new > o.tolerance && !hs::evaluate_chain(first, sv_new, last, h_new, &J_new))) {
+            tau *= 0.5;  // failure or growth of the error: a shorter step from the same point
+            continue;
+        }
+        std::swap(sv, sv_new);
+        std::swap(uv, uv_new);
+        std::swap(h, h_new);
+        std::swap(J, J_new);
+        factored = false;
+        err = err_new;
+        tau = std::min(1.0, 2 * tau);
+    }
+    return WalkResult::converged;
+}
+
+bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
+    const Scene& s = c.s;
+    cache.key_x = p.x;
+    cache.key_y = p.y;
+    cache.key.resize(p.v.size());
+    for (std::size_t j = 0; j < p.v.size(); ++j) cache.key[j] = p.v[j].p;
+    cache.ok = false;
+    const std::size_t n = p.v.size() >= 1 ? p.v.size() - 1 : 0;
+    cache.sv.resize(n);
+    cache.uv.resize(n);
+    cache.orient.resize(n);
+    cache.h.resize(n);
+    cache.L.resize(n);
+    cache.steps.resize(n);
+    cache.diffuse.resize(n);
+    cache.log_det = 0;
+    if (n == 0) {
+        cache.ok = p.v.size() == 1;
+        return cache.ok;
+    }
+    const V3 cam = s.camera.position;
+    for (std::size_t j = 0; j < n; ++j) {
+        const Geometry& g = s.shapes[std::size_t(p.v[j].shape)].geometry;
+        const V3 prev = j == 0 ? cam : p.v[j - 1].p;
+        cache.uv[j] = surface_uv(g, p.v[j].p);
+        if (!in_domain(g, cache.uv[j])) return false;
+        cache.orient[j] = glm::dot(p.v[j].n, prev - p.v[j].p) >= 0 ? 1.0 : -1.0;
+        cache.sv[j] = surface_vertex(g, cache.uv[j], cache.orient[j]);
+    }
+    hs::ChainJacobian J;
+    if (!hs::evaluate_chain(cam, cache.sv, p.v.back().p, cache.h, &J)) return false;
+    hs::BlockTridiagonalLU lu;
+    if (!lu.factor(J)) return false;
+    const auto F1 = hs::tangent_frame(cache.sv[0]);
+    const hs::Mat2 M = film_map(s.camera, cache.sv[0].p, F1.s, F1.t);
+    const double det_m = std::abs(glm::determinant(M));
+    if (!(det_m > 0) || !std::isfinite(det_m)) return false;
+    cache.log_det = std::log(det_m) - lu.log_abs_det();
+    if (!std::isfinite(cache.log_det)) return false;
+    // σ per vertex: the material's σ source (local or global), the authors' large effective
+    // roughness at a diffuse vertex; the cap s_j = √(2/π)·σ_j (step_from_sigma)
+    for (std::size_t j = 0; j < n; ++j) {
+        const Material* m = material_at(s, p.v[j].shape);
+        if (!m) return false;
+        double sigma = c.opt.diffuse_sigma;
+        cache.diffuse[j] = m->kind == VertexKind::diffuse;
+        if (!cache.diffuse[j]) {
+            const V3 prev = j == 0 ? cam : p.v[j - 1].p;
+            const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);
+            sigma = c.sigma(*m, fr.to_local(glm::normalize(prev - cache.sv[j].p)),
+                            fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)));
+        }
+        cache.steps[j] = hs::step_from_sigma(sigma, c.step);
+    }
+    // the image-space budget: film[j] = ∂u/∂h_j = (∂u/∂x_1)·[J⁻¹]_{1,j}
+    std::vector<hs::Mat2> row(n), film(n);
+    lu.inverse_row(0, row);
+    for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
+    const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
+    hs::budget_steps(cache.steps, film, footprint, cache.L);
+    for (const auto& L : cache.L)
+        if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
+    cache.ok = true;
+    return true;
+}
+
+bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Path& y, double& fy, Rgb& rgb_y,
+               HsltCache& cy, Rng& rng, double& log_ratio, HsltStats& st) {
+    const Scene& s = c.s;
+    const std::size_t n = x.v.size() >= 1 ? x.v.size() - 1 : 0;
+    // every random number up front: the stream does not depend on where a proposal fails
+    thread_local std::vector<Vec2> g;
+    g.resize(std::max<std::size_t>(n, 1));
+    for (auto& gj : g) gj = hs::standard_normal2(rng.uniform(), rng.uniform());
+    y.v = x.v;
+    if (n == 0) {
+        // k = 1 (camera → light): a symmetric film-point perturbation, the ray retraced
+        ++st.film_only;
+        y.x = x.x + c.pixel_sigma * g[0].x;
+        y.y = x.y + c.pixel_sigma * g[0].y;
+        if (!(y.x >= 0 && y.x < s.camera.width && y.y >= 0 && y.y < s.camera.height)) return false;
+        const auto hit = s.intersect(Ray{s.camera.position, s.camera.direction(y.x, y.y)});
+        if (!hit || x.v.empty() || hit->shape != x.v[0].shape) return false;
+        y.v[0] = {hit->p, hit->n, hit->shape};
+        fy = path_contribution(s, y, rgb_y);
+        if (!(fy > 0)) return false;
+        log_ratio = std::log(fy) - std::log(fx);
+        return true;
+    }
+    ++st.steps;
+    if (!cx.matches(x)) hslt_prepare(c, x, cx);
+    if (!cx.ok) {
+        ++st.state_failures;
+        return false;
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+        auto& pc = cx.diffuse[j] ? st.diffuse : st.glossy;
+        ++pc.vertices;
+        double total = 0;
+        for (const auto& v : cx.steps) total += v.sigma;
+        pc.share += cx.steps[j].sigma / total;
+        double l1 = 0, l2 = 0;
+        singular_values(cx.L[j], l1, l2);
+        if (l2 < cx.steps[j].s * (1 - 1e-9)) ++pc.capped;
+    }
+    // proposal h′_j = h_j + L_j·g_j, then the walk from x
+    std::vector<Vec2> target(n), h(n);
+    for (std::size_t j = 0; j < n; ++j) target[j] = cx.h[j] + cx.L[j].apply(g[j]);
+    std::vector<const Geometry*> geo(n);
+    for (std::size_t j = 0; j < n; ++j) geo[j] = &s.shapes[std::size_t(x.v[j].shape)].geometry;
+    const V3 cam = s.camera.position, last = x.v.back().p;
+    std::vector<hs::SurfaceVertex> sv = cx.sv;
+    std::vector<V2> uv = cx.uv;
+    int it = 0;
+    const WalkResult wr = manifold_walk(c.opt, cam, last, geo, cx.orient, sv, uv, target, h, it);
+    ++st.walks;
+    st.iterations += std::uint64_t(it);
+    if (wr != WalkResult::converged) {
+        ++st.newton_failures;
+        if (wr == WalkResult::left_domain) ++st.domain_failures;
+        if (wr == WalkResult::singular) ++st.singular_failures;
+        return false;
+    }
+    // the new path; the film point follows x_1
+    for (std::size_t j = 0; j < n; ++j) y.v[j].p = sv[j].p, y.v[j].n = sv[j].n * cx.orient[j];
+    if (!s.camera.film_point(glm::normalize(sv[0].p - cam), y.x, y.y) ||
+        !(y.x >= 0 && y.x < s.camera.width && y.y >= 0 && y.y < s.camera.height)) {
+        ++st.film_failures;
+        return false;
+    }
+    // the path must arrive from the same side at every vertex (n was oriented by x)
+    for (std::size_t j = 0; j < n; ++j) {
+        const V3 prev = j == 0 ? cam : sv[j - 1].p;
+        if (!(glm::dot(sv[j].n, prev - sv[j].p) > 0)) {
+            ++st.side_failures;
+            return false;
+        }
+    }
+    fy = path_contribution(s, y, rgb_y);
+    if (!(fy > 0)) {
+        ++st.zero_contribution;
+        return false;
+    }
+    // every segment of the new path unoccluded (camera → y_1 also makes y_1 the first hit)
+    for (std::size_t j = 0; j <= n; ++j) {
+        const V3 a = j == 0 ? cam : sv[j - 1].p, b = j == n ? last : sv[j].p;
+        if (!s.visible(a, b)) {
+            ++st.occlusion_failures;
+            return false;
+        }
+    }
+    // reversibility (Kaplanyan et al. 2014, §5): the walk from y back to h(x) must land on x
+    if (!c.opt.skip_reverse_walk) {
+        std::vector<hs::SurfaceVertex> sv_back = sv;
+        std::vector<V2> uv_back = uv;
+        std::vector<Vec2> h_back(n);
+        int it_back = 0;
+        const WalkResult back =
+            manifold_walk(c.opt, cam, last, geo, cx.orient, sv_back, uv_back, cx.h, h_back, it_back);
+        bool home = back == WalkResult::converged;
+        for (std::size_t j = 0; j < n && home; ++j) {
+            const V3 prev = j == 0 ? cam : cx.sv[j - 1].p;
+            home = glm::length(sv_back[j].p - cx.sv[j].p) <= c.opt.reverse_tolerance * glm::length(cx.sv[j].p - prev);
+        }
+        if (!home) {
+            ++st.reverse_failures;
+            return false;
+        }
+    }
+    // the reverse step, σ and the determinant at the proposal
+    if (!hslt_prepare(c, y, cy)) {
+        ++st.state_failures;
+        return false;
+    }
+    log_ratio = std::log(fy) - std::log(fx);
+    if (!c.opt.drop_determinant) log_ratio += cy.log_det - cx.log_det;
+    for (std::size_t j = 0; j < n; ++j) log_ratio += hs::log_proposal_ratio(cx.h[j], cy.h[j], cx.L[j], cy.L[j]);
+    return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
+}
+
+nlohmann::json hslt_stats_json(const HsltStats& st) {
+    const auto per = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    nlohmann::json j;
+    j["steps"] = st.steps;
+    j["accepted"] = st.accepted;
+    j["acceptance"] = per(double(st.accepted), double(st.steps));
+    j["film_only_steps"] = st.film_only;
+    j["newton_failures"] = st.newton_failures;
+    j["newton_failures_domain"] = st.domain_failures;
+    j["newton_failures_singular"] = st.singular_failures;
+    j["reverse_walk_failures"] = st.reverse_failures;
+    j["occlusion_failures"] = st.occlusion_failures;
+    j["side_failures"] = st.side_failures;
+    j["film_failures"] = st.film_failures;
+    j["zero_contribution"] = st.zero_contribution;
+    j["state_failures"] = st.state_failures;
+    j["mean_iterations"] = per(double(st.iterations), double(st.walks));
+    for (auto [name, pc] : {std::pair{"glossy", &st.glossy}, std::pair{"diffuse", &st.diffuse}}) {
+        j[name] = {{"vertices", pc->vertices},
+                   {"mean_budget_share", per(pc->share, double(pc->vertices))},
+                   {"budget_capped_fraction", per(double(pc->capped), double(pc->vertices))}};
+    }
+    return j;
+}
+
+}  // namespace lsr

@@ -1,0 +1,80 @@
+// localsigma example renderer — the HSLT small step: half-vector perturbation of every inner
+// vertex of the path with both endpoints held, a Newton walk on the constraint manifold, and the
+// exact Metropolis–Hastings ratio (docs/renderer.md §5.8; Kaplanyan, Hanika, Dachsbacher 2014,
+// "The natural-constraint representation of the path space for efficient light transport
+// simulation", ACM TOG 33(4), §4–5; Jakob & Marschner 2012, "Manifold exploration", ACM TOG 31(4),
+// §4–5).
+#pragma once
+
+#include "hslt_options.hpp"
+#include "integrator.hpp"
+#include "surface_param.hpp"
+
+#include <localsigma/hslt/manifold.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace lsr {
+
+/// What the move needs of a state: a deterministic function of the path, cached with it.
+struct HsltCache {
+    // the path it was computed for (compared before use)
+    double key_x = -1, key_y = -1;
+    std::vector<V3> key;
+    bool ok = false;  ///< the state is walkable (inner vertices in their domains, J regular)
+    std::vector<localsigma::hslt::SurfaceVertex> sv;  ///< inner vertices x_1 … x_{k−1}, n facing x_{j−1}
+    std::vector<V2> uv;
+    std::vector<double> orient;  ///< +1 if the outside normal faces x_{j−1}, else −1
+    std::vector<localsigma::Vec2<double>> h;
+    std::vector<localsigma::hslt::Step2> L;
+    std::vector<localsigma::hslt::VertexStep> steps;
+    std::vector<char> diffuse;
+    double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
+    bool matches(const Path& p) const;
+};
+
+struct HsltContext {
+    const Scene& s;
+    HsltOptions opt;
+    localsigma::hslt::StepOptions step;  ///< s = clamp(scale·√(2/π)·σ, s_min, s_max)
+    double pixel_sigma = 1;              ///< film step of the k = 1 move (pixels)
+    /// σ of a glossy vertex from its local directions (i towards x_{j−1}, o towards x_{j+1}, in
+    /// a frame whose z is the normal facing x_{j−1}).
+    std::function<double(const Material&, const V3& i, const V3& o)> sigma;
+};
+
+/// Fills the cache of path p (f(p) > 0). false (and cache.ok = false) if p is not walkable.
+bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache);
+
+/// The camera's film map ∂u/∂x_1 (pixels per unit tangent displacement along the frame s, t) at
+/// a point p seen from the camera; column-major (M[0] = ∂u/∂a, M[1] = ∂u/∂b).
+localsigma::hslt::Mat2 film_map(const Camera& cam, const V3& p, const V3& s, const V3& t);
+
+/// One HSLT proposal x → y. Draws its random numbers up front (2 per inner vertex; 2 for k = 1).
+/// true if y is a valid proposal; then fy, rgb_y are its contribution and log_ratio is
+/// ln[f(y)·T(y→x) / (f(x)·T(x→y))] for min(1, e^{log_ratio}).
+bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Path& y, double& fy, Rgb& rgb_y,
+               HsltCache& cy, Rng& rng, double& log_ratio, HsltStats& st);
+
+enum class WalkResult { converged, not_converged, singular, left_domain };
+
+/// Newton walk on the manifold of paths first → sv … → last with the endpoints held, to the
+/// half vectors `target` (Jakob & Marschner 2012, §4.3: solve J·Δ = τ·(h′ − h), move in the tangent
+/// planes, re-project onto the shapes; τ halved on failure or growth, doubled up to 1 on success).
+/// sv, uv, h are updated in place (h = the half vectors at the final vertices).
+WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, const std::vector<const Geometry*>& geo,
+                         const std::vector<double>& orient, std::vector<localsigma::hslt::SurfaceVertex>& sv,
+                         std::vector<V2>& uv, const std::vector<localsigma::Vec2<double>>& target,
+                         std::vector<localsigma::Vec2<double>>& h, int& iterations);
+
+/// The SurfaceVertex at (u, v) of a shape, its normal on the side `orient` (±1 × the outside).
+localsigma::hslt::SurfaceVertex surface_vertex(const Geometry& g, V2 uv, double orient);
+
+/// The counters as the JSON object written by --stats (docs/renderer.md §5.8).
+nlohmann::json hslt_stats_json(const HsltStats& st);
+
+}  // namespace lsr

@@ -1,0 +1,36 @@
+// localsigma example renderer — options and counters of the HSLT small step (hslt_move.hpp,
+// docs/renderer.md §5.8); separate so that RenderOptions and RenderStats can hold them.
+#pragma once
+
+#include <cstdint>
+
+namespace lsr {
+
+/// Settings of the HSLT move (the defaults are the HSLT authors' where they have one).
+struct HsltOptions {
+    double footprint = 0.02;          ///< image-space budget: this × max(W, H) pixels (authors: 2 %)
+    int max_iterations = 50;          ///< Newton iterations (accepted and rejected trial steps) per walk
+    double tolerance = 1e-9;          ///< convergence: max_j |h_j − h′_j| (slope units)
+    double reverse_tolerance = 1e-6;  ///< reverse walk lands on x: |Δx_j| ≤ this × |x_j − x_{j−1}|
+    double diffuse_sigma = 1000;      ///< σ of a "diffuse" vertex (the authors' effective roughness)
+    bool drop_determinant = false;    ///< TESTS ONLY: leave out the determinant ratio (biased on purpose)
+    bool skip_reverse_walk = false;   ///< TESTS ONLY: no reversibility check (biased on purpose)
+};
+
+/// Counters of the HSLT move (summed over chains; docs/renderer.md §5.8).
+struct HsltStats {
+    std::uint64_t steps = 0;      ///< HSLT proposals on paths with at least one inner vertex
+    std::uint64_t film_only = 0;  ///< proposals on k = 1 paths (film-point perturbation only)
+    std::uint64_t accepted = 0;   ///< accepted HSLT proposals (k ≥ 2; set by the caller)
+    std::uint64_t newton_failures = 0, domain_failures = 0, singular_failures = 0;
+    std::uint64_t reverse_failures = 0, occlusion_failures = 0, side_failures = 0, film_failures = 0;
+    std::uint64_t zero_contribution = 0, state_failures = 0;  ///< f(y) = 0; x or y not walkable
+    std::uint64_t walks = 0, iterations = 0;                  ///< forward walks and their iterations
+    struct PerClass {
+        std::uint64_t vertices = 0, capped = 0;  ///< capped: the step is below s_j on an axis
+        double share = 0;                        ///< Σ w_j = σ_j/Σσ
+    } glossy, diffuse;
+    void add(const HsltStats& o);
+};
+
+}  // namespace lsr
