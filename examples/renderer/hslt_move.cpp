@@ -45,10 +45,10 @@ void HsltStats::add(const HsltStats& o) {
     }
 }
 
-bool HsltCache::matches(const Path& p) const {
-    if (p.x != key_x || p.y != key_y || key.size() != p.v.size()) return false;
-    for (std::size_t j = 0; j < key.size(); ++j)
-        if (key[j] != p.v[j].p) return false;
+bool hslt_cache_matches(const HsltCache& c, const Path& p) {
+    if (p.x != c.key_x || p.y != c.key_y || c.key.size() != p.v.size()) return false;
+    for (std::size_t j = 0; j < c.key.size(); ++j)
+        if (c.key[j] != p.v[j].p) return false;
     return true;
 }
 
@@ -249,7 +249,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         return true;
     }
     ++st.steps;
-    if (!cx.matches(x)) hslt_prepare(c, x, cx);
+    if (!hslt_cache_matches(cx, x)) hslt_prepare(c, x, cx);
     if (!cx.ok) {
         ++st.state_failures;
         return false;
@@ -337,6 +337,15 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     if (!c.opt.drop_determinant) log_ratio += cy.log_det - cx.log_det;
     for (std::size_t j = 0; j < n; ++j) log_ratio += hs::log_proposal_ratio(cx.h[j], cy.h[j], cx.L[j], cy.L[j]);
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
+}
+
+SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch&, RenderStats& stats) {
+    // the run's σ source at glossy vertices (mlt_state.hpp); the steps as the driver set them up
+    const HsltContext hc{c.s, c.opt.hslt, c.step, c.pixel_sigma,
+                         [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); }};
+    SmallStepResult r;
+    r.valid = hslt_step(hc, x.path, x.f, x.hslt, y.path, y.f, y.rgb, y.hslt, rng, r.log_ratio, stats.hslt);
+    return r;
 }
 
 nlohmann::json hslt_stats_json(const HsltStats& st) {

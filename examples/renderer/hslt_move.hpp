@@ -6,8 +6,10 @@
 // §4–5).
 #pragma once
 
-#include "hslt_options.hpp"
-#include "integrator.hpp"
+#include "hslt_state.hpp"
+#include "mlt_state.hpp"
+#include "path.hpp"
+#include "sampler.hpp"
 #include "surface_param.hpp"
 
 #include <localsigma/hslt/manifold.hpp>
@@ -20,23 +22,6 @@
 
 namespace lsr {
 
-/// What the move needs of a state: a deterministic function of the path, cached with it.
-struct HsltCache {
-    // the path it was computed for (compared before use)
-    double key_x = -1, key_y = -1;
-    std::vector<V3> key;
-    bool ok = false;  ///< the state is walkable (inner vertices in their domains, J regular)
-    std::vector<localsigma::hslt::SurfaceVertex> sv;  ///< inner vertices x_1 … x_{k−1}, n facing x_{j−1}
-    std::vector<V2> uv;
-    std::vector<double> orient;  ///< +1 if the outside normal faces x_{j−1}, else −1
-    std::vector<localsigma::Vec2<double>> h;
-    std::vector<localsigma::hslt::Step2> L;
-    std::vector<localsigma::hslt::VertexStep> steps;
-    std::vector<char> diffuse;
-    double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
-    bool matches(const Path& p) const;
-};
-
 struct HsltContext {
     const Scene& s;
     HsltOptions opt;
@@ -46,6 +31,14 @@ struct HsltContext {
     /// a frame whose z is the normal facing x_{j−1}).
     std::function<double(const Material&, const V3& i, const V3& o)> sigma;
 };
+
+/// Whether the cache was computed for path p (film point and vertex positions equal).
+bool hslt_cache_matches(const HsltCache& c, const Path& p);
+
+/// The HSLT small step of the MLT driver (mlt.cpp): hslt_step with the run's σ source, the
+/// state's caches and the run's counters.
+SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch& scratch,
+                                RenderStats& stats);
 
 /// Fills the cache of path p (f(p) > 0). false (and cache.ok = false) if p is not walkable.
 bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache);

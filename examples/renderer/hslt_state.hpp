@@ -1,8 +1,14 @@
-// localsigma example renderer — options and counters of the HSLT small step (hslt_move.hpp,
-// docs/renderer.md §5.8); separate so that RenderOptions and RenderStats can hold them.
+// localsigma example renderer — the HSLT small step's options, counters and per-state cache
+// (hslt_move.hpp, docs/renderer.md §5.8); separate so that RenderOptions, RenderStats and the
+// chain's State can hold them.
 #pragma once
 
+#include "surface_param.hpp"
+
+#include <localsigma/hslt/manifold.hpp>
+
 #include <cstdint>
+#include <vector>
 
 namespace lsr {
 
@@ -31,6 +37,22 @@ struct HsltStats {
         double share = 0;                        ///< Σ w_j = σ_j/Σσ
     } glossy, diffuse;
     void add(const HsltStats& o);
+};
+
+/// What the move needs of a state: a deterministic function of the path, cached with it.
+struct HsltCache {
+    // the path it was computed for (compared before use)
+    double key_x = -1, key_y = -1;
+    std::vector<V3> key;
+    bool ok = false;  ///< the state is walkable (inner vertices in their domains, J regular)
+    std::vector<localsigma::hslt::SurfaceVertex> sv;  ///< inner vertices x_1 … x_{k−1}, n facing x_{j−1}
+    std::vector<V2> uv;
+    std::vector<double> orient;  ///< +1 if the outside normal faces x_{j−1}, else −1
+    std::vector<localsigma::Vec2<double>> h;
+    std::vector<localsigma::hslt::Step2> L;
+    std::vector<localsigma::hslt::VertexStep> steps;
+    std::vector<char> diffuse;
+    double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
 };
 
 }  // namespace lsr
