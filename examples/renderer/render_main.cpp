@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     add_choice(app, "--sigma", opt.sigma, "step from local σ per vertex or one global σ per material [local]");
     add_choice(app, "--small-step", opt.small_step,
                "small-step move: hslt (every inner half vector perturbed, endpoints held, Newton walk, "
-               "docs/renderer.md §5.8) or retrace (eye side or caustic, §5.2) [retrace]");
+               "docs/renderer.md §5.8) or retrace (eye side or caustic, §5.2) [hslt]");
     add_number(
         app, "--hslt-footprint", 1e-6, 10, [&](double v) { opt.hslt.footprint = v; },
         "hslt: image-space budget of a step, F·max(W, H) pixels [0.02]", "F");

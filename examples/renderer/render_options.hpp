@@ -48,7 +48,7 @@ struct RenderOptions {
     bool indirect_only = false;       ///< only paths with ≥ 2 scattering vertices (k ≥ 3)
     int max_depth = -1;               ///< max scattering vertices; −1: the scene's
     // MLT
-    SmallStep small_step = SmallStep::retrace;
+    SmallStep small_step = SmallStep::hslt;
     HsltOptions hslt{};  ///< the HSLT move's settings (small_step = hslt)
     double large_step_prob = 0.3;
     std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds

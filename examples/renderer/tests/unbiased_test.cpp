@@ -1,5 +1,7 @@
 // The MLT integrator converges to the path-traced reference, with local and with global σ, on a
-// small version of every built-in scene; and the test detects a wrong proposal ratio.
+// small version of every built-in scene, with the retrace small step and with the HSLT move; and
+// the test detects a wrong proposal ratio, and an HSLT move without its determinant ratio and
+// reverse walk.
 //
 // Statistic: the image is cut into B blocks; for each block the mean luminance over R runs with
 // fixed, distinct seeds gives a mean and a standard error per integrator. With
@@ -196,6 +198,7 @@ lsr::RenderOptions base_options() {
     o.spp = 512;
     o.mutations_per_pixel = 512;
     o.bootstrap = 20000;
+    o.small_step = lsr::SmallStep::retrace;  // the runs that test the HSLT move set it
     if (const char* cp = std::getenv("LSR_TEST_CAUSTIC_PROB")) o.caustic_prob = std::stod(cp);
     if (const char* m = std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = std::stod(m);
     return o;
@@ -209,6 +212,7 @@ void report(const char* what, const Verdict& v) {
 }  // namespace
 
 TEST_CASE("mlt with local and global sigma converges to the pt reference", "[renderer][statistical]") {
+    // retrace move with local and global σ on every configuration; the HSLT move as described below
     const char* only = std::getenv("LSR_TEST_SCENE");
     for (const std::string name : {"ring", "coated", "ctd", "null"}) {
         if (only && name != only) continue;
@@ -239,6 +243,31 @@ TEST_CASE("mlt with local and global sigma converges to the pt reference", "[ren
                     // (caustic pixels make both the relMSE and its variance estimate heavy-tailed);
                     // the chain without the proposal ratio gives 3.4 (next test case).
                     CHECK(v.relmse <= 2 * v.relmse_noise);
+                }
+                // The HSLT move (docs/renderer.md §5.8), local σ, on every scene with full light
+                // and on ring with indirect light (LSR_TEST_HSLT_ALL: every configuration), against
+                // the same reference. On coated (full light) the chain without the determinant
+                // ratio and without the reverse walk must fail the same test.
+                if (!indirect || name == "ring" || std::getenv("LSR_TEST_HSLT_ALL")) {
+                    o.small_step = lsr::SmallStep::hslt;
+                    o.sigma = lsr::SigmaSource::local;
+                    const BlockMeans m = run(scene, o, 3000 + kSeedShift);
+                    const lsr::HsltStats& hs = m.first_stats.hslt;
+                    CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
+                    CHECK(hs.accepted > hs.steps / 10);  // the move does move
+                    const Verdict v = compare(m, ref);
+                    report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
+                    CHECK(v.p > 1e-3);
+                    CHECK(v.relmse <= 2 * v.relmse_noise);
+                    if ((name == "coated" && !indirect) || std::getenv("LSR_TEST_HSLT_ALL")) {
+                        o.hslt.drop_determinant = true;
+                        o.hslt.skip_reverse_walk = true;
+                        const Verdict broken = compare(run(scene, o, 3000 + kSeedShift), ref);
+                        report((name + (indirect ? " indirect" : " full") + " hslt, no det., no reverse").c_str(),
+                               broken);
+                        CHECK(broken.p < 1e-3);
+                        CHECK(broken.relmse > 2 * broken.relmse_noise);
+                    }
                 }
             }
         }
@@ -320,41 +349,4 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
     const Verdict without = compare(run(scene, o, 2000 + kSeedShift), ref);
     report("caustic move, local, ratio dropped", without);
     CHECK(without.p < 1e-3);
-}
-
-TEST_CASE("the HSLT move converges to the pt reference on every built-in scene", "[renderer][statistical]") {
-    // Same protocol and significance as above with --small-step hslt (docs/renderer.md §5.8): every
-    // inner vertex's half vector perturbed, the endpoints held, the Newton walk, the reverse walk,
-    // the determinant ratio. Local σ (the mode whose state-dependent step needs the exact ratio).
-    const char* only = std::getenv("LSR_TEST_SCENE");
-    for (const std::string name : {"ring", "coated", "ctd", "null"}) {
-        if (only && name != only) continue;
-        for (const bool indirect : {false, true}) {
-            DYNAMIC_SECTION(name << (indirect ? " indirect-only" : " full")) {
-                const lsr::Scene scene = small_scene(name);
-                lsr::RenderOptions o = base_options();
-                o.indirect_only = indirect;
-                if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
-                o.integrator = "pt";
-                const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-                o.integrator = "mlt";
-                o.small_step = lsr::SmallStep::hslt;
-                o.sigma = lsr::SigmaSource::local;
-                const BlockMeans m = run(scene, o, 3000 + kSeedShift);
-                const lsr::HsltStats& hs = m.first_stats.hslt;
-                CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
-                CHECK(hs.accepted > hs.steps / 10);  // the move does move
-                const Verdict v = compare(m, ref);
-                report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
-                CHECK(v.p > 1e-3);
-                CHECK(v.relmse <= 2 * v.relmse_noise);
-                if (std::getenv("LSR_TEST_HSLT_BROKEN")) {
-                    o.hslt.drop_determinant = true;
-                    o.hslt.skip_reverse_walk = true;
-                    report((name + (indirect ? " indirect" : " full") + " hslt BROKEN").c_str(),
-                           compare(run(scene, o, 3000 + kSeedShift), ref));
-                }
-            }
-        }
-    }
 }
