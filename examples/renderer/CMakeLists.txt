@@ -74,8 +74,9 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
-  # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
-  # them in the optimised build only (-LE statistical in the sanitizer build).
+  # Statistical convergence tests (~2 min at -O2 on 2 free cores, half of it the HSLT move):
+  # labelled "statistical"; scripts/test.sh runs them in the optimised build only
+  # (-LE statistical in the sanitizer build).
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
   catch_discover_tests(test_renderer_unbiased TEST_PREFIX "test_renderer_unbiased:"
     PROPERTIES LABELS statistical TIMEOUT 900)

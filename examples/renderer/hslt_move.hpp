@@ -22,6 +22,7 @@
 
 namespace lsr {
 
+/// What the HSLT move needs of the run (read-only during the chains).
 struct HsltContext {
     const Scene& s;
     HsltOptions opt;
@@ -56,7 +57,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
 enum class WalkResult { converged, not_converged, singular, left_domain };
 
 /// Newton walk on the manifold of paths first → sv … → last with the endpoints held, to the
-/// half vectors `target` (Jakob & Marschner 2012, §4.3: solve J·Δ = τ·(h′ − h), move in the tangent
+/// half vectors `target` (Jakob & Marschner 2012: solve J·Δ = τ·(h′ − h), move in the tangent
 /// planes, re-project onto the shapes; τ halved on failure or growth, doubled up to 1 on success).
 /// sv, uv, h are updated in place (h = the half vectors at the final vertices).
 WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, const std::vector<const Geometry*>& geo,
