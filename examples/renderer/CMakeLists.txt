@@ -48,12 +48,12 @@ endif()
 # Renderer: lsr_render (scene, camera, sampler, path, film, pt, mlt and its moves; the file map
 # is in docs/renderer.md §10) and localsigma-render, its command line (CLI11, Debian
 # libcli11-dev):
-#   test_renderer_scene, test_renderer_unbiased   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
+#   test_renderer_scene, _unbiased, _sigma_modes, _surface_param, _hslt_move   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
 #   render_cli_*                                   command-line tests (render_cli_test.sh)
 find_package(Threads REQUIRED)
 add_library(lsr_render STATIC
   camera.cpp scene.cpp sampler.cpp path.cpp film.cpp render_options.cpp
-  pt.cpp mlt_state.cpp retrace_move.cpp mlt.cpp sigma_modes.cpp)
+  pt.cpp mlt_state.cpp retrace_move.cpp hslt_move.cpp mlt.cpp sigma_modes.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render
   PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
@@ -65,7 +65,7 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render CLI11::CLI11 localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene sigma_modes)
+  foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -73,8 +73,11 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   endforeach()
   catch_discover_tests(test_renderer_scene TEST_PREFIX "test_renderer_scene:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_sigma_modes TEST_PREFIX "test_renderer_sigma_modes:" PROPERTIES LABELS "renderer")
-  # Statistical convergence tests (~80 s at -O2): labelled "statistical"; scripts/test.sh runs
-  # them in the optimised build only (-LE statistical in the sanitizer build).
+  catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
+  # Statistical convergence tests (~2 min at -O2 on 2 free cores, half of it the HSLT move):
+  # labelled "statistical"; scripts/test.sh runs them in the optimised build only
+  # (-LE statistical in the sanitizer build).
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
   catch_discover_tests(test_renderer_unbiased TEST_PREFIX "test_renderer_unbiased:"
     PROPERTIES LABELS statistical TIMEOUT 900)

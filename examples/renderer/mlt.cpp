@@ -3,6 +3,7 @@
 #include "mlt.hpp"
 
 #include "film.hpp"
+#include "hslt_move.hpp"
 #include "mlt_state.hpp"
 #include "retrace_move.hpp"
 #include "run_control.hpp"
@@ -110,6 +111,8 @@ SmallStepResult small_step(const MltContext& c, State& x, State& y, Rng& rng, Mo
     switch (c.opt.small_step) {
         case SmallStep::retrace:
             return retrace_small_step(c, x, y, rng, scratch, stats);
+        case SmallStep::hslt:
+            return hslt_small_step(c, x, y, rng, scratch, stats);
     }
     return {};
 }
@@ -230,6 +233,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             res.stats.sigma[m].log_hist.assign(200, 0);
         }
         Rng rng(opt.seed, std::uint64_t(t) + 1);
+        const bool hslt = opt.small_step == SmallStep::hslt;
         // seed: resample the bootstrap pool ∝ weight, regenerate that path from its stream
         State x;
         for (int attempt = 0; attempt < 64 && !(x.f > 0); ++attempt) {
@@ -240,7 +244,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             x.path = independent_path(ctx, r0);
             x.f = path_contribution(scene, x.path, x.rgb);
             x.pdf_ind = independent_pdf(ctx, x.path);
-            if (!annotate(ctx, x)) x.f = 0;
+            if (!hslt && !annotate(ctx, x)) x.f = 0;
         }
         if (!(x.f > 0)) return;
         const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(run.threads) +
@@ -261,7 +265,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 y.f = path_contribution(scene, y.path, y.rgb);
                 if (y.f > 0) {
                     y.pdf_ind = independent_pdf(ctx, y.path);
-                    valid = y.pdf_ind > 0 && annotate(ctx, y);
+                    // (annotate: the retrace move's data; the HSLT move keeps its own cache per state)
+                    valid = y.pdf_ind > 0 && (hslt || annotate(ctx, y));
                     if (valid) {
                         // independence sampler: a = min(1, f(y)·p(x) / (f(x)·p(y)))
                         a = std::min(1.0, (y.f * x.pdf_ind) / (x.f * y.pdf_ind));
@@ -285,6 +290,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 std::swap(x, y);
                 ++(large ? res.stats.large_accepted : res.stats.small_accepted);
                 if (caustic) ++res.stats.caustic_accepted;
+                if (hslt && !large && x.path.k() >= 2) ++res.stats.hslt.accepted;
             }
             ++res.steps;
             if ((n & 255) == 255) done += 256;
@@ -307,6 +313,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
         stats.caustic_steps += r.stats.caustic_steps;
         stats.caustic_accepted += r.stats.caustic_accepted;
         stats.perturbed_vertices += r.stats.perturbed_vertices;
+        stats.hslt.add(r.stats.hslt);
         if (stats.sigma.empty())
             stats.sigma = r.stats.sigma;
         else

@@ -127,17 +127,22 @@ double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy
     return r;
 }
 
+void record_vertex_sigma(const Scene& s, int shape, double sigma, RenderStats& rs) {
+    const int mat = s.shapes[std::size_t(shape)].material;
+    if (mat < 0) return;
+    SigmaStats& ss = rs.sigma[std::size_t(mat)];
+    const double lg = std::log10(std::max(sigma, 1e-5));
+    const auto bin =
+        std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
+    ++ss.log_hist[bin];
+    ++ss.count;
+    ss.min = std::min(ss.min, sigma);
+    ss.max = std::max(ss.max, sigma);
+}
+
 void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats& rs) {
     const auto record = [&](int j, double sigma) {
-        const int mat = s.shapes[std::size_t(st.path.v[std::size_t(j - 1)].shape)].material;
-        SigmaStats& ss = rs.sigma[std::size_t(mat)];
-        const double lg = std::log10(std::max(sigma, 1e-5));
-        const auto bin =
-            std::size_t(std::clamp((lg + 5.0) / 7.0 * double(ss.log_hist.size()), 0.0, double(ss.log_hist.size() - 1)));
-        ++ss.log_hist[bin];
-        ++ss.count;
-        ss.min = std::min(ss.min, sigma);
-        ss.max = std::max(ss.max, sigma);
+        record_vertex_sigma(s, st.path.v[std::size_t(j - 1)].shape, sigma, rs);
     };
     if (light_side)
         for (std::size_t q = 0; q < st.sigmal.size(); ++q) record(st.path.k() - 1 - int(q), st.sigmal[q]);

@@ -50,6 +50,7 @@ struct State {
     // (the forward step of the chain being perturbed, the reverse step at the proposal); the
     // chain is bit-identical to evaluating it for every state, at a fraction of the σ cost.
     bool sigma_eye = false, sigma_light = false;
+    HsltCache hslt;  ///< what the HSLT move needs of this state (hslt_move.hpp; keyed by the path)
 };
 
 /// Per-chain buffers a move may reuse from step to step (no allocation per step).
@@ -87,5 +88,7 @@ double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy
 
 /// Adds the σ of one chain of st (the forward step) to the per-material histograms of rs.
 void record_sigma(const Scene& s, const State& st, bool light_side, RenderStats& rs);
+/// Adds one σ at a vertex on `shape` to its material's histogram (nothing for a light).
+void record_vertex_sigma(const Scene& s, int shape, double sigma, RenderStats& rs);
 
 }  // namespace lsr

@@ -1,4 +1,5 @@
 // localsigma-render — the example renderer's command line (docs/renderer.md).
+#include "hslt_move.hpp"
 #include "image.hpp"
 #include "integrator.hpp"
 #include "scene.hpp"
@@ -138,7 +139,7 @@ int main(int argc, char** argv) {
 
     group("MLT (--integrator mlt)");
     add_choice(app, "--sigma", opt.sigma,
-               "step σ (docs/renderer.md §5.8): local σ per vertex; one global σ per material (scene "
+               "step σ (docs/renderer.md §5.9): local σ per vertex; one global σ per material (scene "
                "\"global_sigma\", else --global-fit); the roughness of the lobe responsible at the vertex "
                "(1000 = diffuse); the median local σ of a probe run before the chains [local]");
     add_choice(app, "--global-fit", opt.global_fit, "the fit of --sigma global (docs/math.md §6) [ndf_moment]");
@@ -146,7 +147,14 @@ int main(int argc, char** argv) {
         app, "--median-probe-paths", 1, 1e8, [&](double v) { opt.median_probe_paths = std::size_t(v); },
         "--sigma median: bootstrap paths resampled for the probe [4096]");
     add_choice(app, "--small-step", opt.small_step,
-               "small-step move: retrace (eye side or caustic, docs/renderer.md §5.2) [retrace]");
+               "small-step move: hslt (every inner half vector perturbed, endpoints held, Newton walk, "
+               "docs/renderer.md §5.8) or retrace (eye side or caustic, §5.2) [hslt]");
+    add_number(
+        app, "--hslt-footprint", 1e-6, 10, [&](double v) { opt.hslt.footprint = v; },
+        "hslt: image-space budget of a step, F·max(W, H) pixels [0.02]", "F");
+    add_number(
+        app, "--hslt-iterations", 1, 1000, [&](double v) { opt.hslt.max_iterations = int(v); },
+        "hslt: Newton trial steps per walk [50]", "N");
     add_number(
         app, "--large-step", 0, 1, [&](double v) { opt.large_step_prob = v; },
         "probability of an independent (large) step [0.3]", "P");
@@ -260,6 +268,7 @@ int main(int argc, char** argv) {
             js["small_acceptance"] = double(stats.small_accepted) / std::max<double>(1, double(stats.small_steps));
             js["perturbed_vertices_per_small_step"] =
                 double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
+            if (opt.small_step == lsr::SmallStep::hslt) js["hslt"] = lsr::hslt_stats_json(stats.hslt);
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];

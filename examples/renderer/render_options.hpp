@@ -3,6 +3,7 @@
 #pragma once
 
 #include "enum_names.hpp"
+#include "hslt_state.hpp"
 
 #include <localsigma/hslt.hpp>
 #include <localsigma/sigma/global.hpp>
@@ -16,10 +17,11 @@
 namespace lsr {
 
 enum class Integrator { pt, mlt };
-/// Where the half-vector step of the MLT small step gets its σ (sigma_modes.hpp, docs/renderer.md §5.8).
+/// Where the half-vector step of the MLT small step gets its σ (sigma_modes.hpp, docs/renderer.md §5.9).
 enum class SigmaSource { local, global, lobe, median };
-/// The MLT small-step move (docs/renderer.md §5.2, §5.7).
-enum class SmallStep { retrace };
+/// The MLT small-step move: the HSLT manifold move (docs/renderer.md §5.8) or the retrace move
+/// with its caustic variant (§5.2, §5.7).
+enum class SmallStep { retrace, hslt };
 
 template <>
 struct EnumNames<Integrator> {
@@ -39,7 +41,7 @@ struct EnumNames<localsigma::GlobalFit> {
 };
 template <>
 struct EnumNames<SmallStep> {
-    static constexpr NameTable<SmallStep, 1> values{{{SmallStep::retrace, "retrace"}}};
+    static constexpr NameTable<SmallStep, 2> values{{{SmallStep::retrace, "retrace"}, {SmallStep::hslt, "hslt"}}};
 };
 
 struct RenderOptions {
@@ -53,7 +55,8 @@ struct RenderOptions {
     bool indirect_only = false;       ///< only paths with ≥ 2 scattering vertices (k ≥ 3)
     int max_depth = -1;               ///< max scattering vertices; −1: the scene's
     // MLT
-    SmallStep small_step = SmallStep::retrace;
+    SmallStep small_step = SmallStep::hslt;
+    HsltOptions hslt{};  ///< the HSLT move's settings (small_step = hslt)
     double large_step_prob = 0.3;
     std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds
     double pixel_step = 0.01;              ///< std. deviation of the film-point step, × max(W, H)
@@ -93,6 +96,7 @@ struct RenderStats {
     double median_probe_seconds = 0;                        ///< the part of bootstrap_seconds spent on the median probe
     bool interrupted = false;
     std::vector<SigmaStats> sigma;  ///< mlt, per material
+    HsltStats hslt;                 ///< mlt with small_step = hslt
 };
 
 }  // namespace lsr

@@ -1,5 +1,5 @@
 // localsigma example renderer — where the half-vector step's σ comes from (`--sigma`,
-// docs/renderer.md §5.8): the local σ of the BSDF at the vertex, or one of three baselines.
+// docs/renderer.md §5.9): the local σ of the BSDF at the vertex, or one of three baselines.
 //
 //   global  one σ per material: the scene's "global_sigma", else the library's global fit
 //           (localsigma::global_sigma with --global-fit, default ndf_moment; docs/math.md §6)

@@ -1,4 +1,4 @@
-// The σ modes of the MLT step (sigma_modes.hpp, docs/renderer.md §5.8): on a single Beckmann
+// The σ modes of the MLT step (sigma_modes.hpp, docs/renderer.md §5.9): on a single Beckmann
 // lobe all four give σ = α at every vertex the small steps perturb; the median probe is
 // deterministic; the lobe mode follows the library's lobe_roughness.
 #include "sigma_modes.hpp"
