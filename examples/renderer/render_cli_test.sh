@@ -24,7 +24,7 @@ help)
 sigma_modes)
   # every --sigma value renders and reports itself; the stats carry the σ used (and the median)
   for mode in local global lobe median; do
-    "$R" --scene null --integrator mlt --sigma "$mode" --width 16 --height 16 --mpp 8 --bootstrap 4000 \
+    "$R" --scene null --integrator mlt --sigma "$mode" --width 16 --height 16 --mpp 64 --bootstrap 4000 \
          --threads 2 --out "$T/$mode" --stats "$T/$mode.json" --no-progress 2>"$T/err" ||
       fail "--sigma $mode failed: $(cat "$T/err")"
     grep -q "\"sigma\": \"$mode\"" "$T/$mode.json" || fail "--sigma $mode: stats do not say so"
