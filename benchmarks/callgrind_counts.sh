@@ -7,6 +7,8 @@
 # loop itself costs a few instructions per call (overhead/loop). Usage:
 #   benchmarks/callgrind_counts.sh build/bench/benchmarks/localsigma-bench-sigma
 # LOCALSIGMA_CALLGRIND_MODELS="CtdPlastic CoatOnCopper" restricts it to some rows.
+# LOCALSIGMA_CALLGRIND_FUSED=1 counts the fused cells instead (eval_with_sigma<method> against
+# eval alone, "fused-*/<model>/<scalar>"); LOCALSIGMA_CALLGRIND_FUSED_ROWS restricts those rows.
 set -euo pipefail
 bin=${1:?usage: $0 path/to/localsigma-bench-sigma}
 command -v valgrind >/dev/null || { echo "callgrind_counts.sh: valgrind not found" >&2; exit 1; }
@@ -21,6 +23,22 @@ count() {  # count <benchmark name>: instructions per iteration
     "$bin" --benchmark_filter="^${name}(/iterations:[0-9]+)?\$" >"$tmp/run.log" 2>"$tmp/valgrind.log"
   echo $(( $(sed -n 's/^summary: *//p' "$out") / iters ))
 }
+
+if [ "${LOCALSIGMA_CALLGRIND_FUSED:-0}" = 1 ]; then
+  printf '| %-20s | %9s | %-21s | %-21s | %-21s |\n' model/scalar "eval Ir" "fused analytic Ir (x)" "fused dual Ir (x)" "fused fd Ir (x)"
+  printf '|----------------------|----------:|-----------------------|-----------------------|-----------------------|\n'
+  for row in ${LOCALSIGMA_CALLGRIND_FUSED_ROWS:-Beckmann/double Beckmann/float Ggx/double Ggx/float CtdPlastic/double CtdPlastic/float CoatOnCopper/double CoatOnCopper/float}; do
+    e=$(count "fused-eval/$row")
+    line=$(printf '| %-20s | %9d |' "$row" "$e")
+    for method in analytic dual fd; do
+      s=$(count "fused-$method/$row")
+      line+=$(printf ' %6d (%6.2fx)       |' "$s" "$(echo "$s / $e" | bc -l)")
+    done
+    echo "$line"
+  done
+  echo "loop overhead: $(count overhead/loop) instructions per iteration (included above)"
+  exit 0
+fi
 
 printf '| %-13s | %9s | %-16s | %-16s | %-16s |\n' model "eval Ir" "analytic Ir (x)" "dual Ir (x)" "fd Ir (x)"
 printf '|---------------|----------:|------------------|------------------|------------------|\n'

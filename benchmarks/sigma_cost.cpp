@@ -215,6 +215,23 @@ void bench_sigma(benchmark::State& state, const M* model, const ConfigSet* set) 
     }
 }
 
+/// local_sigma<Method> with options validated once outside the loop (SigmaOptions::checked()).
+template <ls::Method Method, class M>
+void bench_sigma_checked(benchmark::State& state, const M* model, const ConfigSet* set) {
+    const Config* cfg = opaque(set->configs.data());
+    model = opaque(model);
+    ls::SigmaOptions opt{};
+    benchmark::DoNotOptimize(opt);
+    const ls::CheckedSigmaOptions checked = opt.checked();
+    std::size_t k = 0;
+    for (auto _ : state) {
+        const Config& c = cfg[k];
+        k = (k + 1) & (kConfigs - 1);
+        ls::LocalSigma r = ls::local_sigma<Method>(*model, c.i, c.o, checked);
+        benchmark::DoNotOptimize(r);
+    }
+}
+
 const char* method_key(ls::Method m) {
     switch (m) {
         case ls::Method::analytic:
@@ -318,11 +335,12 @@ void bench_fused(benchmark::State& state, const M* model, const std::vector<C>* 
     model = opaque(model);
     ls::SigmaOptions opt{};
     benchmark::DoNotOptimize(opt);
+    const ls::CheckedSigmaOptions checked = opt.checked();  // validated once, as a renderer would
     std::size_t k = 0;
     for (auto _ : state) {
         const C& c = cfg[k];
         k = (k + 1) & (kConfigs - 1);
-        auto r = ls::eval_with_sigma<Method>(*model, c.i, c.o, opt);
+        auto r = ls::eval_with_sigma<Method>(*model, c.i, c.o, checked);
         benchmark::DoNotOptimize(r);
     }
 }
@@ -577,6 +595,10 @@ int main(int argc, char** argv) {
     const Models& m = models();
     configure(benchmark::RegisterBenchmark("overhead/loop", bench_overhead));
     register_model("Lambert", m.lambert);
+    // The fixed cost of a σ call with the options checked once (Lambert's jets are constants).
+    configure(benchmark::RegisterBenchmark("analytic-checked/Lambert", [&m](benchmark::State& s) {
+        bench_sigma_checked<ls::Method::analytic>(s, &m.lambert, &config_set());
+    }));
     register_model("Beckmann", m.beckmann);
     register_model("Ggx", m.ggx);
     register_model("BeckmannNdf", m.beckmann_ndf);

@@ -26,3 +26,16 @@
 #else
 #define LOCALSIGMA_HOST_DEVICE
 #endif
+
+/// Small helpers on the estimator's per-call path (option and direction checks, the slice frame,
+/// the final σ) are forced inline, so that their arguments stay in registers instead of going
+/// through memory at every call (docs/performance.md, "Fixed cost of σ, cut").
+#if defined(__CUDACC__)
+#define LOCALSIGMA_INLINE __forceinline__
+#elif defined(__GNUC__) || defined(__clang__)
+#define LOCALSIGMA_INLINE inline __attribute__((always_inline))
+#elif defined(_MSC_VER)
+#define LOCALSIGMA_INLINE __forceinline
+#else
+#define LOCALSIGMA_INLINE inline
+#endif

@@ -39,10 +39,18 @@ namespace detail {
 inline constexpr double kNormalHalfVectorEpsilon = 1e-12;
 }  // namespace detail
 
+namespace detail {
+/// a×v for a horizontal a (a.z = 0): cross(a, v) without the products with a.z = 0, which IEEE
+/// arithmetic cannot drop by itself (equal to cross(a, v) up to the sign of zero components).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<double> cross_horizontal(const Vec3<double>& a, const Vec3<double>& v) {
+    return {a.y * v.z, -(a.x * v.z), a.x * v.y - a.y * v.x};
+}
+}  // namespace detail
+
 /// Build the slice frame of a valid configuration (unit i, o with z > 0).
 /// At h = n the axis is undefined; we tilt h towards the azimuth of i (so φd = 0 in the
 /// Rusinkiewicz sense), which makes σ invariant under rotations about n; if i = n too, a = ŷ.
-LOCALSIGMA_HOST_DEVICE inline SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
     SliceFrame f;
     f.i = i;
     f.o = o;
@@ -60,9 +68,9 @@ LOCALSIGMA_HOST_DEVICE inline SliceFrame make_slice_frame(const Vec3<double>& i,
         f.t = 0;
     }
     f.cos_h = f.h.z;
-    f.a_x_i = cross(f.a, f.i);
-    f.a_x_o = cross(f.a, f.o);
-    f.a_x_h = cross(f.a, f.h);
+    f.a_x_i = detail::cross_horizontal(f.a, f.i);
+    f.a_x_o = detail::cross_horizontal(f.a, f.o);
+    f.a_x_h = detail::cross_horizontal(f.a, f.h);
     return f;
 }
 

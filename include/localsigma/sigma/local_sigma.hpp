@@ -29,27 +29,27 @@ struct LogJet {
     Status status = Status::ok;
 };
 
-LOCALSIGMA_HOST_DEVICE inline double reduce(const Rgb<double>& f, const Rgb<double>& w) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE double reduce(const Rgb<double>& f, const Rgb<double>& w) {
     return f.x * w.x + f.y * w.y + f.z * w.z;
 }
 template <class J>
-LOCALSIGMA_HOST_DEVICE J reduce(const Rgb<J>& f, const Rgb<double>& w) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE J reduce(const Rgb<J>& f, const Rgb<double>& w) {
     return f.x * J(w.x) + f.y * J(w.y) + f.z * J(w.z);
 }
 
-LOCALSIGMA_HOST_DEVICE inline bool finite_all(double a, double b, double c) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE bool finite_all(double a, double b, double c) {
     return std::isfinite(a) && std::isfinite(b) && std::isfinite(c);
 }
 
 /// ln(v·c4) for v > DBL_MIN, c4 ∈ (0, 1]: one logarithm unless the product leaves the normal range.
-LOCALSIGMA_HOST_DEVICE inline double log_scaled(double v, double c4) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE double log_scaled(double v, double c4) {
     const double p = v * c4;
     return p > std::numeric_limits<double>::min() ? std::log(p) : std::log(v) + std::log(c4);
 }
 
 /// From a jet of the reduced f (first or second order) to a LogJet of ln f; g0 = ln(f·c4)
 /// (c4 = cos⁴θh for the slope measure, 1 for the bsdf measure).
-LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
     LogJet r;
     if (!std::isfinite(f.v) || !std::isfinite(f.d)) {
         r.status = Status::non_finite;
@@ -63,7 +63,7 @@ LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<double>& f, double 
     r.g1 = f.d / f.v;
     return r;
 }
-LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
     LogJet r;
     if (!finite_all(f.v.v, f.v.d, f.d.d)) {
         r.status = Status::non_finite;
@@ -80,14 +80,14 @@ LOCALSIGMA_HOST_DEVICE inline LogJet log_jet_from(const Dual<Dual<double>>& f, d
 }
 
 /// cos⁴θh for the slope measure (folded into g0 by log_jet_from), 1 for the bsdf measure.
-LOCALSIGMA_HOST_DEVICE inline double measure_scale(Measure measure, const SliceFrame& f) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE double measure_scale(Measure measure, const SliceFrame& f) {
     const double c2 = f.cos_h * f.cos_h;
     return measure == Measure::slope ? c2 * c2 : 1.0;
 }
 
 /// The measure's own term, added in closed form: ln cos⁴(θh + ε) has derivatives −4 tan θh and
 /// −4(1 + tan²θh) (its value, 4 ln cos θh, is already in g0 through measure_scale).
-LOCALSIGMA_HOST_DEVICE inline void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void add_measure(LogJet& g, Measure measure, const SliceFrame& f) {
     if (measure != Measure::slope) return;
     g.g1 -= 4 * f.t;
     g.g2 -= 4 * (1 + f.t * f.t);
@@ -95,7 +95,7 @@ LOCALSIGMA_HOST_DEVICE inline void add_measure(LogJet& g, Measure measure, const
 
 /// The value part of an RGB jet (f at the configuration), into *out when out is given.
 template <class J>
-LOCALSIGMA_HOST_DEVICE void store_value(const Rgb<J>& f, Rgb<double>* out) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void store_value(const Rgb<J>& f, Rgb<double>* out) {
     if (out) *out = Rgb<double>(value_of(f.x), value_of(f.y), value_of(f.z));
 }
 
@@ -213,23 +213,17 @@ LOCALSIGMA_HOST_DEVICE LogJet log_jet_fd(const M& m, const SliceFrame& f, const 
     return g;
 }
 
-LOCALSIGMA_HOST_DEVICE inline bool valid_options(const SigmaOptions& o) {
-    const auto& w = o.channel_weights;
-    return std::isfinite(o.sigma_min) && std::isfinite(o.sigma_max) && o.sigma_min > 0 && o.sigma_max >= o.sigma_min &&
-           std::isfinite(o.t_switch) && o.t_switch >= 0 && std::isfinite(o.fd_t_switch) && o.fd_t_switch >= 0 &&
-           std::isfinite(o.fd_step) && o.fd_step >= 0 && std::isfinite(w.x) && std::isfinite(w.y) &&
-           std::isfinite(w.z) && w.x >= 0 && w.y >= 0 && w.z >= 0 && (w.x + w.y + w.z) > 0;
-}
-
 /// Validate and normalise a direction; returns the status it earns.
-LOCALSIGMA_HOST_DEVICE inline Status prepare_direction(Vec3<double>& v) {
-    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Status::invalid_direction;
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Status prepare_direction(Vec3<double>& v) {
     // Fast path: |v|² comfortably inside the normal range (every direction a renderer passes).
+    // A NaN or infinite component makes len2 NaN or ∞ and fails the test, so the isfinite checks
+    // are needed only on the slow path.
     const double len2 = v.x * v.x + v.y * v.y + v.z * v.z;
     if (len2 > 0x1p-900 && len2 < 0x1p900) {
         v = v * (1.0 / std::sqrt(len2));
         return v.z > 0 ? Status::ok : Status::below_horizon;
     }
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Status::invalid_direction;
     // Scale by the largest component first, so that neither denormal nor huge vectors
     // under- or overflow in the length.
     const double big = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
@@ -240,31 +234,36 @@ LOCALSIGMA_HOST_DEVICE inline Status prepare_direction(Vec3<double>& v) {
     return Status::ok;
 }
 
-LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
-    const bool valid = valid_options(opt);
+/// The fallback result for status s (σ = σ_max, or 1 when the options are invalid; k = 0).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void set_fallback(LocalSigma& r, Status s, const SigmaOptions& opt,
+                                                           bool options_ok) {
     r.status = s;
-    r.sigma = valid ? opt.sigma_max : 1.0;
+    r.sigma = options_ok ? opt.sigma_max : 1.0;
     r.sigma2 = r.sigma * r.sigma;
     r.k = 0;
     r.ln_k = -std::numeric_limits<double>::infinity();
+}
+
+LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
+    set_fallback(r, s, opt, valid_options(opt));
     return r;
 }
 
-/// σ from the log-jet (shared by every method).
-LOCALSIGMA_HOST_DEVICE inline LocalSigma finish(LocalSigma r, const LogJet& g, const SliceFrame& f,
-                                                const SigmaOptions& opt, bool second) {
-    if (g.status != Status::ok) return fallback(r, g.status, opt);
+/// σ from the log-jet (shared by every method), into r (whose method and t are set).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(LocalSigma& r, const LogJet& g, const SliceFrame& f,
+                                                     const SigmaOptions& opt, bool second) {
+    if (g.status != Status::ok) return set_fallback(r, g.status, opt, true);
     const double t = f.t, t2 = t * t;
     const double num = second ? 2 * (1 + t2) * (1 + 3 * t2) : 2 * t * (1 + t2);
     const double den = second ? g.g2 : g.g1;
-    if (!std::isfinite(den)) return fallback(r, Status::non_finite, opt);
+    if (!std::isfinite(den)) return set_fallback(r, Status::non_finite, opt, true);
     if (!(den < 0)) {
         // m grows with t (or is flat): no local Gaussian here.
         r.sigma2_raw = den == 0 ? std::numeric_limits<double>::infinity() : -num / den;
-        LocalSigma out = fallback(r, Status::not_decreasing, opt);
-        out.ln_k = g.g0 + t2 / out.sigma2;
-        out.k = std::exp(out.ln_k);
-        return out;
+        set_fallback(r, Status::not_decreasing, opt, true);
+        r.ln_k = g.g0 + t2 / r.sigma2;
+        r.k = std::exp(r.ln_k);
+        return;
     }
     r.sigma2_raw = -num / den;  // > 0, possibly +inf when den underflows
     double s = std::sqrt(r.sigma2_raw);
@@ -281,7 +280,6 @@ LOCALSIGMA_HOST_DEVICE inline LocalSigma finish(LocalSigma r, const LogJet& g, c
     r.sigma2 = s * s;
     r.ln_k = g.g0 + t2 / r.sigma2;
     r.k = std::exp(r.ln_k);
-    return r;
 }
 
 }  // namespace detail
@@ -346,18 +344,22 @@ inline constexpr bool method_supported = method == Method::finite_difference ||
 /// receives f at the normalised (i, o) from the same evaluations.
 template <Method method, class M>
 LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt,
-                                           Rgb<double>* f_out) {
+                                           bool options_ok, Rgb<double>* f_out) {
     LocalSigma r;
     r.method = method;
-    const bool options_ok = valid_options(opt);
     const Status si = prepare_direction(i), so = prepare_direction(o);
     if (!options_ok) {
         if (f_out && si == Status::ok && so == Status::ok) *f_out = model.eval(i, o);
-        return fallback(r, Status::invalid_options, opt);
+        set_fallback(r, Status::invalid_options, opt, false);
+        return r;
     }
-    if (si == Status::invalid_direction || so == Status::invalid_direction)
-        return fallback(r, Status::invalid_direction, opt);
-    if (si != Status::ok || so != Status::ok) return fallback(r, Status::below_horizon, opt);
+    if (si != Status::ok || so != Status::ok) {
+        set_fallback(r,
+                     si == Status::invalid_direction || so == Status::invalid_direction ? Status::invalid_direction
+                                                                                        : Status::below_horizon,
+                     opt, true);
+        return r;
+    }
     const SliceFrame f = make_slice_frame(i, o);
     r.t = f.t;
     const bool second = f.t < (method == Method::finite_difference ? opt.fd_t_switch : opt.t_switch);
@@ -368,7 +370,8 @@ LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<
         g = log_jet_dual(model, f, opt, second, f_out);
     else
         g = log_jet_fd(model, f, opt, second, f_out);
-    return finish(r, g, f, opt, second);
+    finish(r, g, f, opt, second);
+    return r;
 }
 
 }  // namespace detail
@@ -381,7 +384,7 @@ LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>
                                               const SigmaOptions& opt = {}) {
     detail::require_method<method, M>();
     if constexpr (detail::method_supported<method, M>)
-        return detail::estimate<method>(model, i, o, opt, nullptr);
+        return detail::estimate<method>(model, i, o, opt, detail::valid_options(opt), nullptr);
     else
         return LocalSigma{};  // (not reached: require_method failed; no follow-up errors)
 }
@@ -439,7 +442,8 @@ LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<double> eval_with_sigma(const M& model,
                                                                  const Vec3<double>& o, const SigmaOptions& opt = {}) {
     detail::require_method<method, M>();
     BsdfValueAndSigma<double> out;
-    if constexpr (detail::method_supported<method, M>) out.sigma = detail::estimate<method>(model, i, o, opt, &out.f);
+    if constexpr (detail::method_supported<method, M>)
+        out.sigma = detail::estimate<method>(model, i, o, opt, detail::valid_options(opt), &out.f);
     return out;
 }
 /// Same, with the best method the model supports.
@@ -458,6 +462,84 @@ LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, cons
 template <Bsdf M, std::same_as<float> R>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
                                                             const SigmaOptions& opt = {}) {
+    return eval_with_sigma<best_method<M>()>(model, i, o, opt);
+}
+
+/// The same calls with options validated once (SigmaOptions::checked()): no per-call check of
+/// the options, otherwise the same results.
+template <Method method, Bsdf M>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              const CheckedSigmaOptions& opt) {
+    detail::require_method<method, M>();
+    if constexpr (detail::method_supported<method, M>)
+        return detail::estimate<method>(model, i, o, opt.options(), opt.valid(), nullptr);
+    else
+        return LocalSigma{};
+}
+template <Bsdf M>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              const CheckedSigmaOptions& opt) {
+    return local_sigma<best_method<M>()>(model, i, o, opt);
+}
+template <Bsdf M>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                              Method method, const CheckedSigmaOptions& opt) {
+    switch (method) {
+        case Method::analytic:
+            if constexpr (AnalyticBsdf<M>) return local_sigma<Method::analytic>(model, i, o, opt);
+            break;
+        case Method::dual:
+            if constexpr (DualDifferentiableBsdf<M>) return local_sigma<Method::dual>(model, i, o, opt);
+            break;
+        case Method::finite_difference:
+            return local_sigma<Method::finite_difference>(model, i, o, opt);
+    }
+    LocalSigma r;
+    r.method = method;
+    detail::set_fallback(r, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(),
+                         opt.valid());
+    return r;
+}
+template <Method method, Bsdf M, std::same_as<float> R>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                              const CheckedSigmaOptions& opt) {
+    return local_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+}
+template <Bsdf M, std::same_as<float> R>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                              const CheckedSigmaOptions& opt) {
+    return local_sigma<best_method<M>()>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+}
+template <Bsdf M, std::same_as<float> R>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o, Method method,
+                                              const CheckedSigmaOptions& opt) {
+    return local_sigma(model, vec_cast<double>(i), vec_cast<double>(o), method, opt);
+}
+template <Method method, Bsdf M>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i,
+                                                                 const Vec3<double>& o,
+                                                                 const CheckedSigmaOptions& opt) {
+    detail::require_method<method, M>();
+    BsdfValueAndSigma<double> out;
+    if constexpr (detail::method_supported<method, M>)
+        out.sigma = detail::estimate<method>(model, i, o, opt.options(), opt.valid(), &out.f);
+    return out;
+}
+template <Bsdf M>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<double> eval_with_sigma(const M& model, const Vec3<double>& i,
+                                                                 const Vec3<double>& o,
+                                                                 const CheckedSigmaOptions& opt) {
+    return eval_with_sigma<best_method<M>()>(model, i, o, opt);
+}
+template <Method method, Bsdf M, std::same_as<float> R>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                                            const CheckedSigmaOptions& opt) {
+    const BsdfValueAndSigma<double> d = eval_with_sigma<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
+    return {vec_cast<R>(d.f), d.sigma};
+}
+template <Bsdf M, std::same_as<float> R>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
+                                                            const CheckedSigmaOptions& opt) {
     return eval_with_sigma<best_method<M>()>(model, i, o, opt);
 }
 

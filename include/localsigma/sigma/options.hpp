@@ -55,7 +55,46 @@ struct SigmaOptions {
     /// Finite-difference step in ε (radians of θh); 0 picks cbrt(ε_mach) for first and
     /// ε_mach^(1/4) for second differences.
     double fd_step = 0;
+
+    /// These options validated once, for the estimators' hot path: local_sigma and
+    /// eval_with_sigma called with the result skip the per-call check of every field (the
+    /// result's `valid()` says what that check gave; invalid options still give
+    /// Status::invalid_options). Build it once, outside the loop over vertices.
+    LOCALSIGMA_HOST_DEVICE constexpr class CheckedSigmaOptions checked() const;
 };
+
+namespace detail {
+/// Whether the options are usable: σ_min > 0, σ_min ≤ σ_max < ∞, t_switch, fd_t_switch, fd_step
+/// finite and ≥ 0, weights finite, ≥ 0 and not all 0. Branch-free: `x >= 0 & x < ∞` is false for
+/// NaN and ±∞, so no separate isfinite is needed (σ_min is finite by σ_min ≤ σ_max < ∞).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr bool valid_options(const SigmaOptions& o) {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    const auto& w = o.channel_weights;
+    return (o.sigma_min > 0) & (o.sigma_max >= o.sigma_min) & (o.sigma_max < inf) & (o.t_switch >= 0) &
+           (o.t_switch < inf) & (o.fd_t_switch >= 0) & (o.fd_t_switch < inf) & (o.fd_step >= 0) & (o.fd_step < inf) &
+           (w.x >= 0) & (w.x < inf) & (w.y >= 0) & (w.y < inf) & (w.z >= 0) & (w.z < inf) & ((w.x + w.y + w.z) > 0);
+}
+}  // namespace detail
+
+/// SigmaOptions with the result of their validation, made by SigmaOptions::checked(). Immutable,
+/// so the check cannot go stale.
+class CheckedSigmaOptions {
+public:
+    LOCALSIGMA_HOST_DEVICE constexpr const SigmaOptions& options() const { return opt_; }
+    /// Whether the options passed the check (otherwise every estimate is Status::invalid_options).
+    LOCALSIGMA_HOST_DEVICE constexpr bool valid() const { return valid_; }
+
+private:
+    friend struct SigmaOptions;
+    LOCALSIGMA_HOST_DEVICE constexpr explicit CheckedSigmaOptions(const SigmaOptions& o)
+        : opt_(o), valid_(detail::valid_options(o)) {}
+    SigmaOptions opt_;
+    bool valid_;
+};
+
+LOCALSIGMA_HOST_DEVICE constexpr CheckedSigmaOptions SigmaOptions::checked() const {
+    return CheckedSigmaOptions(*this);
+}
 
 struct LocalSigma {
     double sigma = 0;       ///< clamped local Beckmann roughness
