@@ -54,7 +54,8 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceFrame make_slice_frame(const Vec3<
     SliceFrame f;
     f.i = i;
     f.o = o;
-    f.h = half_vector(i, o);
+    const Vec3<double> s = i + o;
+    f.h = s * (1.0 / std::sqrt(dot(s, s)));                      // half_vector(i, o), inline
     const double sh = std::sqrt(f.h.x * f.h.x + f.h.y * f.h.y);  // |h| = 1: no over/underflow
     if (sh > detail::kNormalHalfVectorEpsilon) {
         const double inv_sh = 1.0 / sh;
@@ -117,7 +118,7 @@ LOCALSIGMA_HOST_DEVICE SlicePoint<S> slice_point(const SliceFrame& f, Slice slic
 /// A jet of order 1 (J = Dual<double>) or 2 (J = Dual<Dual<double>>) from its value and its
 /// first two derivatives (d2 is dropped at first order).
 template <class J>
-LOCALSIGMA_HOST_DEVICE constexpr J make_jet(double v, double d1, double d2) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr J make_jet(double v, double d1, double d2) {
     if constexpr (is_dual_v<typename J::value_type>)
         return J(Dual<double>(v, d1), Dual<double>(d1, d2));
     else
@@ -128,7 +129,8 @@ LOCALSIGMA_HOST_DEVICE constexpr J make_jet(double v, double d1, double d2) {
 /// same numbers as rotate_about_axis with seeded (cos ε, sin ε), without the dual arithmetic on
 /// the seeds' known zeros and ones.
 template <class J>
-LOCALSIGMA_HOST_DEVICE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v, const Vec3<double>& a) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v,
+                                                              const Vec3<double>& a) {
     const double ad = dot(a, v);
     return {make_jet<J>(v.x, a_x_v.x, a.x * ad - v.x), make_jet<J>(v.y, a_x_v.y, a.y * ad - v.y),
             make_jet<J>(v.z, a_x_v.z, a.z * ad - v.z)};
@@ -137,7 +139,7 @@ LOCALSIGMA_HOST_DEVICE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<do
 /// slice_point(f, slice, c, s) with (c, s) seeded at ε = 0 (seed_first/seed_second), in closed
 /// form: bit for bit the same jets.
 template <class J>
-LOCALSIGMA_HOST_DEVICE SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
     SlicePoint<J> p;
     // a ⟂ h: (R h)″ = −h
     p.h = Vec3<J>(make_jet<J>(f.h.x, f.a_x_h.x, -f.h.x), make_jet<J>(f.h.y, f.a_x_h.y, -f.h.y),
@@ -190,7 +192,7 @@ struct SliceJet {
 };
 
 template <class J>
-LOCALSIGMA_HOST_DEVICE SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
     SliceJet<J> j;
     j.slice = slice;
     j.cos_d_constant = slice == Slice::difference;

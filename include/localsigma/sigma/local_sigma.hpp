@@ -32,9 +32,16 @@ struct LogJet {
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE double reduce(const Rgb<double>& f, const Rgb<double>& w) {
     return f.x * w.x + f.y * w.y + f.z * w.z;
 }
+/// A jet times a constant: every part times w (the same as a * J(w), whose products with the
+/// constant's zero derivative IEEE arithmetic cannot drop by itself; equal up to the sign of zero).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr double scale(double a, double w) { return a * w; }
+template <class T>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr Dual<T> scale(const Dual<T>& a, double w) {
+    return Dual<T>(scale(a.v, w), scale(a.d, w));
+}
 template <class J>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE J reduce(const Rgb<J>& f, const Rgb<double>& w) {
-    return f.x * J(w.x) + f.y * J(w.y) + f.z * J(w.z);
+    return scale(f.x, w.x) + scale(f.y, w.y) + scale(f.z, w.z);
 }
 
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE bool finite_all(double a, double b, double c) {
@@ -100,8 +107,8 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void store_value(const Rgb<J>& f, Rgb<d
 }
 
 template <class M>
-LOCALSIGMA_HOST_DEVICE LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
-                                           Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt,
+                                                             bool second, Rgb<double>* f_out) {
     LogJet g;
     if (second) {
         const SlicePoint<Dual2> p = seeded_slice_point<Dual2>(f, opt.slice);
@@ -119,8 +126,9 @@ LOCALSIGMA_HOST_DEVICE LogJet log_jet_dual(const M& m, const SliceFrame& f, cons
 }
 
 template <class M>
-LOCALSIGMA_HOST_DEVICE LogJet log_jet_analytic(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
-                                               Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, const SliceFrame& f,
+                                                                 const SigmaOptions& opt, bool second,
+                                                                 Rgb<double>* f_out) {
     const double c4 = measure_scale(opt.measure, f);
     LogJet g;
     if (second) {
