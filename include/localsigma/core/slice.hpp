@@ -83,8 +83,9 @@ struct SlicePoint {
 };
 
 template <Scalar S>
-LOCALSIGMA_HOST_DEVICE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v, double a_dot_v,
-                                                 const Vec3<double>& a, const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v,
+                                                                   double a_dot_v, const Vec3<double>& a, const S& c,
+                                                                   const S& s) {
     // R(ε)v = v cos ε + (a×v) sin ε + a(a·v)(1 − cos ε)
     const S one_minus_c = S(1) - c;
     return {S(v.x) * c + S(a_x_v.x) * s + S(a.x * a_dot_v) * one_minus_c,
@@ -93,7 +94,8 @@ LOCALSIGMA_HOST_DEVICE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Ve
 }
 
 template <Scalar S>
-LOCALSIGMA_HOST_DEVICE SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c,
+                                                                   const S& s) {
     SlicePoint<S> p;
     // a ⟂ h, so R(ε)h = h cos ε + (a×h) sin ε.
     p.h = Vec3<S>(S(f.h.x) * c + S(f.a_x_h.x) * s, S(f.h.y) * c + S(f.a_x_h.y) * s, S(f.h.z) * c + S(f.a_x_h.z) * s);

@@ -157,8 +157,8 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, con
 ///      u(δ) − 2u(0) + u(−δ) = 2τ²(1 + t²)(1 + 3t² + t²τ²(1 − t²))/(1 − t²τ²)².
 /// Returned as an equivalent LogJet: g1 = u′·Δg/Δu, g2 = u″·Δ²g/Δ²u.
 template <class M>
-LOCALSIGMA_HOST_DEVICE LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt, bool second,
-                                         Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt,
+                                                           bool second, Rgb<double>* f_out) {
     const double eps = std::numeric_limits<double>::epsilon();
     double delta, cd, sd;  // δ, cos δ, sin δ (the default steps' folded at compile time)
     if (opt.fd_step > 0) {
