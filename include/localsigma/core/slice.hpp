@@ -39,14 +39,23 @@ namespace detail {
 inline constexpr double kNormalHalfVectorEpsilon = 1e-12;
 }  // namespace detail
 
+namespace detail {
+/// a×v for a horizontal a (a.z = 0): cross(a, v) without the products with a.z = 0, which IEEE
+/// arithmetic cannot drop by itself (equal to cross(a, v) up to the sign of zero components).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<double> cross_horizontal(const Vec3<double>& a, const Vec3<double>& v) {
+    return {a.y * v.z, -(a.x * v.z), a.x * v.y - a.y * v.x};
+}
+}  // namespace detail
+
 /// Build the slice frame of a valid configuration (unit i, o with z > 0).
 /// At h = n the axis is undefined; we tilt h towards the azimuth of i (so φd = 0 in the
 /// Rusinkiewicz sense), which makes σ invariant under rotations about n; if i = n too, a = ŷ.
-LOCALSIGMA_HOST_DEVICE inline SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceFrame make_slice_frame(const Vec3<double>& i, const Vec3<double>& o) {
     SliceFrame f;
     f.i = i;
     f.o = o;
-    f.h = half_vector(i, o);
+    const Vec3<double> s = i + o;
+    f.h = s * (1.0 / std::sqrt(dot(s, s)));                      // half_vector(i, o), inline
     const double sh = std::sqrt(f.h.x * f.h.x + f.h.y * f.h.y);  // |h| = 1: no over/underflow
     if (sh > detail::kNormalHalfVectorEpsilon) {
         const double inv_sh = 1.0 / sh;
@@ -60,9 +69,9 @@ LOCALSIGMA_HOST_DEVICE inline SliceFrame make_slice_frame(const Vec3<double>& i,
         f.t = 0;
     }
     f.cos_h = f.h.z;
-    f.a_x_i = cross(f.a, f.i);
-    f.a_x_o = cross(f.a, f.o);
-    f.a_x_h = cross(f.a, f.h);
+    f.a_x_i = detail::cross_horizontal(f.a, f.i);
+    f.a_x_o = detail::cross_horizontal(f.a, f.o);
+    f.a_x_h = detail::cross_horizontal(f.a, f.h);
     return f;
 }
 
@@ -74,8 +83,9 @@ struct SlicePoint {
 };
 
 template <Scalar S>
-LOCALSIGMA_HOST_DEVICE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v, double a_dot_v,
-                                                 const Vec3<double>& a, const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Vec3<double>& a_x_v,
+                                                                   double a_dot_v, const Vec3<double>& a, const S& c,
+                                                                   const S& s) {
     // R(ε)v = v cos ε + (a×v) sin ε + a(a·v)(1 − cos ε)
     const S one_minus_c = S(1) - c;
     return {S(v.x) * c + S(a_x_v.x) * s + S(a.x * a_dot_v) * one_minus_c,
@@ -84,7 +94,8 @@ LOCALSIGMA_HOST_DEVICE Vec3<S> rotate_about_axis(const Vec3<double>& v, const Ve
 }
 
 template <Scalar S>
-LOCALSIGMA_HOST_DEVICE SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c, const S& s) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlicePoint<S> slice_point(const SliceFrame& f, Slice slice, const S& c,
+                                                                   const S& s) {
     SlicePoint<S> p;
     // a ⟂ h, so R(ε)h = h cos ε + (a×h) sin ε.
     p.h = Vec3<S>(S(f.h.x) * c + S(f.a_x_h.x) * s, S(f.h.y) * c + S(f.a_x_h.y) * s, S(f.h.z) * c + S(f.a_x_h.z) * s);
@@ -109,7 +120,7 @@ LOCALSIGMA_HOST_DEVICE SlicePoint<S> slice_point(const SliceFrame& f, Slice slic
 /// A jet of order 1 (J = Dual<double>) or 2 (J = Dual<Dual<double>>) from its value and its
 /// first two derivatives (d2 is dropped at first order).
 template <class J>
-LOCALSIGMA_HOST_DEVICE constexpr J make_jet(double v, double d1, double d2) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr J make_jet(double v, double d1, double d2) {
     if constexpr (is_dual_v<typename J::value_type>)
         return J(Dual<double>(v, d1), Dual<double>(d1, d2));
     else
@@ -120,7 +131,8 @@ LOCALSIGMA_HOST_DEVICE constexpr J make_jet(double v, double d1, double d2) {
 /// same numbers as rotate_about_axis with seeded (cos ε, sin ε), without the dual arithmetic on
 /// the seeds' known zeros and ones.
 template <class J>
-LOCALSIGMA_HOST_DEVICE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v, const Vec3<double>& a) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<double>& a_x_v,
+                                                              const Vec3<double>& a) {
     const double ad = dot(a, v);
     return {make_jet<J>(v.x, a_x_v.x, a.x * ad - v.x), make_jet<J>(v.y, a_x_v.y, a.y * ad - v.y),
             make_jet<J>(v.z, a_x_v.z, a.z * ad - v.z)};
@@ -129,7 +141,7 @@ LOCALSIGMA_HOST_DEVICE Vec3<J> rotation_jet(const Vec3<double>& v, const Vec3<do
 /// slice_point(f, slice, c, s) with (c, s) seeded at ε = 0 (seed_first/seed_second), in closed
 /// form: bit for bit the same jets.
 template <class J>
-LOCALSIGMA_HOST_DEVICE SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlicePoint<J> seeded_slice_point(const SliceFrame& f, Slice slice) {
     SlicePoint<J> p;
     // a ⟂ h: (R h)″ = −h
     p.h = Vec3<J>(make_jet<J>(f.h.x, f.a_x_h.x, -f.h.x), make_jet<J>(f.h.y, f.a_x_h.y, -f.h.y),
@@ -182,7 +194,7 @@ struct SliceJet {
 };
 
 template <class J>
-LOCALSIGMA_HOST_DEVICE SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceJet<J> make_slice_jet(const SliceFrame& f, Slice slice) {
     SliceJet<J> j;
     j.slice = slice;
     j.cos_d_constant = slice == Slice::difference;
