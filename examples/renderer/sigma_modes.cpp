@@ -1,6 +1,7 @@
 // localsigma example renderer — the σ modes (sigma_modes.hpp).
 #include "sigma_modes.hpp"
 
+#include <localsigma/hslt/step_size.hpp>
 #include <localsigma/sigma/lobe.hpp>
 #include <localsigma/sigma/local_sigma.hpp>
 
@@ -12,6 +13,7 @@
 namespace lsr {
 
 namespace ls = localsigma;
+namespace hs = localsigma::hslt;
 
 namespace {
 
@@ -53,7 +55,8 @@ double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene
     const std::size_t m = std::size_t(material);
     switch (opt.sigma) {
         case SigmaSource::global:
-            return t.global[m];
+            return hs::vertex_sigma(hs::SigmaMode::global, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
+                                    opt.sigma_options);
         case SigmaSource::median:
             return t.median[m];
         case SigmaSource::lobe: {
@@ -65,7 +68,8 @@ double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene
         case SigmaSource::local:
             break;
     }
-    return ls::local_sigma(scene.materials[m].bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
+    return hs::vertex_sigma(hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
+                            opt.sigma_options);
 }
 
 void set_medians(SigmaModeTable& t, std::vector<std::vector<double>> samples) {

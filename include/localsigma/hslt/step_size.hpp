@@ -77,6 +77,14 @@ double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const
     if (mode == SigmaMode::global) return global_sigma;
     return local_sigma(model, i, o, sigma_options).sigma;
 }
+/// The same with the σ method chosen at run time (the probe's and renderers' --sigma-method); an
+/// unsupported method gives Status::unsupported_method and its fallback σ.
+template <Bsdf M>
+double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o, double global_sigma,
+                    Method method, const SigmaOptions& sigma_options = incident_slice()) {
+    if (mode == SigmaMode::global) return global_sigma;
+    return local_sigma(model, i, o, method, sigma_options).sigma;
+}
 
 namespace detail {
 
