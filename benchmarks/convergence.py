@@ -66,6 +66,9 @@ ABLATIONS = {
     "pixel_step_0.003": ["--pixel-step", "0.003"],
     # without the light-side caustic move (docs/renderer.md §5.7): the eye-side small step only
     "caustic_off": ["--caustic-prob", "0"],
+    # the HSLT move's image-space budget (docs/renderer.md §5.8): 10 % of max(W, H) instead of 2 %,
+    # so that more glossy steps are capped by √(2/π)·σ instead of by the budget
+    "footprint_0.1": ["--hslt-footprint", "0.1"],
 }
 # None by default: the four σ modes already quadruple the cost of a cell (and the "median" mode
 # supersedes the global_median ablation). Run them with --ablations NAME... (and --ablation-modes).
