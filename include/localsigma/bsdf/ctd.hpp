@@ -107,7 +107,7 @@ public:
             // w ~ Gamma(1/p, 1) (§2 of docs/ctd.md): integrated over u = ln w, where the density
             // w^{1/p}e^{−w}/Γ(1/p) du is smooth and decays doubly exponentially upwards and as
             // e^{u/p} downwards; 16-point panels of width 0.5 on [−60p, 6], normalised by its mass.
-            const auto& gl = detail::gauss_legendre16();
+            const auto& gl = detail::gauss_legendre<16>();
             const double a = 1 / pp, lg = std::lgamma(a);
             double sum = 0, mass = 0;
             for (double lo = -60 * pp; lo < 6; lo += 0.5)
@@ -125,7 +125,7 @@ public:
             // F_dr,ext = 2∫_0^1 F(μ)μ dμ (cos-weighted hemispherical Fresnel; 4 × 16-point
             // Gauss–Legendre, F is smooth for η > 1), F_dr,int = 1 − (1 − F_dr,ext)/η² (notes §1.6).
             const double eta = double(params_.fresnel.eta.x);
-            const auto& gl = detail::gauss_legendre16();
+            const auto& gl = detail::gauss_legendre<16>();
             double fdr = 0;
             for (int panel = 0; panel < 4; ++panel)
                 for (std::size_t k = 0; k < 16; ++k) {
@@ -420,7 +420,7 @@ public:
     /// r at the centre. 6 φ-panels × 4 v-panels × 16² nodes.
     template <class G>
     double disk_integral(double mu, int c, G&& g) const {
-        const auto& gl = detail::gauss_legendre16();
+        const auto& gl = detail::gauss_legendre<16>();
         const double si = std::sqrt(std::max(0.0, 1 - mu * mu));
         const double bp2 = bprime2_[ch(c)], cc = double(params_.corr_c);
         constexpr int kPhiPanels = 6, kVPanels = 4;

@@ -37,6 +37,7 @@
 #include <variant>
 #include <vector>
 
+#include "../core/math.hpp"
 #include "../core/slice.hpp"
 #include "concepts.hpp"
 #include "fresnel.hpp"
@@ -60,41 +61,6 @@ template <class T>
 std::optional<Rgb<double>> lambertian_reflectance(const Lambert<T>& m) {
     return Rgb<double>(double(m.reflectance.x), double(m.reflectance.y), double(m.reflectance.z));
 }
-
-namespace detail {
-/// n-point Gauss–Legendre rule on [0, 1]: nodes are the roots of P_n (Newton's method from
-/// cos(π(k + 3/4)/(n + 1/2))), weights 1/((1 − x²)P_n′(x)²) on [−1, 1] halved (Abramowitz &
-/// Stegun 1964, 25.4.29).
-template <class T, std::size_t N>
-void gauss_legendre01(std::array<T, N>& x01, std::array<T, N>& w01) {
-    const int n = int(N);
-    for (int k = 0; k < n; ++k) {
-        double x = std::cos(std::numbers::pi * (k + 0.75) / (n + 0.5)), p0 = 1, p1 = x;
-        for (int it = 0; it < 100; ++it) {
-            p0 = 1;
-            p1 = x;
-            for (int j = 1; j < n; ++j) {  // (j+1)P_{j+1} = (2j+1)x P_j − j P_{j−1}
-                const double p2 = ((2 * j + 1) * x * p1 - j * p0) / (j + 1);
-                p0 = p1;
-                p1 = p2;
-            }
-            const double dx = p1 / (n * (x * p1 - p0) / (x * x - 1));
-            x -= dx;
-            if (std::abs(dx) < 1e-15) break;
-        }
-        p0 = 1;
-        p1 = x;
-        for (int j = 1; j < n; ++j) {
-            const double p2 = ((2 * j + 1) * x * p1 - j * p0) / (j + 1);
-            p0 = p1;
-            p1 = p2;
-        }
-        const double dp = n * (x * p1 - p0) / (x * x - 1);
-        x01[std::size_t(k)] = T(0.5 * (x + 1));
-        w01[std::size_t(k)] = T(1.0 / ((1 - x * x) * dp * dp));
-    }
-}
-}  // namespace detail
 
 template <class T, class Base>
 class Layered {

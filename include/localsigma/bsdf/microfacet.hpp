@@ -24,6 +24,7 @@
 #include <numbers>
 
 #include "../core/half_vector.hpp"
+#include "../core/math.hpp"
 #include "sampling.hpp"
 
 namespace localsigma {
