@@ -281,10 +281,7 @@ public:
         const J& ci = j.p.i.z;
         const J& co = j.p.o.z;
         if (!(value_of(ci) > kMinCos && value_of(co) > kMinCos)) return Rgb<J>(J(0));
-        const double uv = value_of(j.u);
-        const J ln_p22 = chain(j.u, dist_.ln_p22_u0(uv), dist_.ln_p22_u1(uv), dist_.ln_p22_u2(uv));
-        const J cos2_h = j.p.h.z * j.p.h.z;
-        const J d = exp(ln_p22) / (cos2_h * cos2_h);
+        const J d = detail::epd_slice_d_jet(dist_, j);  // D = exp(ln P22(u))/cos⁴θh
         const J lam_i = dist_.lambda_table().lambda_jet(dist_.projected_roughness2(j.p.i));
         const J lam_o = dist_.lambda_table().lambda_jet(dist_.projected_roughness2(j.p.o));
         const J g = g2(lam_i, lam_o);

@@ -398,6 +398,21 @@ private:
     std::shared_ptr<const EpdLambdaTable> table_;
 };
 
+namespace detail {
+/// D(h) of the (isotropic) EPD along a slice (Method::analytic): D = exp(ln P22(u))/cos⁴θh, u =
+/// tan²θh, ln P22 by its closed-form u-derivatives and the jet's exp. Shared by EpdNdfLobe and
+/// Ctd. (Beckmann and GGX use detail::ndf_slice_jet of microfacet.hpp, which takes P22's value
+/// directly and folds in the anisotropy; evaluating the EPD through it would change the last
+/// bits of every EPD/CTD σ.)
+template <class J, class T>
+J epd_slice_d_jet(const EpdDistribution<T>& distribution, const SliceJet<J>& j) {
+    const double uv = value_of(j.u);
+    const J ln_p22 = chain(j.u, distribution.ln_p22_u0(uv), distribution.ln_p22_u1(uv), distribution.ln_p22_u2(uv));
+    const J cos2_h = j.p.h.z * j.p.h.z;
+    return exp(ln_p22) / (cos2_h * cos2_h);
+}
+}  // namespace detail
+
 /// The bare EPD as a lobe, f(i, o) = D(h) (the diagnostic lobe of ndf_lobe.hpp for the EPD).
 /// In the slope measure f·cos⁴θh = P22, so σ² = (β²/p)·(u/β²)^{1−p} exactly (docs/ctd.md §5).
 template <class T = double>
@@ -417,10 +432,7 @@ public:
     template <class J>
     Rgb<J> eval_jet(const SliceJet<J>& j) const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
-        const double uv = value_of(j.u);
-        const J ln_p22 = chain(j.u, distribution.ln_p22_u0(uv), distribution.ln_p22_u1(uv), distribution.ln_p22_u2(uv));
-        const J cos2_h = j.p.h.z * j.p.h.z;
-        return Rgb<J>(exp(ln_p22) / (cos2_h * cos2_h));
+        return Rgb<J>(detail::epd_slice_d_jet(distribution, j));
     }
     /// Sampling D(m)cos θm and reflecting: pdf = D(h) cos θh/(4 o·h).
     std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {

@@ -93,16 +93,7 @@ public:
         const J& ci = j.p.i.z;
         const J& co = j.p.o.z;
         if (!(value_of(ci) > 0 && value_of(co) > 0)) return Rgb<J>(J(0));
-        const T ax = distribution.alpha_x, ay = distribution.alpha_y;
-        // u_a = tan²θh·(cos²φh/αx² + sin²φh/αy²): φh is constant along the slice
-        const double k_phi = j.cos_phi_h * j.cos_phi_h / (ax * ax) + j.sin_phi_h * j.sin_phi_h / (ay * ay);
-        const J ua = j.u * J(k_phi);
-        const double uav = value_of(ua);
-        // P22 = exp(ln P22): (e^g)′ = e^g·g′, (e^g)″ = e^g·(g″ + g′²), the value taken directly
-        const double p0 = distribution.p22_u(uav), l1 = distribution.ln_p22_u1(uav), l2 = distribution.ln_p22_u2(uav);
-        const J p22 = chain(ua, p0, p0 * l1, p0 * (l2 + l1 * l1));
-        const J cos2_h = j.p.h.z * j.p.h.z;
-        const J d = p22 / (cos2_h * cos2_h);
+        const J d = detail::ndf_slice_jet(distribution, j);  // D = P22(u_a)/cos⁴θh
         const J lam_i = detail::lambda_jet(distribution, distribution.projected_roughness2(j.p.i));
         const J lam_o = detail::lambda_jet(distribution, distribution.projected_roughness2(j.p.o));
         const J g = g2(lam_i, lam_o);

@@ -27,19 +27,11 @@ public:
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         return Rgb<S>(distribution.D(normalize(i + o)));
     }
-    /// Analytic: ln D = ln P22(u_a) − 2 ln(1 + u) with u_a = u·(cos²φh/αx² + sin²φh/αy²).
+    /// Analytic: D = P22(u_a)/cos⁴θh along the slice (detail::ndf_slice_jet, microfacet.hpp).
     template <class J>
     LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
-        const T ax = distribution.alpha_x, ay = distribution.alpha_y;
-        const double k_phi = j.cos_phi_h * j.cos_phi_h / (ax * ax) + j.sin_phi_h * j.sin_phi_h / (ay * ay);
-        const J ua = j.u * J(k_phi);
-        const double uav = value_of(ua);
-        // P22 = exp(ln P22): (e^g)′ = e^g·g′, (e^g)″ = e^g·(g″ + g′²), the value taken directly
-        const double p0 = distribution.p22_u(uav), l1 = distribution.ln_p22_u1(uav), l2 = distribution.ln_p22_u2(uav);
-        const J p22 = chain(ua, p0, p0 * l1, p0 * (l2 + l1 * l1));
-        const J cos2_h = j.p.h.z * j.p.h.z;
-        return Rgb<J>(p22 / (cos2_h * cos2_h));
+        return Rgb<J>(detail::ndf_slice_jet(distribution, j));
     }
 
     /// Sampling by visible normals of i (a valid proposal for any positive f); pdf as for the
