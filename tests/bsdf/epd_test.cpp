@@ -274,6 +274,56 @@ TEST_CASE("EPD: weak white furnace, integral of G1(v) max(0, v.m) D(m)/cos(theta
     WARN("weak white furnace: worst |integral - 1| = " << worst);
 }
 
+namespace {
+// A deliberately independent oracle for the regularised incomplete gamma of core/math.hpp (which
+// uses a power series and a continued fraction): adaptive Simpson quadrature of the defining
+// integrals. P(a, x) = 1/Γ(a)·∫_0^x t^{a−1}e^{−t} dt for a ≥ 1, = 1/Γ(a+1)·∫_0^{x^a} exp(−u^{1/a}) du
+// for a < 1 (u = t^a removes the t^{a−1} singularity at 0), Q(a, x) = 1/Γ(a)·∫_x^{x+L} t^{a−1}e^{−t} dt with the tail beyond L = 200
+// below e^{−150} relative.
+template <class F>
+double adaptive_simpson(F&& f, double lo, double hi, double fa, double fm, double fb, double whole, double tol,
+                        int depth) {
+    const double m = 0.5 * (lo + hi), lm = 0.5 * (lo + m), rm = 0.5 * (m + hi);
+    const double flm = f(lm), frm = f(rm);
+    const double left = (m - lo) / 6 * (fa + 4 * flm + fm), right = (hi - m) / 6 * (fm + 4 * frm + fb);
+    if (depth <= 0 || std::abs(left + right - whole) <= 15 * tol) return left + right + (left + right - whole) / 15;
+    return adaptive_simpson(f, lo, m, fa, flm, fm, left, 0.5 * tol, depth - 1) +
+           adaptive_simpson(f, m, hi, fm, frm, fb, right, 0.5 * tol, depth - 1);
+}
+template <class F>
+double integrate(F&& f, double lo, double hi, double tol) {
+    const double fa = f(lo), fm = f(0.5 * (lo + hi)), fb = f(hi);
+    return adaptive_simpson(f, lo, hi, fa, fm, fb, (hi - lo) / 6 * (fa + 4 * fm + fb), tol, 22);
+}
+double oracle_gamma_p(double a, double x) {
+    if (a >= 1) {  // the integrand is bounded and (for a ≥ 1) vanishes or is 1 at t = 0
+        auto f = [&](double t) { return std::exp((a - 1) * std::log(t) - t - std::lgamma(a)); };
+        return integrate(f, 0.0, x, 1e-13 * x * f(x));  // P ≈ x·f(x)·O(1)
+    }
+    const double ua = std::pow(x, a);
+    return integrate([&](double u) { return std::exp(-std::pow(u, 1 / a)); }, 0.0, ua, 1e-12 * ua) / std::tgamma(a + 1);
+}
+double oracle_gamma_q(double a, double x) {
+    auto f = [&](double t) { return std::exp((a - 1) * std::log(t) - t - std::lgamma(a)); };
+    return integrate(f, x, x + 200.0, 1e-12 * f(x));  // Q ≈ f(x)·O(1): a relative tolerance
+}
+}  // namespace
+
+TEST_CASE("EPD: regularised incomplete gamma against quadrature of its integral", "[ctd][epd]") {
+    for (double a : {0.2, 0.5, 1.7, 3.3, 5.0}) {
+        // both branches, and the switch point x = a + 1 from either side
+        std::vector<double> xs{1e-3,          0.1,  0.5, 0.9 * (a + 1), (a + 1) * (1 - 1e-12), (a + 1) * (1 + 1e-12),
+                               1.2 * (a + 1), 15.0, 40.0};
+        for (double x : xs) {
+            INFO("a = " << a << ", x = " << x);
+            const double p = detail::gamma_p(a, x), q = detail::gamma_q(a, x);
+            if (x <= a + 1) CHECK(rel(p, oracle_gamma_p(a, x)) <= 1e-8);
+            CHECK(rel(q, oracle_gamma_q(a, x)) <= 1e-8);
+            CHECK(std::abs(p + q - 1) <= 1e-15);
+        }
+    }
+}
+
 TEST_CASE("EPD: inverse regularised incomplete gamma", "[ctd][epd]") {
     for (double a : {0.2, 0.5, 1.0, 2.0, 5.0})
         for (double xi : {1e-300, 1e-12, 1e-6, 0.01, 0.3, 0.5, 0.7, 0.99, 1 - 1e-9, 1 - 1e-15}) {

@@ -4,9 +4,8 @@
 //    (portable: std::uniform_real_distribution's output sequence is implementation-defined).
 //  * Direction samplers: uniform sphere / upper hemisphere, spherical coordinates.
 //  * Gauss–Legendre rules (nodes by Newton iteration on P_n) and a composite integrator.
-//  * χ² goodness of fit: the regularised upper incomplete gamma Q(a, x) (power series for
-//    x < a + 1, Lentz continued fraction otherwise), p = Q(dof/2, χ²/2); cells with expected
-//    count < 5 are pooled; Šidák correction for m tests.
+//  * χ² goodness of fit: the regularised upper incomplete gamma Q(a, x) of core/math.hpp,
+//    p = Q(dof/2, χ²/2); cells with expected count < 5 are pooled; Šidák correction for m tests.
 //  * HalfVectorQuadrature: integrals over reflected directions o = mirror(i, h), parametrised
 //    by the (stretched) slope of h, with the horizon of o as an exact panel boundary.
 //  * ref::: independent spherical-angle formulas for Beckmann/GGX D and Smith Λ.
@@ -178,50 +177,12 @@ double integrate(F&& f, double a, double b, int panels = 16, int order = 8) {
 // ---------------------------------------------------------------------------------------------
 // Regularised incomplete gamma and the χ² distribution
 // ---------------------------------------------------------------------------------------------
-namespace detail {
-/// P(a, x) by its power series  P = x^a e^{−x}/Γ(a+1) · Σ_{n≥0} x^n / ((a+1)…(a+n)),
-/// which converges quickly for x < a + 1.
-inline double gamma_p_series(double a, double x) {
-    double term = 1.0 / a, sum = term;
-    for (int n = 1; n < 100000; ++n) {
-        term *= x / (a + n);
-        sum += term;
-        if (std::abs(term) < std::abs(sum) * 1e-17) break;
-    }
-    return sum * std::exp(-x + a * std::log(x) - std::lgamma(a));
-}
-/// Q(a, x) by the continued fraction (Legendre)
-///   Q = x^a e^{−x}/Γ(a) · 1/(x+1−a − 1(1−a)/(x+3−a − 2(2−a)/(x+5−a − …))),
-/// evaluated with the modified Lentz algorithm; converges quickly for x > a + 1.
-inline double gamma_q_cf(double a, double x) {
-    constexpr double tiny = 1e-300;
-    double b = x + 1.0 - a;
-    double c = 1.0 / tiny;
-    double d = 1.0 / b;
-    double h = d;
-    for (int n = 1; n < 100000; ++n) {
-        const double an = -n * (n - a);
-        b += 2.0;
-        d = an * d + b;
-        if (std::abs(d) < tiny) d = tiny;
-        c = b + an / c;
-        if (std::abs(c) < tiny) c = tiny;
-        d = 1.0 / d;
-        const double delta = d * c;
-        h *= delta;
-        if (std::abs(delta - 1.0) < 1e-16) break;
-    }
-    return std::exp(-x + a * std::log(x) - std::lgamma(a)) * h;
-}
-}  // namespace detail
-
-/// Regularised upper incomplete gamma Q(a, x) = Γ(a, x)/Γ(a), a > 0, x ≥ 0.
+/// Regularised upper incomplete gamma Q(a, x) = Γ(a, x)/Γ(a), a > 0, x ≥ 0: the library's one
+/// implementation (core/math.hpp), with a domain check; it is tested against an independent
+/// oracle in tests/bsdf/epd_test.cpp and against closed forms in tests/bsdf/sampling_test.cpp.
 inline double gamma_q(double a, double x) {
     if (!(a > 0) || !(x >= 0)) throw std::domain_error("gamma_q: need a > 0 and x >= 0");
-    if (x == 0) return 1.0;
-    if (std::isinf(x)) return 0.0;
-    if (x < a + 1.0) return 1.0 - detail::gamma_p_series(a, x);
-    return detail::gamma_q_cf(a, x);
+    return localsigma::detail::gamma_q(a, x);
 }
 
 /// Survival function of the χ² distribution with k degrees of freedom: Q(k/2, x/2).

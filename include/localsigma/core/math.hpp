@@ -72,7 +72,7 @@ inline double gamma_log_prefactor(double a, double x) { return a * std::log(x) -
 /// P = x^a e^{−x}/Γ(a) · Σ_{n≥0} x^n/(a(a+1)…(a+n)).
 inline double gamma_p_series(double a, double x) {
     double term = 1.0 / a, sum = term;
-    for (int n = 1; n < 1000; ++n) {
+    for (int n = 1; n < 100000; ++n) {
         term *= x / (a + n);
         sum += term;
         if (std::abs(term) < std::abs(sum) * 1e-17) break;
@@ -84,7 +84,7 @@ inline double gamma_p_series(double a, double x) {
 inline double gamma_q_cf(double a, double x) {
     constexpr double tiny = 1e-300;
     double b = x + 1.0 - a, c = 1.0 / tiny, d = 1.0 / b, h = d;
-    for (int n = 1; n < 1000; ++n) {
+    for (int n = 1; n < 100000; ++n) {
         const double an = -n * (n - a);
         b += 2.0;
         d = an * d + b;
