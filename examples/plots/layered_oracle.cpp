@@ -32,16 +32,7 @@ namespace {
 
 template <class M>
 Rgb<double> albedo_of(const M& m, const Vec3<double>& i, double a_coat, double wb) {
-    Rgb<double> r(0.0);
-    const lstest::HalfVectorQuadrature qc{i, a_coat, a_coat, 16, 16, 16}, qb{i, wb, wb, 16, 16, 16};
-    for (int c = 0; c < 3; ++c) {
-        auto fc = [&](const Vec3<double>& o) {
-            return std::visit([&](const auto& k) { return k.eval(i, o)[c]; }, m.coat());
-        };
-        r[c] = qc.upper([&](const Vec3<double>& o) { return fc(o) * o.z; }) +
-               qb.upper([&](const Vec3<double>& o) { return (m.eval(i, o)[c] - fc(o)) * o.z; });
-    }
-    return r;
+    return lstest::coat_albedo(m, i, a_coat, wb, 16);
 }
 
 double lum(const Rgb<double>& c) { return kLuminanceR * c.x + kLuminanceG * c.y + kLuminanceB * c.z; }

@@ -272,20 +272,10 @@ TEST_CASE("layered: over a Lambertian base the internal reflections are the exac
 
 namespace {
 
-/// Our directional albedo, deterministic: the coat lobe by half-vector quadrature at its own α,
-/// the rest (base, internal reflections) at the scale `wb` of the base lobe seen from outside.
+/// Our directional albedo (tests/support/layer_walk.hpp), 8 panels per axis.
 template <class M>
 Rgb<double> albedo_of(const M& m, const Vec3<double>& i, double a_coat, double wb) {
-    Rgb<double> r(0.0);
-    const lstest::HalfVectorQuadrature qc{i, a_coat, a_coat, 8, 8, 16}, qb{i, wb, wb, 8, 8, 16};
-    for (int c = 0; c < 3; ++c) {
-        auto fc = [&](const Vec3<double>& o) {
-            return std::visit([&](const auto& k) { return k.eval(i, o)[c]; }, m.coat());
-        };
-        r[c] = qc.upper([&](const Vec3<double>& o) { return fc(o) * o.z; }) +
-               qb.upper([&](const Vec3<double>& o) { return (m.eval(i, o)[c] - fc(o)) * o.z; });
-    }
-    return r;
+    return lstest::coat_albedo(m, i, a_coat, wb, 8);
 }
 
 struct WalkEstimate {

@@ -30,6 +30,7 @@
 #include <functional>
 #include <optional>
 #include <random>
+#include <variant>
 #include <vector>
 
 #include <localsigma/localsigma.hpp>
@@ -198,5 +199,20 @@ private:
         return std::nullopt;
     }
 };
+
+/// The directional albedo of a coat model M (Layered), deterministic: the coat lobe by half-vector
+/// quadrature at its own α, the rest (base, internal reflections) at the scale `wb` of the base
+/// lobe seen from outside; `panels` Gauss–Legendre panels per axis (order 16).
+template <class M>
+localsigma::Rgb<double> coat_albedo(const M& m, const V3& i, double a_coat, double wb, int panels) {
+    localsigma::Rgb<double> r(0.0);
+    const HalfVectorQuadrature qc{i, a_coat, a_coat, panels, panels, 16}, qb{i, wb, wb, panels, panels, 16};
+    for (int c = 0; c < 3; ++c) {
+        auto fc = [&](const V3& o) { return std::visit([&](const auto& k) { return k.eval(i, o)[c]; }, m.coat()); };
+        r[c] = qc.upper([&](const V3& o) { return fc(o) * o.z; }) +
+               qb.upper([&](const V3& o) { return (m.eval(i, o)[c] - fc(o)) * o.z; });
+    }
+    return r;
+}
 
 }  // namespace lstest
