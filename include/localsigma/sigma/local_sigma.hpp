@@ -409,19 +409,8 @@ LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>
 template <Bsdf M>
 LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
                                               Method method, const SigmaOptions& opt = {}) {
-    switch (method) {
-        case Method::analytic:
-            if constexpr (AnalyticBsdf<M>) return local_sigma<Method::analytic>(model, i, o, opt);
-            break;
-        case Method::dual:
-            if constexpr (DualDifferentiableBsdf<M>) return local_sigma<Method::dual>(model, i, o, opt);
-            break;
-        case Method::finite_difference:
-            return local_sigma<Method::finite_difference>(model, i, o, opt);
-    }
-    LocalSigma r;
-    r.method = method;
-    return detail::fallback(r, detail::valid_options(opt) ? Status::unsupported_method : Status::invalid_options, opt);
+    // one dispatch, below: the checked form gives bit-identical results (tests/sigma/checked_options_test.cpp)
+    return local_sigma(model, i, o, method, opt.checked());
 }
 
 /// Float directions (a float renderer's), in each of the three forms: converted exactly to
