@@ -8,11 +8,17 @@ include(Catch)
 # ---------------------------------------------------------------------------
 # Catch2 main, compiled once.
 # ---------------------------------------------------------------------------
+# Catch2's own implementation is not under test: it is compiled without optimisation and without
+# the sanitizers' instrumentation (it still links into sanitized test executables). With GCC 12
+# that is 19 s instead of 32 s (-O2) or 86 s (ASan + UBSan at -O1) on one core.
 add_library(localsigma_catch_main STATIC catch_main.cpp)
 target_link_libraries(localsigma_catch_main
   PUBLIC Catch2::Catch2
   PRIVATE localsigma_project_warnings)
 target_compile_features(localsigma_catch_main PUBLIC cxx_std_20)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(localsigma_catch_main PRIVATE -O0 $<$<BOOL:${LOCALSIGMA_SANITIZE}>:-fno-sanitize=all>)
+endif()
 
 # ---------------------------------------------------------------------------
 # Unit tests: every tests/<area>/<stem>_test.cpp -> executable test_<area>_<stem>

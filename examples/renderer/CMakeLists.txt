@@ -82,6 +82,9 @@ target_link_libraries(localsigma-render PRIVATE lsr_render CLI11::CLI11 localsig
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move mesh)
+    if(_t STREQUAL "unbiased" AND LOCALSIGMA_SANITIZE)
+      continue()  # every case is "statistical", which the sanitizer build does not run (below)
+    endif()
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -92,12 +95,15 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_mesh TEST_PREFIX "test_renderer_mesh:" PROPERTIES LABELS "renderer")
-  # Statistical convergence tests (~2 min at -O2 on 2 free cores, half of it the HSLT move):
+  # Statistical convergence tests (~2.5 min of one core at -O2, half of it the HSLT move):
   # labelled "statistical"; scripts/test.sh runs them in the optimised build only
-  # (-LE statistical in the sanitizer build).
+  # (-LE statistical in the sanitizer build, which therefore does not build them). COST: CTest
+  # starts them first, so that the short tests fill the other core instead of waiting at the end.
   # (One label only: a ";" list inside PROPERTIES would be split by catch_discover_tests.)
-  catch_discover_tests(test_renderer_unbiased TEST_PREFIX "test_renderer_unbiased:"
-    PROPERTIES LABELS statistical TIMEOUT 900)
+  if(NOT LOCALSIGMA_SANITIZE)
+    catch_discover_tests(test_renderer_unbiased TEST_PREFIX "test_renderer_unbiased:"
+      PROPERTIES LABELS statistical TIMEOUT 900 COST 1000)
+  endif()
 
   find_program(LOCALSIGMA_RENDER_BASH bash)
   if(LOCALSIGMA_RENDER_BASH)

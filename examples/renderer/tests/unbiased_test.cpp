@@ -211,70 +211,73 @@ void report(const char* what, const Verdict& v) {
                 v.dof, v.p, v.relmse, v.relmse / v.relmse_noise, v.relmse_noise, v.mean_delta_e);
 }
 
-}  // namespace
-
-TEST_CASE("mlt with local and global sigma converges to the pt reference", "[renderer][statistical]") {
-    // retrace move with local and global σ on every configuration; the HSLT move as described below
-    const char* only = std::getenv("LSR_TEST_SCENE");
-    for (const std::string name : {"ring", "coated", "ctd", "null"}) {
-        if (only && name != only) continue;
-        for (const bool indirect : {false, true}) {
-            DYNAMIC_SECTION(name << (indirect ? " indirect-only" : " full")) {
-                const lsr::Scene scene = small_scene(name);
-                lsr::RenderOptions o = base_options();
-                o.indirect_only = indirect;
-                // The null scene's chrome (α 0.03) caustic is lit through a 0.2-radius light: at
-                // 512 mutations per pixel its dim blocks are visited in a few excursions per run,
-                // and the run means are too skewed for the normal approximation (over 64 runs,
-                // p = 3e-4 … 0.016 with the caustic move and 9e-4 … 0.045 without it; at 4096,
-                // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
-                if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
-                o.integrator = lsr::Integrator::pt;
-                const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-                o.integrator = lsr::Integrator::mlt;
-                for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
-                    o.sigma = mode;
-                    const Verdict v = compare(run(scene, o, 2000 + kSeedShift), ref);
-                    report((name + (indirect ? " indirect" : " full") +
-                            (mode == lsr::SigmaSource::local ? " local" : " global"))
-                               .c_str(),
-                           v);
-                    CHECK(v.p > 1e-3);
-                    // The averages' relMSE must be explained by their noise: ≤ 2 × the noise-only
-                    // expectation. Measured when written: 0.84–1.51 over these 16 configurations
-                    // (caustic pixels make both the relMSE and its variance estimate heavy-tailed);
-                    // the chain without the proposal ratio gives 3.4 (next test case).
-                    CHECK(v.relmse <= 2 * v.relmse_noise);
-                }
-                // The HSLT move (docs/renderer.md §5.8), local σ, on every scene with full light
-                // and on ring with indirect light (LSR_TEST_HSLT_ALL: every configuration), against
-                // the same reference. On coated (full light) the chain without the determinant
-                // ratio and without the reverse walk must fail the same test.
-                if (!indirect || name == "ring" || std::getenv("LSR_TEST_HSLT_ALL")) {
-                    o.small_step = lsr::SmallStep::hslt;
-                    o.sigma = lsr::SigmaSource::local;
-                    const BlockMeans m = run(scene, o, 3000 + kSeedShift);
-                    const lsr::HsltStats& hs = m.first_stats.hslt;
-                    CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
-                    CHECK(hs.accepted > hs.steps / 10);  // the move does move
-                    const Verdict v = compare(m, ref);
-                    report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
-                    CHECK(v.p > 1e-3);
-                    CHECK(v.relmse <= 2 * v.relmse_noise);
-                    if ((name == "coated" && !indirect) || std::getenv("LSR_TEST_HSLT_ALL")) {
-                        o.hslt.drop_determinant = true;
-                        o.hslt.skip_reverse_walk = true;
-                        const Verdict broken = compare(run(scene, o, 3000 + kSeedShift), ref);
-                        report((name + (indirect ? " indirect" : " full") + " hslt, no det., no reverse").c_str(),
-                               broken);
-                        CHECK(broken.p < 1e-3);
-                        CHECK(broken.relmse > 2 * broken.relmse_noise);
-                    }
+// MLT against pt on one built-in scene, full and indirect-only light: the retrace move with local
+// and global σ on every configuration; the HSLT move as described below. One test case per scene
+// (below), so that CTest runs them in parallel.
+void check_mlt_against_pt(const std::string& name) {
+    for (const bool indirect : {false, true}) {
+        DYNAMIC_SECTION(name << (indirect ? " indirect-only" : " full")) {
+            const lsr::Scene scene = small_scene(name);
+            lsr::RenderOptions o = base_options();
+            o.indirect_only = indirect;
+            // The null scene's chrome (α 0.03) caustic is lit through a 0.2-radius light: at
+            // 512 mutations per pixel its dim blocks are visited in a few excursions per run,
+            // and the run means are too skewed for the normal approximation (over 64 runs,
+            // p = 3e-4 … 0.016 with the caustic move and 9e-4 … 0.045 without it; at 4096,
+            // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
+            if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
+            o.integrator = lsr::Integrator::pt;
+            const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+            o.integrator = lsr::Integrator::mlt;
+            for (const auto mode : {lsr::SigmaSource::local, lsr::SigmaSource::global}) {
+                o.sigma = mode;
+                const Verdict v = compare(run(scene, o, 2000 + kSeedShift), ref);
+                report((name + (indirect ? " indirect" : " full") +
+                        (mode == lsr::SigmaSource::local ? " local" : " global"))
+                           .c_str(),
+                       v);
+                CHECK(v.p > 1e-3);
+                // The averages' relMSE must be explained by their noise: ≤ 2 × the noise-only
+                // expectation. Measured when written: 0.84–1.51 over these 16 configurations
+                // (caustic pixels make both the relMSE and its variance estimate heavy-tailed);
+                // the chain without the proposal ratio gives 3.4 (next test case).
+                CHECK(v.relmse <= 2 * v.relmse_noise);
+            }
+            // The HSLT move (docs/renderer.md §5.8), local σ, on every scene with full light
+            // and on ring with indirect light (LSR_TEST_HSLT_ALL: every configuration), against
+            // the same reference. On coated (full light) the chain without the determinant
+            // ratio and without the reverse walk must fail the same test.
+            if (!indirect || name == "ring" || std::getenv("LSR_TEST_HSLT_ALL")) {
+                o.small_step = lsr::SmallStep::hslt;
+                o.sigma = lsr::SigmaSource::local;
+                const BlockMeans m = run(scene, o, 3000 + kSeedShift);
+                const lsr::HsltStats& hs = m.first_stats.hslt;
+                CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
+                CHECK(hs.accepted > hs.steps / 10);  // the move does move
+                const Verdict v = compare(m, ref);
+                report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
+                CHECK(v.p > 1e-3);
+                CHECK(v.relmse <= 2 * v.relmse_noise);
+                if ((name == "coated" && !indirect) || std::getenv("LSR_TEST_HSLT_ALL")) {
+                    o.hslt.drop_determinant = true;
+                    o.hslt.skip_reverse_walk = true;
+                    const Verdict broken = compare(run(scene, o, 3000 + kSeedShift), ref);
+                    report((name + (indirect ? " indirect" : " full") + " hslt, no det., no reverse").c_str(), broken);
+                    CHECK(broken.p < 1e-3);
+                    CHECK(broken.relmse > 2 * broken.relmse_noise);
                 }
             }
         }
     }
 }
+}
+
+}  // namespace
+
+TEST_CASE("mlt converges to the pt reference on ring", "[renderer][statistical]") { check_mlt_against_pt("ring"); }
+TEST_CASE("mlt converges to the pt reference on coated", "[renderer][statistical]") { check_mlt_against_pt("coated"); }
+TEST_CASE("mlt converges to the pt reference on ctd", "[renderer][statistical]") { check_mlt_against_pt("ctd"); }
+TEST_CASE("mlt converges to the pt reference on null", "[renderer][statistical]") { check_mlt_against_pt("null"); }
 
 TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statistical]") {
     // With a state-dependent step the ratio T(y→x)/T(x→y) ≠ 1; leaving it out changes the
