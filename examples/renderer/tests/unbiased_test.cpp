@@ -270,7 +270,6 @@ void check_mlt_against_pt(const std::string& name) {
         }
     }
 }
-}
 
 }  // namespace
 
