@@ -3,7 +3,8 @@
 # build, test with the CMakePresets.json presets
 #   1. ci    build/ci: RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
 #            -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
-#   2. asan  build/asan: ASan + UBSan (-O1 -g1: line tables for reports, asserts on), benchmarks
+#   2. asan  build/asan: ASan + UBSan (-O0 -g1: line tables for reports, asserts on; the tests
+#            that run longest are compiled at -O1, see tests/CMakeLists.txt), benchmarks
 #            off, all tests except the label "statistical" (the renderer's convergence tests)
 #            (no -Werror there: GCC's sanitizer instrumentation causes false-positive warnings;
 #            build/ci is the warning gate)

@@ -8,16 +8,15 @@ include(Catch)
 # ---------------------------------------------------------------------------
 # Catch2 main, compiled once.
 # ---------------------------------------------------------------------------
-# Catch2's own implementation is not under test: it is compiled without optimisation and without
-# the sanitizers' instrumentation (it still links into sanitized test executables). With GCC 12
-# that is 19 s instead of 32 s (-O2) or 86 s (ASan + UBSan at -O1) on one core.
+# Catch2's own implementation is not under test: it is compiled without optimisation, without the
+# project's warning flags and without the sanitizers' instrumentation (it still links into the
+# sanitized test executables). With GCC 12 that is 19 s instead of 32 s (-O2) or 86 s (ASan +
+# UBSan at -O1) on one core.
 add_library(localsigma_catch_main STATIC catch_main.cpp)
-target_link_libraries(localsigma_catch_main
-  PUBLIC Catch2::Catch2
-  PRIVATE localsigma_project_warnings)
+target_link_libraries(localsigma_catch_main PUBLIC Catch2::Catch2)
 target_compile_features(localsigma_catch_main PUBLIC cxx_std_20)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(localsigma_catch_main PRIVATE -O0 $<$<BOOL:${LOCALSIGMA_SANITIZE}>:-fno-sanitize=all>)
+  target_compile_options(localsigma_catch_main PRIVATE -O0)
 endif()
 
 # ---------------------------------------------------------------------------
@@ -28,6 +27,12 @@ endif()
 file(GLOB_RECURSE LOCALSIGMA_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 list(SORT LOCALSIGMA_TEST_SOURCES)
+
+# The sanitizer build compiles at -O0 (preset asan): GCC 12 instruments at -O1 for more than twice
+# as long. These tests run long enough that -O1 costs less in total (compile + run, measured in
+# the CI configuration: test_bsdf_layered 68 s at -O1 against 139 s at -O0, test_bsdf_ctd 67 s
+# against 81 s, test_bsdf_furnace 25 s against 40 s).
+set(LOCALSIGMA_SANITIZE_O1_TESTS test_bsdf_layered test_bsdf_ctd test_bsdf_furnace)
 
 set(LOCALSIGMA_TEST_TARGETS "")
 foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)
@@ -55,6 +60,9 @@ foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)
     localsigma_catch_main)
   if(TARGET nlohmann_json::nlohmann_json)
     target_link_libraries(${exe} PRIVATE nlohmann_json::nlohmann_json)
+  endif()
+  if(LOCALSIGMA_SANITIZE AND exe IN_LIST LOCALSIGMA_SANITIZE_O1_TESTS)
+    target_compile_options(${exe} PRIVATE -O1)
   endif()
   target_compile_definitions(${exe} PRIVATE
     LOCALSIGMA_CMAKE_VERSION="${PROJECT_VERSION}"
