@@ -31,8 +31,11 @@ list(SORT LOCALSIGMA_TEST_SOURCES)
 # The sanitizer build compiles at -O0 (preset asan): GCC 12 instruments at -O1 for more than twice
 # as long. These tests run long enough that -O1 costs less in total (compile + run, measured in
 # the CI configuration: test_bsdf_layered 68 s at -O1 against 139 s at -O0, test_bsdf_ctd 67 s
-# against 81 s, test_bsdf_furnace 25 s against 40 s).
-set(LOCALSIGMA_SANITIZE_O1_TESTS test_bsdf_layered test_bsdf_ctd test_bsdf_furnace)
+# against 81 s, test_bsdf_furnace 25 s against 40 s; at -O0 test_bsdf_sampling compiles in 11 s
+# and runs 53 s, test_bsdf_microfacet 6 s and 16 s, and -O1 about doubles the one and divides
+# the other by three).
+set(LOCALSIGMA_SANITIZE_O1_TESTS test_bsdf_layered test_bsdf_ctd test_bsdf_furnace test_bsdf_sampling
+  test_bsdf_microfacet)
 
 set(LOCALSIGMA_TEST_TARGETS "")
 foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)

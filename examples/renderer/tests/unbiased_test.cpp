@@ -1,8 +1,9 @@
 // The MLT integrator converges to the path-traced reference, with local and with global σ, on a
 // small version of every built-in scene, with the retrace small step and with the HSLT move; and
 // the test detects a wrong proposal ratio, and an HSLT move without its determinant ratio and
-// reverse walk. On triangle meshes: pt on a finely tessellated sphere against the analytic sphere,
-// and the HSLT move on a mesh scene against pt.
+// reverse walk. pt and mlt against the closed-form irradiance under a disk light. On triangle
+// meshes: pt on a finely tessellated sphere against the analytic sphere, and the HSLT move on a
+// mesh scene against pt.
 //
 // Statistic: the image is cut into B blocks; for each block the mean luminance over R runs with
 // fixed, distinct seeds gives a mean and a standard error per integrator. With
@@ -380,6 +381,42 @@ std::string mesh_sphere(const std::string& file) {
 }
 
 }  // namespace
+
+TEST_CASE("path tracer and mlt match the closed-form irradiance under a disk light", "[renderer][statistical]") {
+    // (A Monte Carlo estimate against a closed form: with the convergence tests, in the optimised
+    // build only.) A Lambertian floor (ρ) below a downward disk light (radius R, height h, radiance Le): at the
+    // point below the centre E = π·Le·R²/(R² + h²), so the floor's radiance is ρ·Le·R²/(R² + h²).
+    // The camera looks at that point with a narrow field of view (the pixel footprint is tiny).
+    const double rho = 0.5, R = 0.5, h = 1.0, Le = 4.0;
+    const std::string text =
+        R"({"camera": {"position": [0, 2.2, 2.0], "look_at": [0, 0, 0], "fov_y_deg": 1.0, "width": 8, "height": 8},
+      "max_depth": 1,
+      "materials": {"floor": {"type": "lambert", "reflectance": 0.5}},
+      "shapes": [{"type": "quad", "origin": [-50, 0, 50], "edge_u": [100, 0, 0], "edge_v": [0, 0, -100], "material": "floor"},
+                 {"type": "disk", "center": [0, 1, 0], "normal": [0, -1, 0], "radius": 0.5, "emission": 4}]})";
+    const lsr::Scene s = lsr::parse_scene(nlohmann::json::parse(text), ".");
+    const double expected = rho * Le * R * R / (R * R + h * h);
+    lsr::RenderOptions o;
+    o.threads = 2;
+    o.progress = false;
+    o.spp = 4096;
+    lsr::RenderStats st;
+    const lsr::Image pt = lsr::render_pt(s, o, st);
+    o.integrator = lsr::Integrator::mlt;
+    o.mutations_per_pixel = 4096;
+    o.bootstrap = 100000;
+    const lsr::Image mlt = lsr::render_mlt(s, o, st);
+    double mean_pt = 0, mean_mlt = 0;
+    for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 8; ++x) {
+            mean_pt += pt.at(x, y, 1) / 64.0;
+            mean_mlt += mlt.at(x, y, 1) / 64.0;
+        }
+    // Both are noisy estimates: 8·8·4096 samples put the relative standard error well below 0.5 %
+    // (NEE with a ≤ 2 % spread of the cosine term over the light); 1.5 % is a > 3σ bound.
+    CHECK(mean_pt == Approx(expected).epsilon(0.015));
+    CHECK(mean_mlt == Approx(expected).epsilon(0.015));
+}
 
 TEST_CASE("pt on a finely tessellated mesh sphere agrees with the analytic sphere", "[renderer][statistical][mesh]") {
     // The sphere as 96 × 192 latitude–longitude bands (36 480 triangles, vertices on the sphere,
