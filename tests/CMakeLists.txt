@@ -123,6 +123,19 @@ set_tests_properties(consumer_add_subdirectory PROPERTIES
   TIMEOUT 600)
 
 # ---------------------------------------------------------------------------
+# Layering (tests/packaging/layering_check.cmake): every #include of a public header points
+# core -> bsdf -> sigma -> hslt -> io (docs/architecture.md); the self-test shows the check
+# reports wrong-way includes. Both read files only (milliseconds).
+# ---------------------------------------------------------------------------
+add_test(NAME header_layering
+  COMMAND ${CMAKE_COMMAND} -DMODE=check -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/layering_check.cmake)
+add_test(NAME header_layering_selftest
+  COMMAND ${CMAKE_COMMAND} -DMODE=selftest -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/layering_check.cmake)
+set_tests_properties(header_layering header_layering_selftest PROPERTIES LABELS "packaging")
+
+# ---------------------------------------------------------------------------
 # Header checks as a consumer compiles them (tests/packaging/header_check.cmake), with the
 # project's compiler and, when installed, the other of g++/clang++:
 #  - header_cxx17_<compiler>: below C++20 the only diagnostic is the library's one-line #error;

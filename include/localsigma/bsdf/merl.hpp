@@ -1,5 +1,6 @@
-// localsigma — a MERL measured BRDF table as a model (Matusik et al. 2003; io/merl.hpp has the
-// file format). docs/merl.md has the design, the measured interpolation error and σ accuracy.
+// localsigma — a MERL measured BRDF table as a model (Matusik et al. 2003; bsdf/merl_table.hpp has
+// the table, io/merl.hpp reads and writes it in the MERL file format). docs/merl.md has the
+// design, the measured interpolation error and σ accuracy.
 //
 // Two lookups:
 //  - MerlLookup::nearest: the reference reader's lookup, bit for bit (its Rusinkiewicz arithmetic
@@ -46,7 +47,7 @@
 #include <stdexcept>
 
 #include "../core/slice.hpp"
-#include "../io/merl.hpp"
+#include "merl_table.hpp"
 #include "sampling.hpp"
 
 namespace localsigma {

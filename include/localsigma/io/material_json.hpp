@@ -51,6 +51,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../bsdf/any.hpp"
+#include "merl.hpp"
 
 namespace localsigma {
 
