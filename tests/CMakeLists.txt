@@ -236,7 +236,8 @@ endif()
 # CPU-only build never needs one.
 #  - cuda_host_body: the kernel's body run on the host against the library on the host;
 #  - cuda_kernel (label gpu): the kernel on the GPU against the host run; skipped (exit code 77)
-#    without a CUDA device.
+#    without a CUDA device;
+#  - cuda_host_call_ok, cuda_host_call_break: the flags catch a host-only call on the device path.
 # ---------------------------------------------------------------------------
 option(LOCALSIGMA_CUDA_TESTS "Build the CUDA test when a CUDA compiler is found" ON)
 if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
@@ -253,14 +254,30 @@ if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
     # -std=c++20 by hand: CMake 3.25 does not know nvcc 13's flag for the CUDA20 dialect.
     # --expt-relaxed-constexpr: std::numeric_limits and std::max are constexpr host functions;
     # 20012: GLM's defaulted constructors carry __host__ __device__ (ignored, harmless).
-    # --Werror all-warnings: a host-only call on the device path is a warning (#20011) for nvcc.
-    target_compile_options(test_cuda_analytic PRIVATE -std=c++20 --expt-relaxed-constexpr -diag-suppress=20012
-      "SHELL:--Werror all-warnings")
+    # --Werror=all-warnings: a host-only call on the device path is a warning (#20011) for nvcc.
+    set(_cuda_test_flags -std=c++20 --expt-relaxed-constexpr -diag-suppress=20012 --Werror=all-warnings)
+    target_compile_options(test_cuda_analytic PRIVATE ${_cuda_test_flags})
     target_link_libraries(test_cuda_analytic PRIVATE localsigma::localsigma)
     add_test(NAME cuda_host_body COMMAND test_cuda_analytic --host)
     set_tests_properties(cuda_host_body PROPERTIES LABELS "cuda")
     add_test(NAME cuda_kernel COMMAND test_cuda_analytic --device)
     set_tests_properties(cuda_kernel PROPERTIES LABELS "cuda;gpu" SKIP_RETURN_CODE 77)
+    # The device-path check can fail (tests/cuda/host_call_break.cu, PTX of a tiny file, ~1 s):
+    # with the flags above, a host-only call from a LOCALSIGMA_HOST_DEVICE template instantiated
+    # in a kernel is a compile error; without the call the file compiles.
+    foreach(case ok break)
+      if(case STREQUAL "break")
+        set(_break 1)
+      else()
+        set(_break 0)
+      endif()
+      add_test(NAME cuda_host_call_${case}
+        COMMAND ${CMAKE_CUDA_COMPILER} ${_cuda_test_flags} -arch=compute_75 -ptx -DLOCALSIGMA_BREAK=${_break}
+          -I ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/cuda/host_call_break.cu -o ${CMAKE_CURRENT_BINARY_DIR}/host_call_${case}.ptx)
+      set_tests_properties(cuda_host_call_${case} PROPERTIES LABELS "cuda")
+    endforeach()
+    set_tests_properties(cuda_host_call_break PROPERTIES
+      PASS_REGULAR_EXPRESSION "calling a __host__ function[^\n]*on_device_path")
   else()
     message(STATUS "localsigma: no CUDA compiler found; the CUDA test is not built")
   endif()

@@ -1,8 +1,10 @@
 // localsigma in CUDA device code: f and σ of every analytic model — Lambert, Beckmann, GGX, the
 // bare Beckmann, GGX and EPD lobes, CTD, coats over a value base (LayeredValue, one stacked),
-// mixtures (MixtureView, with a lobe type beyond the built-ins) and MERL lookups from a
-// caller-owned table (MerlView, both lookups) — in float and double, with every method, from a
-// __global__ kernel (tests/CMakeLists.txt builds this file only when CMake finds a CUDA compiler).
+// mixtures (MixtureView, with a lobe type beyond the built-ins), MERL lookups from a
+// caller-owned table (MerlView, both lookups) and the rough dielectric (RoughDielectric, Beckmann
+// and GGX, reflection and transmission with i on either side) — in float and double, with every
+// method, from a __global__ kernel (tests/CMakeLists.txt builds this file only when CMake finds a
+// CUDA compiler).
 //
 //   test_cuda_analytic --host    the kernel's body (a LOCALSIGMA_HOST_DEVICE function) run on
 //                                the host, compared with the ordinary host model called directly
@@ -26,6 +28,7 @@
 #include <vector>
 
 #include <localsigma/bsdf/ctd.hpp>
+#include <localsigma/bsdf/dielectric.hpp>
 #include <localsigma/bsdf/epd.hpp>
 #include <localsigma/bsdf/lambert.hpp>
 #include <localsigma/bsdf/layered.hpp>
@@ -102,6 +105,23 @@ std::vector<Vec3<R>> directions(unsigned seed) {
     return v;
 }
 
+/// Transmission configurations through a surface of relative index eta: o is the refraction of
+/// i through a facet normal near n (so that f > 0), for even k with i above and o below, for odd k
+/// the same pair exchanged (i below, o above).
+template <class R>
+void transmitted(double eta, std::vector<Vec3<R>>& in_i, std::vector<Vec3<R>>& in_o) {
+    const std::vector<Vec3<double>> a = directions<double>(11u), b = directions<double>(29u);
+    in_i.clear();
+    in_o.clear();
+    for (int k = 0; k < kConfigs; ++k) {
+        const Vec3<double> m = normalize(Vec3<double>(0.3 * (b[k].x), 0.3 * (b[k].y), 1.0));
+        const Vec3<double> t = detail::refract_through(a[k], m, eta);
+        const bool swap = k % 2 == 1;
+        in_i.push_back(vec_cast<R>(swap ? t : a[k]));
+        in_o.push_back(vec_cast<R>(swap ? a[k] : t));
+    }
+}
+
 /// An independent f where the reference shares the body's code: a mixture's f as the weighted sum
 /// of its lobes, each called through std::visit (MixtureView dispatches by index).
 template <class H, class R>
@@ -119,10 +139,10 @@ bool independent_f(const Mixture<T, E...>& m, const Vec3<R>& i, const Vec3<R>& o
 
 /// body_model: what the body computes with on the host; reference: the ordinary host model it
 /// stands for; device_model: the body's model over device memory (used with --device only).
+/// in_i, in_o: the configurations (kConfigs each).
 template <class R, class M, class H>
-void run(const char* name, const M& body_model, const H& reference, const M& device_model, bool device,
-         bool& device_ran) {
-    const std::vector<Vec3<R>> in_i = directions<R>(11u), in_o = directions<R>(29u);
+void run_on(const char* name, const M& body_model, const H& reference, const M& device_model,
+            const std::vector<Vec3<R>>& in_i, const std::vector<Vec3<R>>& in_o, bool device, bool& device_ran) {
     std::vector<Result> host(kConfigs);
     for (int k = 0; k < kConfigs; ++k) body(body_model, in_i.data(), in_o.data(), host.data(), k);
     if (!device) {
@@ -191,6 +211,13 @@ void run(const char* name, const M& body_model, const H& reference, const M& dev
             check(close(dev[k].eval[c], host[k].eval[c], rel_f), name, "eval (device vs host)", k, dev[k].eval[c],
                   host[k].eval[c]);
     }
+}
+
+/// run_on over the fixed configurations above the surface.
+template <class R, class M, class H>
+void run(const char* name, const M& body_model, const H& reference, const M& device_model, bool device,
+         bool& device_ran) {
+    run_on<R>(name, body_model, reference, device_model, directions<R>(11u), directions<R>(29u), device, device_ran);
 }
 
 /// A copy of host memory on the device, freed with the object (nullptr when not device).
@@ -295,6 +322,20 @@ void run_all(bool device, bool& ran) {
             std::snprintf(n, sizeof n, "MerlView<%s> %s", s, to_string(l));
             run<T>(n, merl.view(), merl, MerlView<T>(values.ptr, l), device, ran);
         }
+    }
+
+    // the rough dielectric (one model type; the distribution is chosen at run time): reflection
+    // (both directions above) and transmission (one on each side)
+    const RoughDielectric<T> glass(T(0.25), T(1.5));
+    const RoughDielectric<T> water(T(0.2), T(0.35), T(1.33), MicrofacetDistribution::ggx, Masking::separable);
+    for (const RoughDielectric<T>& m : {glass, water}) {
+        const char* d = m.distribution() == MicrofacetDistribution::ggx ? "ggx" : "beckmann";
+        std::snprintf(n, sizeof n, "RoughDielectric<%s> %s reflection", s, d);
+        run_plain<T>(n, m, device, ran);
+        std::vector<Vec3<T>> ti, to;
+        transmitted<T>(m.transmission_eta(), ti, to);
+        std::snprintf(n, sizeof n, "RoughDielectric<%s> %s transmission", s, d);
+        run_on<T>(n, m, m, m, ti, to, device, ran);
     }
 }
 

@@ -50,7 +50,9 @@
 // the surface for this model (it satisfies TransmissiveBsdf, bsdf/concepts.hpp) and slice
 // along the generalised half vector h_t (docs/conventions.md §3).
 //
-// Host code only (like Layered): it is not on the CUDA analytic path.
+// CUDA: eval, eval_jet, sample, pdf and the accessors are host and device functions
+// (LOCALSIGMA_HOST_DEVICE, docs/conventions.md §8); the model is trivially copyable and holds no
+// table, so a kernel takes it by value. The constructors that validate (and throw) are host code.
 #pragma once
 
 #include "../core/config.hpp"
@@ -88,19 +90,19 @@ public:
             throw std::invalid_argument("localsigma::RoughDielectric: alpha must be in (0, 4]");
     }
 
-    T eta() const { return eta_; }
-    T alpha_x() const { return alpha_x_; }
-    T alpha_y() const { return alpha_y_; }
-    MicrofacetDistribution distribution() const { return distribution_; }
-    Masking masking() const { return masking_; }
+    LOCALSIGMA_HOST_DEVICE T eta() const { return eta_; }
+    LOCALSIGMA_HOST_DEVICE T alpha_x() const { return alpha_x_; }
+    LOCALSIGMA_HOST_DEVICE T alpha_y() const { return alpha_y_; }
+    LOCALSIGMA_HOST_DEVICE MicrofacetDistribution distribution() const { return distribution_; }
+    LOCALSIGMA_HOST_DEVICE Masking masking() const { return masking_; }
     /// The relative index n_below/n_above, for the σ estimators (concept TransmissiveBsdf).
-    double transmission_eta() const { return double(eta_); }
+    LOCALSIGMA_HOST_DEVICE double transmission_eta() const { return double(eta_); }
     /// e = η_o/η_i for a direction i on the side given by the sign of i_z (η above, 1/η below).
-    T relative_eta(T i_z) const { return i_z > 0 ? eta_ : T(1) / eta_; }
+    LOCALSIGMA_HOST_DEVICE T relative_eta(T i_z) const { return i_z > 0 ? eta_ : T(1) / eta_; }
 
     /// f(i → o), no cosine; see the header comment for the formulas and the input rules.
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
         if (!valid_pair(value_of(i.x), value_of(i.y), value_of(i.z), value_of(o.x), value_of(o.y), value_of(o.z)))
             return Rgb<S>(S(0));
         const bool below = value_of(i.z) < 0;
@@ -126,7 +128,7 @@ public:
     /// (microfacet.hpp), Λ by its closed-form derivatives, the other factors by jet arithmetic;
     /// F constant on the difference slice (i·h and o·h are fixed there).
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         const Vec3<J>& i = j.p.i;
         const Vec3<J>& o = j.p.o;
         if (!valid_pair(value_of(i.x), value_of(i.y), value_of(i.z), value_of(o.x), value_of(o.y), value_of(o.z)))
@@ -146,7 +148,7 @@ public:
     }
 
     /// Walter 2007 §5.3 with visible normals (header comment); u_lobe chooses reflection (u_lobe < F).
-    std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
+    LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
         if (!(std::isfinite(i.x) && std::isfinite(i.y) && std::isfinite(i.z)) || !(std::abs(i.z) > T(0)))
             return std::nullopt;
         const bool below = i.z < 0;
@@ -173,7 +175,7 @@ public:
     }
 
     /// pdf(o | i) per unit solid angle of o, consistent with sample (header comment).
-    T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
+    LOCALSIGMA_HOST_DEVICE T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         if (!valid_pair(i.x, i.y, i.z, o.x, o.y, o.z)) return T(0);
         const bool below = i.z < 0;
         const Vec3<T> ip = mirror_if(i, below), op = mirror_if(o, below);
@@ -203,25 +205,25 @@ private:
     Masking masking_ = Masking::height_correlated;
 
     template <class F>
-    decltype(auto) with_distribution(F&& f) const {
+    LOCALSIGMA_HOST_DEVICE decltype(auto) with_distribution(F&& f) const {
         if (distribution_ == MicrofacetDistribution::ggx) return f(GgxDistribution<T>{alpha_x_, alpha_y_});
         return f(BeckmannDistribution<T>{alpha_x_, alpha_y_});
     }
 
     template <class V>
-    static bool valid_pair(V ix, V iy, V iz, V ox, V oy, V oz) {
+    LOCALSIGMA_HOST_DEVICE static bool valid_pair(V ix, V iy, V iz, V ox, V oy, V oz) {
         return std::isfinite(ix) && std::isfinite(iy) && std::isfinite(iz) && std::isfinite(ox) && std::isfinite(oy) &&
                std::isfinite(oz) && iz != V(0) && oz != V(0);
     }
 
     /// v mirrored at the surface plane (z → −z) when `mirror`: exact, and it keeps derivatives.
     template <class S>
-    static Vec3<S> mirror_if(const Vec3<S>& v, bool mirror) {
+    LOCALSIGMA_HOST_DEVICE static Vec3<S> mirror_if(const Vec3<S>& v, bool mirror) {
         return mirror ? Vec3<S>(v.x, v.y, -v.z) : v;
     }
 
     template <class S>
-    S g2(const S& lambda_i, const S& lambda_o) const {
+    LOCALSIGMA_HOST_DEVICE S g2(const S& lambda_i, const S& lambda_o) const {
         return smith_g2(masking_, lambda_i, lambda_o);
     }
 
@@ -229,8 +231,8 @@ private:
     /// values of D(m), Λ(i), Λ(o) and e = η_o/η_i. fresnel_constant: F(i·m) is constant along
     /// the jet (only its value is used).
     template <class S>
-    S upper_value(const Vec3<S>& i, const Vec3<S>& o, const Vec3<S>& m, const S& d, const S& lam_i, const S& lam_o, T e,
-                  bool fresnel_constant) const {
+    LOCALSIGMA_HOST_DEVICE S upper_value(const Vec3<S>& i, const Vec3<S>& o, const Vec3<S>& m, const S& d,
+                                         const S& lam_i, const S& lam_o, T e, bool fresnel_constant) const {
         const S c = dot(i, m);
         const S fr = fresnel_constant ? S(Fresnel<T>::fresnel_dielectric(double(value_of(c)), double(e)))
                                       : Fresnel<T>::fresnel_dielectric(c, S(e));
