@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
 # Fuzz the MERL reader (fuzz/merl_reader_fuzz.cpp) with libFuzzer under ASan + UBSan, bounded:
 # at most FUZZ_RUNS executions (default 200000) and FUZZ_SECONDS seconds (default 60).
+# Then the example renderer's scene readers — the Mitsuba XML reader (fuzz/scene_xml_fuzz.cpp),
+# the OBJ loader (fuzz/obj_loader_fuzz.cpp) and the JSON scene parser (fuzz/scene_json_fuzz.cpp)
+# — each for RENDER_FUZZ_SECONDS seconds (default 10), from the seed corpora in fuzz/corpus/;
+# FUZZ_RENDERER=0 skips them (they need the renderer's packages: libembree-dev,
+# libtinyobjloader-dev, libpugixml-dev, nlohmann-json3-dev).
 # Needs clang++ and libclang-rt-14-dev (scripts/install_deps.sh installs both). Exits non-zero on
 # any crash, sanitizer report or failed invariant; the offending input is left in
-# build/fuzz/artifacts/. Called by scripts/test.sh.
+# build/fuzz/artifacts/ (build/fuzz/<target>/artifacts/ for the renderer's). Called by scripts/test.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -57,4 +62,57 @@ if [ "$status" -ne 0 ] || [ -n "$(ls -A "$OUT/artifacts")" ]; then
   echo "fuzz.sh: FAILED (exit $status); log $OUT/fuzz.log; artifacts: $(ls "$OUT/artifacts" | tr '\n' ' ')" >&2
   exit 1
 fi
+echo "fuzz.sh: merl_reader_fuzz ok, no crashes"
+
+# ---- the renderer's scene readers ----------------------------------------------------------------
+[ "${FUZZ_RENDERER:-1}" = "0" ] && { echo "fuzz.sh: renderer fuzzers skipped (FUZZ_RENDERER=0)"; exit 0; }
+RSECONDS=${RENDER_FUZZ_SECONDS:-10}
+ROUT=$OUT/renderer
+mkdir -p "$ROUT/obj"
+SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+RFLAGS=(-std=c++20 -O1 -g1 "${SAN[@]}" -DTINYOBJLOADER_USE_DOUBLE -Iinclude -Iexamples/renderer)
+# Instrumented for coverage (the readers) and not (the parts they only call into).
+rstart=$(date +%s)
+echo "fuzz.sh: building the renderer's reader objects"
+build_obj() { # <source> <coverage: 1|0>
+  local cov=()
+  [ "$2" = 1 ] && cov=(-fsanitize=fuzzer-no-link)
+  "$CXX" "${RFLAGS[@]}" "${cov[@]}" -c "$1" -o "$ROUT/obj/$(basename "$1" .cpp).o"
+}
+pids=()
+for src in scene_xml.cpp:1 mesh.cpp:1 scene.cpp:1 mesh_accel.cpp:0 camera.cpp:0; do
+  build_obj "examples/renderer/${src%%:*}" "${src##*:}" & pids+=($!)
+  if [ "${#pids[@]}" -ge 2 ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
+done
+for p in "${pids[@]}"; do wait "$p"; done
+LIBS=(-lembree3 -ltinyobjloader_double -lpugixml)
+for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
+  "$CXX" "${RFLAGS[@]}" -fsanitize=fuzzer "fuzz/$t.cpp" "$ROUT"/obj/*.o "${LIBS[@]}" -o "$ROUT/$t" &
+done
+wait
+echo "fuzz.sh: renderer fuzzers built in $(( $(date +%s) - rstart ))s"
+failed=0
+for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
+  corpus=fuzz/corpus/${t%_fuzz}
+  rm -rf "$ROUT/$t.work" && mkdir -p "$ROUT/$t.work/corpus" "$ROUT/$t.work/artifacts"
+  set +e
+  # -max_len 4096 with -rss_limit_mb 2048: inputs that claim huge counts or nest deeply must
+  # fail fast in bounded memory; -timeout 10 catches hangs.
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    "$ROUT/$t" -max_total_time="$RSECONDS" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
+    -print_final_stats=1 -artifact_prefix="$ROUT/$t.work/artifacts/" "$ROUT/$t.work/corpus" "$corpus" \
+    > "$ROUT/$t.log" 2>&1
+  status=$?
+  set -e
+  runs=$(grep -Eo "stat::number_of_executed_units: *[0-9]+" "$ROUT/$t.log" | grep -Eo "[0-9]+$" || echo "?")
+  if [ "$status" -ne 0 ] || [ -n "$(ls -A "$ROUT/$t.work/artifacts")" ]; then
+    grep -E "ERROR|runtime error|deadly|==[0-9]+==" "$ROUT/$t.log" | head -n 20 >&2 || true
+    echo "fuzz.sh: $t FAILED (exit $status); log $ROUT/$t.log; artifacts in $ROUT/$t.work/artifacts" >&2
+    failed=1
+  else
+    echo "fuzz.sh: $t ok ($runs inputs in ${RSECONDS}s, no crashes)"
+  fi
+done
+echo "fuzz.sh: renderer fuzzers: $(( $(date +%s) - rstart ))s in total (build + run)"
+[ "$failed" = 0 ] || exit 1
 echo "fuzz.sh: ok, no crashes"

@@ -7,7 +7,7 @@ set -euo pipefail
 LOCALSIGMA_PACKAGES=(
   cmake g++ clang libclang-rt-14-dev libglm-dev catch2 libbenchmark-dev
   nlohmann-json3-dev libpng-dev libopenexr-dev libcli11-dev ninja-build clang-format
-  libembree-dev libtinyobjloader-dev
+  libembree-dev libtinyobjloader-dev libpugixml-dev
 )
 
 missing=()

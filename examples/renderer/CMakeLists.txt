@@ -48,7 +48,7 @@ endif()
 # Renderer: lsr_render (scene, camera, sampler, path, film, pt, mlt and its moves; the file map
 # is in docs/renderer.md §10) and localsigma-render, its command line (CLI11, Debian
 # libcli11-dev):
-#   test_renderer_scene, _unbiased, _sigma_modes, _surface_param, _hslt_move, _mesh   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
+#   test_renderer_scene, _unbiased, _sigma_modes, _surface_param, _hslt_move, _mesh, _scene_xml   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
 #   render_cli_*                                   command-line tests (render_cli_test.sh)
 find_package(Threads REQUIRED)
 # Triangle meshes (docs/renderer.md §2): OBJ files through tinyobjloader (Debian
@@ -66,14 +66,21 @@ if(NOT tinyobjloader_FOUND OR NOT TARGET tinyobjloader::tinyobjloader_double)
     "tinyobjloader_double) to read OBJ meshes and it was not found (Debian: apt-get install "
     "libtinyobjloader-dev, or bash scripts/install_deps.sh). Without the examples: -DLOCALSIGMA_BUILD_EXAMPLES=OFF.")
 endif()
-message(STATUS "localsigma-render: Embree ${embree_VERSION}, tinyobjloader ${tinyobjloader_VERSION}")
+# Mitsuba 0.6 XML scenes (docs/renderer.md §2.1) are read with pugixml (Debian libpugixml-dev).
+find_package(pugixml CONFIG QUIET)
+if(NOT pugixml_FOUND)
+  message(FATAL_ERROR "localsigma-render needs pugixml to read Mitsuba XML scenes and it was not found "
+    "(Debian: apt-get install libpugixml-dev, or bash scripts/install_deps.sh). Without the examples: -DLOCALSIGMA_BUILD_EXAMPLES=OFF.")
+endif()
+message(STATUS "localsigma-render: Embree ${embree_VERSION}, tinyobjloader ${tinyobjloader_VERSION}, pugixml ${pugixml_VERSION}")
 add_library(lsr_render STATIC
   camera.cpp scene.cpp sampler.cpp path.cpp film.cpp render_options.cpp
-  pt.cpp mlt_state.cpp retrace_move.cpp hslt_move.cpp mlt.cpp sigma_modes.cpp mesh.cpp mesh_accel.cpp)
+  pt.cpp mlt_state.cpp retrace_move.cpp hslt_move.cpp mlt.cpp sigma_modes.cpp mesh.cpp mesh_accel.cpp
+  scene_xml.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render
   PUBLIC localsigma::localsigma nlohmann_json::nlohmann_json lsr_image Threads::Threads
-  PRIVATE embree tinyobjloader::tinyobjloader_double localsigma_project_warnings)
+  PRIVATE embree tinyobjloader::tinyobjloader_double pugixml::pugixml localsigma_project_warnings)
 
 # The command line is parsed by CLI11 (Debian: libcli11-dev, header-only).
 find_package(CLI11 CONFIG REQUIRED)
@@ -81,7 +88,7 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render CLI11::CLI11 localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move mesh)
+  foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move mesh scene_xml)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -92,6 +99,7 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_mesh TEST_PREFIX "test_renderer_mesh:" PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_scene_xml TEST_PREFIX "test_renderer_scene_xml:" PROPERTIES LABELS "renderer")
   # Statistical convergence tests (~2 min at -O2 on 2 free cores, half of it the HSLT move):
   # labelled "statistical"; scripts/test.sh runs them in the optimised build only
   # (-LE statistical in the sanitizer build).
@@ -102,7 +110,7 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   find_program(LOCALSIGMA_RENDER_BASH bash)
   if(LOCALSIGMA_RENDER_BASH)
     foreach(case IN ITEMS help bad_args bad_scene outputs_and_determinism interrupt write_scene merl_scene sigma_modes
-                      mesh_scene)
+                      mesh_scene xml_scene)
       add_test(NAME render_cli_${case}
         COMMAND ${LOCALSIGMA_RENDER_BASH} ${CMAKE_CURRENT_SOURCE_DIR}/render_cli_test.sh
                 $<TARGET_FILE:localsigma-render> $<TARGET_FILE:localsigma-imgcompare> ${case}

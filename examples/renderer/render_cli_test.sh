@@ -21,6 +21,34 @@ help)
   for mode in local global lobe median; do
     grep -q -- "$mode" <<<"$out" || fail "--help does not list --sigma $mode"
   done ;;
+xml_scene)
+  # a Mitsuba XML scene (an OBJ mesh relative to it) renders; --write-scene converts it into JSON
+  # (mesh path relative to the output) that renders the identical image; an unsupported element
+  # exits 2 naming the file and line
+  mkdir -p "$T/x" "$T/out"
+  printf 'v -1 0 1\nv 1 0 1\nv 1 0 -1\nv -1 0 -1\nvn 0 1 0\nf 1//1 2//1 3//1 4//1\n' >"$T/x/floor.obj"
+  cat >"$T/x/s.xml" <<'XML'
+<scene version="0.6.0">
+  <sensor type="perspective"><float name="fov" value="50"/>
+    <transform name="toWorld"><lookat origin="0, 2, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film></sensor>
+  <shape type="obj"><string name="filename" value="floor.obj"/>
+    <transform name="toWorld"><scale value="2"/></transform>
+    <bsdf type="roughconductor"><float name="alpha" value="0.2"/></bsdf></shape>
+  <shape type="disk"><transform name="toWorld"><rotate x="1" angle="45"/><translate y="2" z="-2"/></transform>
+    <emitter type="area"><rgb name="radiance" value="5, 5, 5"/></emitter></shape>
+</scene>
+XML
+  "$R" --scene "$T/x/s.xml" --spp 4 --threads 1 --out "$T/a" --no-progress 2>"$T/err" || fail "xml scene: $(cat "$T/err")"
+  "$R" --scene "$T/x/s.xml" --write-scene "$T/out/s.json" || fail "--write-scene of an xml scene failed"
+  grep -q '"file": "../x/floor.obj"' "$T/out/s.json" || fail "the mesh path is not relative to the output: $(cat "$T/out/s.json")"
+  "$R" --scene "$T/out/s.json" --spp 4 --threads 1 --out "$T/b" --no-progress 2>"$T/err" || fail "converted scene: $(cat "$T/err")"
+  cmp -s "$T/a.exr" "$T/b.exr" || fail "the converted JSON scene renders a different image"
+  sed 's/type="disk"/type="cube"/' "$T/x/s.xml" >"$T/x/bad.xml"
+  "$R" --scene "$T/x/bad.xml" --out "$T/c" >"$T/o" 2>"$T/err"
+  [ $? -eq 2 ] || fail "an unsupported shape did not exit 2"
+  grep -q 'bad.xml:8: <shape type="cube">: shape type "cube" is not supported' "$T/err" ||
+    fail "the error does not name the file, line and element: $(cat "$T/err")" ;;
 mesh_scene)
   # a scene with an OBJ mesh (relative to the scene file) renders with pt and with mlt (HSLT move)
   # (its stats count the walk's re-projections); a missing or malformed OBJ exits 2 naming the file

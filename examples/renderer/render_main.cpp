@@ -3,6 +3,7 @@
 #include "image.hpp"
 #include "integrator.hpp"
 #include "scene.hpp"
+#include "scene_xml.hpp"
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -107,7 +108,8 @@ int main(int argc, char** argv) {
 
     const auto group = [&app](const char* g) { app.option_defaults()->group(g); };
     group("Scene");
-    app.add_option("--scene", scene_name, "built-in scene (ring, coated, ctd, null) or a JSON scene file [ring]")
+    app.add_option("--scene", scene_name,
+                   "built-in scene (ring, coated, ctd, null), a JSON scene file or a Mitsuba 0.6 .xml scene [ring]")
         ->type_name("NAME|FILE");
     add_number(
         app, "--width", 1, 16384, [&](double v) { width = int(v); }, "override the camera's width (pixels)", "W");
@@ -117,7 +119,8 @@ int main(int argc, char** argv) {
         app, "--max-depth", 1, 64, [&](double v) { opt.max_depth = int(v); },
         "maximum number of scattering vertices [the scene's max_depth]");
     app.add_flag("--indirect-only", opt.indirect_only, "count only paths with at least two scattering vertices");
-    app.add_option("--write-scene", write_scene, "write the scene's JSON text (built-in scenes) to FILE and exit")
+    app.add_option("--write-scene", write_scene,
+                   "write the scene's JSON text (built-in scenes; an .xml scene translated) to FILE and exit")
         ->type_name("FILE");
 
     group("Integrator");
@@ -205,8 +208,14 @@ int main(int argc, char** argv) {
     lsr::Scene scene;
     try {
         if (!write_scene.empty()) {
+            // an XML scene: its translation, mesh paths relative to FILE's directory
+            const std::string text =
+                lsr::is_xml_scene_path(scene_name)
+                    ? lsr::xml_file_to_scene_json(scene_name, std::filesystem::absolute(write_scene).parent_path())
+                          .scene.dump(2)
+                    : lsr::builtin_scene_json(scene_name);
             std::ofstream o(write_scene);
-            o << lsr::builtin_scene_json(scene_name) << "\n";
+            o << text << "\n";
             if (!o) throw lsr::SceneError(write_scene + ": cannot write");
             return 0;
         }

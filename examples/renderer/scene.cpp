@@ -2,6 +2,7 @@
 #include "scene.hpp"
 
 #include "mesh_accel.hpp"
+#include "scene_xml.hpp"
 
 #include <localsigma/io/material_json.hpp>
 #include <localsigma/io/merl_bake.hpp>
@@ -570,6 +571,7 @@ Scene load_scene(const std::string& name_or_path) {
     if (std::find(names.begin(), names.end(), name_or_path) != names.end()) {
         return parse_scene(json::parse(builtin_scene_json(name_or_path)), std::filesystem::current_path());
     }
+    if (is_xml_scene_path(name_or_path)) return load_xml_scene(name_or_path);
     return load_scene_file(name_or_path);
 }
 

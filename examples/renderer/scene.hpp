@@ -122,7 +122,7 @@ Scene load_scene_file(const std::filesystem::path& file);
 const std::vector<std::string>& builtin_scene_names();
 /// The built-in scene's JSON text (examples/scenes/<name>.json holds the same).
 std::string builtin_scene_json(const std::string& name);
-/// A built-in name or a path to a .json file.
+/// A built-in name, a path to a .json file or to a Mitsuba .xml file (scene_xml.hpp).
 Scene load_scene(const std::string& name_or_path);
 
 double luminance(const Rgb& c);

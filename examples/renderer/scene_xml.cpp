@@ -1,0 +1,1097 @@
+// localsigma example renderer — the Mitsuba 0.6 XML subset: XML → the renderer's JSON scene
+// (docs/renderer.md §2.1 has the table of what is supported and how each parameter maps).
+#include "scene_xml.hpp"
+
+#include <localsigma/io/material_json.hpp>
+
+#include <pugixml.hpp>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <deque>
+#include <fstream>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string_view>
+
+namespace lsr {
+
+namespace {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+constexpr double kDegToRad = std::numbers::pi / 180;
+/// Mitsuba 0.6's default exterior index ("air"); its table of named indices follows
+/// (Mitsuba 0.6 documentation, "Dielectric materials", Table 3).
+constexpr double kAirIor = 1.000277;
+struct NamedIor {
+    std::string_view name;
+    double ior;
+};
+constexpr std::array<NamedIor, 23> kNamedIors{{
+    {"vacuum", 1.0},      {"helium", 1.000036},        {"hydrogen", 1.000132},
+    {"air", kAirIor},     {"carbon dioxide", 1.00045}, {"water", 1.3330},
+    {"acetone", 1.36},    {"ethanol", 1.361},          {"carbon tetrachloride", 1.461},
+    {"glycerol", 1.4729}, {"benzene", 1.501},          {"silicone oil", 1.52045},
+    {"bromine", 1.661},   {"water ice", 1.31},         {"fused quartz", 1.458},
+    {"pyrex", 1.470},     {"acrylic glass", 1.49},     {"polypropylene", 1.49},
+    {"bk7", 1.5046},      {"sodium chloride", 1.544},  {"amber", 1.55},
+    {"pet", 1.5750},      {"diamond", 2.419},
+}};
+
+/// Mitsuba's conductor names → the library's conductor presets (io/material_json.hpp).
+struct ConductorName {
+    std::string_view mitsuba, preset;
+};
+constexpr std::array<ConductorName, 5> kConductorNames{{
+    {"Au", "gold"},
+    {"Ag", "silver"},
+    {"Cu", "copper"},
+    {"Al", "aluminium"},
+    {"Cr", "chrome"},
+}};
+
+constexpr const char* kSupportedBsdfs = "diffuse, roughconductor, roughplastic, roughcoating, blendbsdf, twosided";
+constexpr const char* kSupportedShapes = "obj, rectangle, sphere, disk, cylinder";
+constexpr const char* kSupportedSceneChildren = "default, include, sensor, integrator, bsdf (with an id), shape";
+constexpr int kMaxBsdfDepth = 16;
+constexpr std::size_t kMaxSubstituted = std::size_t(1) << 20;
+
+struct Source {
+    std::string name;
+    fs::path dir;
+    std::string text;
+    pugi::xml_document doc;
+};
+
+std::string read_file(const fs::path& file, const std::string& what) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw SceneError(file.string() + ": cannot open the " + what);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (ss.str().size() > kMaxXmlBytes) throw SceneError(file.string() + ": " + what + " larger than 64 MiB");
+    return ss.str();
+}
+
+/// The 3×3 part of an affine matrix and its determinant.
+glm::dmat3 linear_part(const glm::dmat4& m) { return glm::dmat3(m); }
+
+V3 apply_point(const glm::dmat4& m, const V3& p) { return V3(m * glm::dvec4(p, 1.0)); }
+
+class Reader {
+public:
+    Reader(fs::path json_dir, const std::map<std::string, std::string>& parameters)
+        : json_dir_(std::move(json_dir)), params_(parameters) {
+        out_.scene = json::object();
+        out_.scene["materials"] = json::object();
+        out_.scene["shapes"] = json::array();
+    }
+
+    /// main_file: the scene file itself (so that an include of it is a cycle), if any.
+    XmlSceneJson run(std::string text, const std::string& name, const fs::path& dir, const fs::path& main_file) {
+        Source& s = load(std::move(text), name, dir, pugi::xml_node());
+        const pugi::xml_node root = s.doc.document_element();
+        if (!root) throw SceneError(name + ": no XML element (expected <scene>)");
+        if (!main_file.empty()) {
+            std::error_code ec;
+            const fs::path canon = fs::weakly_canonical(main_file, ec);
+            include_stack_.push_back(ec ? main_file.lexically_normal() : canon);
+        }
+        if (std::string_view(root.name()) != "scene")
+            fail(root, "the document element must be <scene> (a Mitsuba 0.6 scene file)");
+        check_attrs(root, {"version"});
+        scene_children(root, 0);
+        if (!out_.scene.contains("camera"))
+            fail(root, "the scene has no <sensor type=\"perspective\"> (this renderer needs a camera)");
+        if (max_depth_) out_.scene["max_depth"] = *max_depth_;
+        out_.scene["name"] = fs::path(name).stem().string();
+        return std::move(out_);
+    }
+
+private:
+    fs::path json_dir_;
+    std::map<std::string, std::string> params_;
+    std::deque<Source> sources_;
+    std::map<const void*, const Source*> source_of_;
+    std::map<std::string, pugi::xml_node> bsdf_ids_;
+    std::vector<fs::path> include_stack_;
+    int includes_ = 0;
+    std::optional<int> max_depth_;
+    bool default_material_ = false;
+    XmlSceneJson out_;
+
+    // --- sources, locations, errors -----------------------------------------------------------
+    Source& load(std::string text, const std::string& name, const fs::path& dir, pugi::xml_node from) {
+        Source& s = sources_.emplace_back();
+        s.name = name;
+        s.dir = dir;
+        s.text = std::move(text);
+        const pugi::xml_parse_result r =
+            s.doc.load_buffer(s.text.data(), s.text.size(), pugi::parse_default, pugi::encoding_utf8);
+        if (!r) {
+            const std::string msg =
+                name + ":" + std::to_string(line_at(s.text, r.offset)) + ": malformed XML: " + r.description();
+            if (from) fail(from, msg);
+            throw SceneError(msg);
+        }
+        source_of_[s.doc.internal_object()] = &s;
+        return s;
+    }
+
+    static long line_at(const std::string& text, std::ptrdiff_t offset) {
+        if (offset < 0) return 0;
+        const std::size_t end = std::min<std::size_t>(std::size_t(offset), text.size());
+        return 1 + long(std::count(text.begin(), text.begin() + std::ptrdiff_t(end), '\n'));
+    }
+
+    const Source& source(pugi::xml_node n) const { return *source_of_.at(n.root().internal_object()); }
+
+    std::string where(pugi::xml_node n) const {
+        const Source& s = source(n);
+        return s.name + ":" + std::to_string(line_at(s.text, n.offset_debug()));
+    }
+
+    static std::string describe(pugi::xml_node n) {
+        std::string d = std::string("<") + n.name();
+        for (const char* a : {"type", "name", "id"})
+            if (const auto at = n.attribute(a)) d += std::string(" ") + a + "=\"" + at.value() + "\"";
+        return d + ">";
+    }
+
+    [[noreturn]] void fail(pugi::xml_node n, const std::string& msg) const {
+        throw SceneError(where(n) + ": " + describe(n) + ": " + msg);
+    }
+
+    void check_attrs(pugi::xml_node n, std::initializer_list<std::string_view> allowed) const {
+        for (const auto a : n.attributes())
+            if (std::find(allowed.begin(), allowed.end(), std::string_view(a.name())) == allowed.end()) {
+                std::string list;
+                for (const auto s : allowed) list += (list.empty() ? "" : ", ") + std::string(s);
+                fail(n, std::string("unsupported attribute \"") + a.name() +
+                            "\" (supported here: " + (list.empty() ? "none" : list) + ")");
+            }
+    }
+
+    /// An attribute's value with $name parameters substituted.
+    std::optional<std::string> attr(pugi::xml_node n, const char* name) const {
+        const auto a = n.attribute(name);
+        if (!a) return std::nullopt;
+        const std::string_view v = a.value();
+        std::string r;
+        for (std::size_t i = 0; i < v.size();) {
+            if (v[i] != '$') {
+                r += v[i++];
+                continue;
+            }
+            std::size_t j = i + 1;
+            while (j < v.size() && (std::isalnum(static_cast<unsigned char>(v[j])) || v[j] == '_')) ++j;
+            const std::string key(v.substr(i + 1, j - i - 1));
+            const auto it = params_.find(key);
+            if (key.empty() || it == params_.end())
+                fail(n, "attribute \"" + std::string(name) + "\": unknown parameter $" + key +
+                            " (define it with <default name=\"" + key + "\" value=\"...\"/>)");
+            r += it->second;
+            if (r.size() > kMaxSubstituted) fail(n, "attribute \"" + std::string(name) + "\" longer than 1 MiB");
+            i = j;
+        }
+        return r;
+    }
+
+    std::string required_attr(pugi::xml_node n, const char* name) const {
+        auto v = attr(n, name);
+        if (!v) fail(n, std::string("missing attribute \"") + name + "\"");
+        return *v;
+    }
+
+    // --- values ---------------------------------------------------------------------------------
+    double number(pugi::xml_node n, const std::string& text, const char* what) const {
+        std::size_t b = text.find_first_not_of(" \t\r\n"), e = text.find_last_not_of(" \t\r\n");
+        double x = 0;
+        if (b != std::string::npos) {
+            const char* first = text.data() + b;
+            const char* last = text.data() + e + 1;
+            if (*first == '+') ++first;
+            const auto [p, ec] = std::from_chars(first, last, x);
+            if (ec == std::errc() && p == last && std::isfinite(x)) return x;
+        }
+        fail(n, std::string(what) + ": expected a finite number, got \"" + text + "\"");
+    }
+
+    std::vector<double> numbers(pugi::xml_node n, const std::string& text, const char* what) const {
+        std::vector<double> r;
+        std::size_t i = 0;
+        while (i < text.size()) {
+            while (i < text.size() && (text[i] == ',' || std::isspace(static_cast<unsigned char>(text[i])))) ++i;
+            if (i >= text.size()) break;
+            std::size_t j = i;
+            while (j < text.size() && text[j] != ',' && !std::isspace(static_cast<unsigned char>(text[j]))) ++j;
+            r.push_back(number(n, text.substr(i, j - i), what));
+            if (r.size() > 64) fail(n, std::string(what) + ": too many numbers");
+            i = j;
+        }
+        return r;
+    }
+
+    V3 vec3_attr(pugi::xml_node n, const char* name) const {
+        const auto v = numbers(n, required_attr(n, name), name);
+        if (v.size() != 3) fail(n, std::string("attribute \"") + name + "\": expected three numbers \"x, y, z\"");
+        return {v[0], v[1], v[2]};
+    }
+
+    /// x, y, z attributes (each defaulting to d).
+    V3 xyz(pugi::xml_node n, double d) const {
+        V3 r(d);
+        const char* names[3] = {"x", "y", "z"};
+        for (int k = 0; k < 3; ++k)
+            if (auto a = attr(n, names[k])) r[k] = number(n, *a, names[k]);
+        return r;
+    }
+
+    // --- plugin parameters ----------------------------------------------------------------------
+    /// The parameter children of a plugin element (<float name=...> and the like), looked up by
+    /// name; finish() rejects any that no one asked for.
+    class Params {
+    public:
+        Params(const Reader& r, pugi::xml_node owner, std::initializer_list<std::string_view> nested)
+            : r_(r), owner_(owner) {
+            for (const auto c : owner.children()) {
+                if (c.type() != pugi::node_element) continue;
+                const std::string_view tag = c.name();
+                if (std::find(nested.begin(), nested.end(), tag) != nested.end()) {
+                    nested_.push_back(c);
+                    continue;
+                }
+                static constexpr std::array<std::string_view, 11> kTags{"float",  "integer",   "boolean",  "string",
+                                                                        "rgb",    "srgb",      "spectrum", "point",
+                                                                        "vector", "transform", "texture"};
+                if (std::find(kTags.begin(), kTags.end(), tag) == kTags.end()) {
+                    std::string list;
+                    for (const auto s : nested) list += ", <" + std::string(s) + ">";
+                    r.fail(c, "unsupported element inside " + describe(owner) +
+                                  " (supported: parameters <float>, <integer>, <boolean>, <string>, <rgb>, <srgb>, "
+                                  "<spectrum>, <point>, <vector>, <transform>" +
+                                  list + ")");
+                }
+                const std::string name = r.required_attr(c, "name");
+                for (const auto& [k, v] : items_)
+                    if (k == name) r.fail(c, "parameter \"" + name + "\" given twice");
+                items_.emplace_back(name, c);
+            }
+            used_.assign(items_.size(), false);
+        }
+        const std::vector<pugi::xml_node>& nested() const { return nested_; }
+
+        std::optional<pugi::xml_node> get(const std::string& name) {
+            for (std::size_t k = 0; k < items_.size(); ++k)
+                if (items_[k].first == name) {
+                    used_[k] = true;
+                    return items_[k].second;
+                }
+            return std::nullopt;
+        }
+        bool has(const std::string& name) const {
+            return std::any_of(items_.begin(), items_.end(), [&](const auto& it) { return it.first == name; });
+        }
+
+        pugi::xml_node expect(pugi::xml_node n, std::initializer_list<std::string_view> tags) const {
+            if (std::find(tags.begin(), tags.end(), std::string_view(n.name())) == tags.end()) {
+                if (std::string_view(n.name()) == "texture")
+                    r_.fail(n, "textures are not supported (give a constant value)");
+                std::string list;
+                for (const auto s : tags) list += (list.empty() ? "<" : ", <") + std::string(s) + ">";
+                r_.fail(n, "expected " + list);
+            }
+            const std::string_view tag = n.name();
+            if (tag != "transform" && tag != "point" && tag != "vector") r_.check_attrs(n, {"name", "value"});
+            return n;
+        }
+
+        double real(const std::string& name, double d) {
+            const auto n = get(name);
+            if (!n) return d;
+            expect(*n, {"float", "integer"});
+            return r_.number(*n, r_.required_attr(*n, "value"), "value");
+        }
+        std::optional<double> real_opt(const std::string& name) {
+            if (!has(name)) return std::nullopt;
+            return real(name, 0);
+        }
+        long integer(const std::string& name, long d) {
+            const auto n = get(name);
+            if (!n) return d;
+            expect(*n, {"integer"});
+            const std::string v = r_.required_attr(*n, "value");
+            long x = 0;
+            const auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+            if (ec != std::errc() || p != v.data() + v.size()) r_.fail(*n, "expected an integer, got \"" + v + "\"");
+            return x;
+        }
+        bool boolean(const std::string& name, bool d) {
+            const auto n = get(name);
+            if (!n) return d;
+            expect(*n, {"boolean"});
+            const std::string v = r_.required_attr(*n, "value");
+            if (v == "true") return true;
+            if (v == "false") return false;
+            r_.fail(*n, "expected \"true\" or \"false\", got \"" + v + "\"");
+        }
+        std::optional<std::string> string(const std::string& name) {
+            const auto n = get(name);
+            if (!n) return std::nullopt;
+            expect(*n, {"string"});
+            return r_.required_attr(*n, "value");
+        }
+        std::optional<V3> point(const std::string& name) {
+            const auto n = get(name);
+            if (!n) return std::nullopt;
+            expect(*n, {"point", "vector"});
+            r_.check_attrs(*n, {"name", "x", "y", "z"});
+            return r_.xyz(*n, 0);
+        }
+        std::optional<glm::dmat4> transform(const std::string& name) {
+            const auto n = get(name);
+            if (!n) return std::nullopt;
+            expect(*n, {"transform"});
+            return r_.parse_transform(*n);
+        }
+        /// A colour: <rgb>/<srgb> (three numbers, or one for grey; srgb also #rrggbb), <spectrum>
+        /// with one value (a constant spectrum) or <float>.
+        std::optional<Rgb> color(const std::string& name) {
+            const auto n = get(name);
+            if (!n) return std::nullopt;
+            expect(*n, {"rgb", "srgb", "spectrum", "float"});
+            const std::string tag = n->name();
+            const std::string v = r_.required_attr(*n, "value");
+            if (tag == "srgb" && !v.empty() && v[0] == '#') {
+                if (v.size() != 7 || v.find_first_not_of("0123456789abcdefABCDEF", 1) != std::string::npos)
+                    r_.fail(*n, "expected #rrggbb, got \"" + v + "\"");
+                Rgb c;
+                for (int k = 0; k < 3; ++k) c[k] = std::stoi(v.substr(std::size_t(1 + 2 * k), 2), nullptr, 16) / 255.0;
+                return srgb_to_linear(c);
+            }
+            if (tag == "spectrum" && v.find(':') != std::string::npos)
+                r_.fail(*n,
+                        "spectra given as wavelength:value pairs are not supported (this renderer is RGB: give <rgb>)");
+            const auto xs = r_.numbers(*n, v, "value");
+            Rgb c;
+            if (xs.size() == 1 && tag != "srgb" && tag != "rgb")
+                c = Rgb(xs[0]);
+            else if (xs.size() == 3 && tag != "spectrum" && tag != "float")
+                c = Rgb(xs[0], xs[1], xs[2]);
+            else if (xs.size() == 1)
+                c = Rgb(xs[0]);
+            else
+                r_.fail(*n, tag == "spectrum" ? "expected one value (a constant spectrum); use <rgb> for colours"
+                                              : "expected three numbers \"r, g, b\" (or one)");
+            return tag == "srgb" ? srgb_to_linear(c) : c;
+        }
+
+        /// Rejects every parameter nobody read; `ignored` are accepted and have no effect.
+        void finish(const std::string& supported, std::initializer_list<std::string_view> ignored = {}) {
+            for (std::size_t k = 0; k < items_.size(); ++k) {
+                if (used_[k]) continue;
+                if (std::find(ignored.begin(), ignored.end(), std::string_view(items_[k].first)) != ignored.end())
+                    continue;
+                r_.fail(items_[k].second, "parameter \"" + items_[k].first + "\" is not supported by " +
+                                              describe(owner_) + " (supported: " + supported + ")");
+            }
+        }
+
+    private:
+        const Reader& r_;
+        pugi::xml_node owner_;
+        std::vector<std::pair<std::string, pugi::xml_node>> items_;
+        std::vector<bool> used_;
+        std::vector<pugi::xml_node> nested_;
+    };
+
+    /// IEC 61966-2-1 sRGB decoding (what Mitsuba's <srgb> does).
+    static Rgb srgb_to_linear(Rgb c) {
+        for (int k = 0; k < 3; ++k) c[k] = c[k] <= 0.04045 ? c[k] / 12.92 : std::pow((c[k] + 0.055) / 1.055, 2.4);
+        return c;
+    }
+
+    // --- transforms -----------------------------------------------------------------------------
+    /// <transform>: the operations compose in document order, each applied after the previous
+    /// one (M ← op · M), as in Mitsuba 0.6.
+    glm::dmat4 parse_transform(pugi::xml_node t) const {
+        check_attrs(t, {"name"});
+        glm::dmat4 m(1.0);
+        int count = 0;
+        for (const auto c : t.children()) {
+            if (c.type() != pugi::node_element) continue;
+            if (++count > 256) fail(t, "more than 256 operations");
+            const std::string_view op = c.name();
+            glm::dmat4 o(1.0);
+            if (op == "translate") {
+                check_attrs(c, {"x", "y", "z"});
+                o[3] = glm::dvec4(xyz(c, 0), 1.0);
+            } else if (op == "scale") {
+                check_attrs(c, {"x", "y", "z", "value"});
+                V3 s = xyz(c, 1);
+                if (auto v = attr(c, "value")) {
+                    if (c.attribute("x") || c.attribute("y") || c.attribute("z"))
+                        fail(c, "give either \"value\" (uniform) or \"x\", \"y\", \"z\"");
+                    s = V3(number(c, *v, "value"));
+                }
+                o = glm::dmat4(glm::dvec4(s.x, 0, 0, 0), glm::dvec4(0, s.y, 0, 0), glm::dvec4(0, 0, s.z, 0),
+                               glm::dvec4(0, 0, 0, 1));
+            } else if (op == "rotate") {
+                check_attrs(c, {"x", "y", "z", "angle"});
+                const V3 axis = xyz(c, 0);
+                const double len = glm::length(axis);
+                if (!(len > 1e-12)) fail(c, "the rotation axis (x, y, z) is zero");
+                o = glm::dmat4(rotation(axis / len, number(c, required_attr(c, "angle"), "angle")));
+            } else if (op == "lookat") {
+                check_attrs(c, {"origin", "target", "up"});
+                const V3 origin = vec3_attr(c, "origin"), target = vec3_attr(c, "target"), up = vec3_attr(c, "up");
+                const V3 d = target - origin;
+                if (!(glm::length(d) > 1e-12)) fail(c, "target equals origin");
+                const V3 dir = glm::normalize(d);
+                const V3 l = glm::cross(up, dir);
+                if (!(glm::length(l) > 1e-12)) fail(c, "up is zero or parallel to target − origin");
+                const V3 left = glm::normalize(l);
+                const V3 new_up = glm::cross(dir, left);
+                o = glm::dmat4(glm::dvec4(left, 0), glm::dvec4(new_up, 0), glm::dvec4(dir, 0), glm::dvec4(origin, 1));
+            } else if (op == "matrix") {
+                check_attrs(c, {"value"});
+                const auto v = numbers(c, required_attr(c, "value"), "value");
+                if (v.size() != 16) fail(c, "expected 16 numbers (a 4×4 matrix, row by row)");
+                for (int i = 0; i < 16; ++i) o[i % 4][i / 4] = v[std::size_t(i)];
+                if (o[0][3] != 0 || o[1][3] != 0 || o[2][3] != 0 || o[3][3] != 1)
+                    fail(c, "the last row must be 0 0 0 1 (projective transforms are not supported)");
+            } else {
+                fail(c, "unsupported transform operation (supported: translate, rotate, scale, lookat, matrix)");
+            }
+            m = o * m;
+        }
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j)
+                if (!std::isfinite(m[i][j]) || std::abs(m[i][j]) > 1e12)
+                    fail(t, "the composed matrix has entries that are not finite or exceed 1e12");
+        return m;
+    }
+
+    /// Right-handed rotation by `deg` degrees about the unit axis k (Rodrigues' formula).
+    static glm::dmat3 rotation(const V3& k, double deg) {
+        const double a = deg * kDegToRad, c = std::cos(a), s = std::sin(a), t = 1 - c;
+        // columns of c·I + s·[k]× + t·k kᵀ
+        return glm::dmat3(V3(c + t * k.x * k.x, t * k.x * k.y + s * k.z, t * k.x * k.z - s * k.y),
+                          V3(t * k.x * k.y - s * k.z, c + t * k.y * k.y, t * k.y * k.z + s * k.x),
+                          V3(t * k.x * k.z + s * k.y, t * k.y * k.z - s * k.x, c + t * k.z * k.z));
+    }
+
+    /// The scale s of A = s·R (R orthogonal), or an error: the analytic shapes cannot be sheared
+    /// or scaled non-uniformly (Mitsuba 0.6 refuses non-uniform scales for them too).
+    double uniform_scale(pugi::xml_node shape, const glm::dmat3& a) const {
+        const glm::dmat3 g = glm::transpose(a) * a;
+        const double s2 = (g[0][0] + g[1][1] + g[2][2]) / 3;
+        bool ok = s2 > 1e-24;
+        for (int i = 0; i < 3 && ok; ++i)
+            for (int j = 0; j < 3; ++j)
+                if (std::abs(g[i][j] - (i == j ? s2 : 0.0)) > 1e-9 * s2) ok = false;
+        if (!ok)
+            fail(shape,
+                 "toWorld must be a rotation, uniform scale and translation for this shape (a non-uniform "
+                 "scale or shear has no analytic counterpart; use an obj mesh)");
+        return std::sqrt(s2);
+    }
+
+    // --- the scene ------------------------------------------------------------------------------
+    void scene_children(pugi::xml_node scene, int depth) {
+        for (const auto c : scene.children()) {
+            if (c.type() != pugi::node_element) continue;
+            const std::string_view tag = c.name();
+            if (tag == "default") {
+                check_attrs(c, {"name", "value"});
+                const std::string name = required_attr(c, "name");
+                const auto v = c.attribute("value");
+                if (!v) fail(c, "missing attribute \"value\"");
+                params_.emplace(name, v.value());  // a given parameter wins over the default
+            } else if (tag == "include") {
+                include(c, depth);
+            } else if (tag == "sensor") {
+                sensor(c);
+            } else if (tag == "integrator") {
+                integrator(c);
+            } else if (tag == "bsdf") {
+                check_attrs(c, {"type", "id", "name"});
+                const auto id = attr(c, "id");
+                if (!id) fail(c, "a <bsdf> outside a shape needs an id (shapes refer to it with <ref id=\"...\"/>)");
+                if (bsdf_ids_.count(*id)) fail(c, "a second <bsdf> with id \"" + *id + "\"");
+                bsdf_ids_.emplace(*id, c);
+                add_material(*id, c);
+            } else if (tag == "shape") {
+                shape(c);
+            } else if (tag == "emitter") {
+                const std::string type = attr(c, "type").value_or("");
+                fail(c, type == "area" ? "an area emitter belongs inside a <shape>"
+                                       : "emitter type \"" + type +
+                                             "\" is not supported: this renderer has area lights only (an <emitter "
+                                             "type=\"area\"> inside a rectangle, disk or sphere shape)");
+            } else {
+                fail(c, "unsupported element (supported in <scene>: " + std::string(kSupportedSceneChildren) + ")");
+            }
+        }
+    }
+
+    void include(pugi::xml_node c, int depth) {
+        check_attrs(c, {"filename"});
+        fs::path file = required_attr(c, "filename");
+        if (file.is_relative()) file = source(c).dir / file;
+        file = file.lexically_normal();
+        if (depth + 1 > kMaxXmlIncludeDepth) fail(c, "includes nested deeper than 16");
+        if (++includes_ > kMaxXmlIncludes) fail(c, "more than 256 included files");
+        std::error_code ec;
+        const fs::path canon = fs::weakly_canonical(file, ec);
+        const fs::path key = ec ? file : canon;
+        if (std::find(include_stack_.begin(), include_stack_.end(), key) != include_stack_.end())
+            fail(c, "include cycle: \"" + file.string() + "\" is already being read");
+        if (!fs::is_regular_file(file, ec)) fail(c, "included file not found: \"" + file.string() + "\"");
+        std::string text;
+        try {
+            text = read_file(file, "included file");
+        } catch (const SceneError& e) {
+            fail(c, e.what());
+        }
+        Source& s = load(std::move(text), file.string(), file.parent_path(), c);
+        const pugi::xml_node root = s.doc.document_element();
+        if (!root) fail(c, file.string() + ": no XML element (expected <scene>)");
+        if (std::string_view(root.name()) != "scene") fail(root, "an included file's document element must be <scene>");
+        check_attrs(root, {"version"});
+        include_stack_.push_back(key);
+        scene_children(root, depth + 1);
+        include_stack_.pop_back();
+    }
+
+    void integrator(pugi::xml_node c) {
+        // The integrator is chosen on the command line; only the path length is read. Nested
+        // integrators (e.g. adaptive around path) are searched for maxDepth.
+        for (pugi::xml_node n = c; n; n = n.child("integrator")) {
+            for (const auto p : n.children("integer"))
+                if (std::string_view(p.attribute("name").value()) == "maxDepth") {
+                    const std::string v = required_attr(p, "value");
+                    long d = 0;
+                    const auto [e, ec] = std::from_chars(v.data(), v.data() + v.size(), d);
+                    if (ec != std::errc() || e != v.data() + v.size())
+                        fail(p, "expected an integer, got \"" + v + "\"");
+                    // Mitsuba counts path segments (1: emitters seen directly, 2: direct light);
+                    // max_depth counts scattering vertices; −1 (no limit) becomes the largest max_depth.
+                    if (d == -1)
+                        max_depth_ = 64;
+                    else if (d >= 2 && d <= 65)
+                        max_depth_ = int(d - 1);
+                    else
+                        fail(p,
+                             "maxDepth must be -1 or in [2, 65] (max_depth = maxDepth − 1 scattering vertices, "
+                             "in [1, 64])");
+                }
+        }
+    }
+
+    // --- the sensor -----------------------------------------------------------------------------
+    void sensor(pugi::xml_node c) {
+        check_attrs(c, {"type", "id", "name"});
+        if (out_.scene.contains("camera")) fail(c, "a second <sensor> (one camera per scene)");
+        const std::string type = attr(c, "type").value_or("");
+        if (type != "perspective")
+            fail(c, "sensor type \"" + type + "\" is not supported (supported: perspective, a pinhole camera)");
+        Params p(*this, c, {"film", "sampler"});
+        const glm::dmat4 m = p.transform("toWorld").value_or(glm::dmat4(1.0));
+        const auto fov = p.real_opt("fov");
+        const auto axis = p.string("fovAxis");
+        const auto focal = p.string("focalLength");
+        p.finish("toWorld, fov, fovAxis, focalLength; ignored: nearClip, farClip, shutterOpen, shutterClose",
+                 {"nearClip", "farClip", "shutterOpen", "shutterClose"});
+        if (fov && focal) fail(c, "give either fov or focalLength");
+        if (axis && !fov) fail(c, "fovAxis needs fov");
+        long width = 768, height = 576;  // Mitsuba's hdrfilm defaults
+        bool film = false;
+        for (const auto n : p.nested()) {
+            const std::string_view tag = n.name();
+            if (tag == "sampler") continue;  // the sample count is --spp / --mpp
+            if (film) fail(n, "a second <film>");
+            film = true;
+            check_attrs(n, {"type", "id", "name"});
+            const std::string ft = attr(n, "type").value_or("");
+            if (ft != "hdrfilm" && ft != "ldrfilm")
+                fail(n, "film type \"" + ft + "\" is not supported (supported: hdrfilm, ldrfilm)");
+            Params fp(*this, n, {"rfilter"});
+            width = fp.integer("width", width);
+            height = fp.integer("height", height);
+            fp.finish(
+                "width, height; ignored: fileFormat, pixelFormat, componentFormat, banner, attachLog, "
+                "highQualityEdges, <rfilter> (the renderer's pixels are boxes)",
+                {"fileFormat", "pixelFormat", "componentFormat", "banner", "attachLog", "highQualityEdges"});
+            if (width < 1 || width > 16384 || height < 1 || height > 16384)
+                fail(n, "width and height must be in [1, 16384]");
+        }
+        // Rigid camera-to-world only: Mitsuba 0.6 refuses scale factors here, and a mirror has
+        // no counterpart in the renderer's camera.
+        const glm::dmat3 a = linear_part(m);
+        const glm::dmat3 g = glm::transpose(a) * a;
+        bool rigid = glm::determinant(a) > 0;
+        for (int i = 0; i < 3 && rigid; ++i)
+            for (int j = 0; j < 3; ++j)
+                if (std::abs(g[i][j] - (i == j ? 1.0 : 0.0)) > 1e-6) rigid = false;
+        if (!rigid) fail(c, "the sensor's toWorld must be a rotation and translation (no scale, shear or mirror)");
+        // fov → the vertical field of view (Mitsuba 0.6 PerspectiveCamera::configure)
+        const double aspect = double(width) / double(height);
+        double fov_y = 0;
+        std::string ax = axis.value_or("x");
+        std::transform(ax.begin(), ax.end(), ax.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
+        double f = 0;
+        if (fov) {
+            f = *fov;
+        } else {
+            std::string fl = focal.value_or("50mm");
+            if (fl.size() > 2 && fl.substr(fl.size() - 2) == "mm") fl.resize(fl.size() - 2);
+            const double mm = number(c, fl, "focalLength");
+            if (!(mm > 0)) fail(c, "focalLength must be positive");
+            // the diagonal of 35 mm film (36 × 24 mm)
+            f = 2 * std::atan(std::sqrt(36.0 * 36.0 + 24.0 * 24.0) / (2 * mm)) / kDegToRad;
+            ax = "diagonal";
+        }
+        if (!(f > 0 && f < 180)) fail(c, "fov must be in (0, 180) degrees");
+        if (ax == "smaller") ax = aspect > 1 ? "y" : "x";
+        if (ax == "larger") ax = aspect > 1 ? "x" : "y";
+        const double t = std::tan(f * kDegToRad / 2);
+        if (ax == "y")
+            fov_y = f;
+        else if (ax == "x")
+            fov_y = 2 * std::atan(t / aspect) / kDegToRad;
+        else if (ax == "diagonal")
+            fov_y = 2 * std::atan(t / std::sqrt(1 + aspect * aspect)) / kDegToRad;
+        else
+            fail(c, "fovAxis must be one of x, y, diagonal, smaller, larger");
+        const V3 pos = apply_point(m, V3(0));
+        json cam;
+        cam["position"] = {pos.x, pos.y, pos.z};
+        const V3 at = pos + a * V3(0, 0, 1);
+        const V3 up = a * V3(0, 1, 0);
+        cam["look_at"] = {at.x, at.y, at.z};
+        cam["up"] = {up.x, up.y, up.z};
+        cam["fov_y_deg"] = fov_y;
+        cam["width"] = width;
+        cam["height"] = height;
+        out_.scene["camera"] = cam;
+        out_.camera_origin = where(c);
+    }
+
+    // --- shapes ---------------------------------------------------------------------------------
+    std::string mesh_path(const fs::path& file) const {
+        const fs::path abs = fs::absolute(file).lexically_normal();
+        if (json_dir_.empty()) return abs.string();
+        const fs::path rel = abs.lexically_relative(fs::absolute(json_dir_).lexically_normal());
+        return rel.empty() ? abs.string() : rel.string();
+    }
+
+    static json vec(const V3& v) { return {v.x, v.y, v.z}; }
+
+    void shape(pugi::xml_node c) {
+        check_attrs(c, {"type", "id", "name"});
+        const std::string type = attr(c, "type").value_or("");
+        Params p(*this, c, {"bsdf", "ref", "emitter"});
+        json s;
+        if (auto id = attr(c, "id")) s["name"] = *id;
+        const glm::dmat4 m = p.transform("toWorld").value_or(glm::dmat4(1.0));
+        const glm::dmat3 a = linear_part(m);
+        bool light_flip_ok = true;  // flipNormals is mapped (rectangle, disk) or irrelevant
+        bool flip = false;
+        if (type == "sphere") {
+            const V3 center = p.point("center").value_or(V3(0));
+            const double radius = p.real("radius", 1);
+            flip = p.boolean("flipNormals", false);
+            p.finish("center, radius, toWorld, flipNormals");
+            const double sc = uniform_scale(c, a);
+            s["type"] = "sphere";
+            s["center"] = vec(apply_point(m, center));
+            s["radius"] = sc * radius;
+            light_flip_ok = !flip;
+        } else if (type == "rectangle") {
+            flip = p.boolean("flipNormals", false);
+            p.finish("toWorld, flipNormals");
+            // [−1, 1]² at z = 0 with normal +z (Mitsuba's normal: A⁻ᵀ·z); the quad's normal is
+            // normalize(edge_u × edge_v) = sign(det A)·A⁻ᵀ·z/|A⁻ᵀ·z|.
+            V3 eu = a * V3(2, 0, 0), ev = a * V3(0, 2, 0);
+            if ((glm::determinant(a) < 0) != flip) std::swap(eu, ev);
+            s["type"] = "quad";
+            s["origin"] = vec(apply_point(m, V3(-1, -1, 0)));
+            s["edge_u"] = vec(eu);
+            s["edge_v"] = vec(ev);
+        } else if (type == "disk") {
+            flip = p.boolean("flipNormals", false);
+            p.finish("toWorld, flipNormals");
+            const V3 ex = a * V3(1, 0, 0), ey = a * V3(0, 1, 0);
+            const double lx = glm::length(ex), ly = glm::length(ey);
+            if (!(lx > 1e-12) || std::abs(lx - ly) > 1e-9 * lx || std::abs(glm::dot(ex, ey)) > 1e-9 * lx * ly)
+                fail(c,
+                     "toWorld must map the unit disk to a circle (an ellipse has no analytic counterpart; "
+                     "use an obj mesh)");
+            V3 n = glm::normalize(glm::cross(ex, ey)) * (glm::determinant(a) < 0 ? -1.0 : 1.0);
+            if (flip) n = -n;
+            s["type"] = "disk";
+            s["center"] = vec(apply_point(m, V3(0)));
+            s["normal"] = vec(n);
+            s["radius"] = lx;
+        } else if (type == "cylinder") {
+            const V3 p0 = p.point("p0").value_or(V3(0)), p1 = p.point("p1").value_or(V3(0, 0, 1));
+            const double radius = p.real("radius", 1);
+            flip = p.boolean("flipNormals", false);
+            p.finish("p0, p1, radius, toWorld, flipNormals");
+            const double sc = uniform_scale(c, a);
+            const V3 b = apply_point(m, p0), e = apply_point(m, p1);
+            const double h = glm::length(e - b);
+            if (!(h > 1e-12)) fail(c, "p0 equals p1");
+            s["type"] = "cylinder";
+            s["base"] = vec(b);
+            s["axis"] = vec((e - b) / h);
+            s["radius"] = sc * radius;
+            s["height"] = h;
+        } else if (type == "obj") {
+            const auto fnode = p.get("filename");
+            const auto fname = p.string("filename");
+            if (!fname) fail(c, "missing <string name=\"filename\" value=\"...\"/>");
+            if (p.boolean("faceNormals", false))
+                fail(*p.get("faceNormals"),
+                     "faceNormals=true is not supported (the mesh's vertex normals are used; "
+                     "remove the vn lines from the OBJ for flat shading)");
+            if (p.boolean("flipNormals", false)) fail(*p.get("flipNormals"), "flipNormals=true is not supported");
+            p.finish(
+                "filename, toWorld, faceNormals (false), flipNormals (false); ignored: flipTexCoords (the "
+                "renderer has no textures)",
+                {"flipTexCoords"});
+            fs::path file = *fname;
+            if (file.is_relative()) file = source(*fnode).dir / file;
+            std::error_code ec;
+            if (!fs::is_regular_file(file, ec)) fail(*fnode, "mesh file not found: \"" + file.string() + "\"");
+            s["type"] = "mesh";
+            s["file"] = mesh_path(file);
+            json mat = json::array();
+            for (int i = 0; i < 16; ++i) mat.push_back(m[i % 4][i / 4]);
+            s["transform"] = json::array({json{{"matrix", mat}}});
+        } else if (type == "ply" || type == "serialized") {
+            fail(c, "shape type \"" + type +
+                        "\" is not supported (convert the mesh to OBJ; supported: " + kSupportedShapes + ")");
+        } else {
+            fail(c, "shape type \"" + type + "\" is not supported (supported: " + std::string(kSupportedShapes) + ")");
+        }
+
+        pugi::xml_node bsdf, emitter;
+        for (const auto n : p.nested()) {
+            if (std::string_view(n.name()) == "emitter") {
+                if (emitter) fail(n, "a second <emitter> in one shape");
+                emitter = n;
+            } else {
+                if (bsdf) fail(n, "a second BSDF in one shape");
+                bsdf = n;
+            }
+        }
+        if (emitter) {
+            if (bsdf)
+                fail(bsdf, "an emitting shape cannot have a BSDF: the renderer's lights do not reflect (remove it)");
+            if (!light_flip_ok) fail(c, "a sphere light with flipNormals=true is not supported (lights emit outwards)");
+            check_attrs(emitter, {"type", "id", "name"});
+            const std::string et = attr(emitter, "type").value_or("");
+            if (et != "area")
+                fail(emitter, "emitter type \"" + et + "\" is not supported inside a shape (supported: area)");
+            Params ep(*this, emitter, {});
+            const auto radiance = ep.color("radiance");
+            ep.finish("radiance");
+            if (!radiance) fail(emitter, "missing the radiance (<rgb name=\"radiance\" value=\"...\"/>)");
+            s["emission"] = vec(*radiance);
+        } else if (bsdf) {
+            s["material"] = material_for(bsdf);
+        } else {
+            // Mitsuba gives a shape without a BSDF a diffuse one of reflectance 0.5.
+            if (!default_material_) {
+                out_.scene["materials"]["mitsuba_default_diffuse"] = {{"type", "lambert"}, {"reflectance", 0.5}};
+                out_.material_origin["mitsuba_default_diffuse"] = where(c);
+                default_material_ = true;
+            }
+            s["material"] = "mitsuba_default_diffuse";
+        }
+        out_.scene["shapes"].push_back(s);
+        out_.shape_origin.push_back(where(c));
+    }
+
+    // --- BSDFs ----------------------------------------------------------------------------------
+    void add_material(const std::string& name, pugi::xml_node n) {
+        out_.scene["materials"][name] = bsdf_json(n, 0);
+        out_.material_origin[name] = where(n);
+    }
+
+    /// The material name of a shape's <bsdf> or <ref>.
+    std::string material_for(pugi::xml_node n) {
+        if (std::string_view(n.name()) == "ref") {
+            check_attrs(n, {"id", "name"});
+            const std::string id = required_attr(n, "id");
+            if (!bsdf_ids_.count(id)) fail(n, "no <bsdf id=\"" + id + "\"> before this reference");
+            return id;
+        }
+        check_attrs(n, {"type", "id", "name"});
+        std::string name = attr(n, "id").value_or("");
+        if (!name.empty()) {
+            if (bsdf_ids_.count(name)) fail(n, "a second <bsdf> with id \"" + name + "\"");
+            bsdf_ids_.emplace(name, n);
+        } else {
+            const Source& s = source(n);
+            name = "bsdf@" + fs::path(s.name).filename().string() + ":" +
+                   std::to_string(line_at(s.text, n.offset_debug()));
+            const std::string base = name;
+            for (int k = 2; out_.scene["materials"].contains(name); ++k) name = base + "#" + std::to_string(k);
+        }
+        add_material(name, n);
+        return name;
+    }
+
+    double ior(Params& p, const char* name, double d) {
+        const auto n = p.get(name);
+        if (!n) return d;
+        p.expect(*n, {"float", "string"});
+        const std::string v = required_attr(*n, "value");
+        if (std::string_view(n->name()) == "float") return number(*n, v, "value");
+        std::string lower = v;
+        std::transform(lower.begin(), lower.end(), lower.begin(),
+                       [](unsigned char ch) { return char(std::tolower(ch)); });
+        for (const auto& e : kNamedIors)
+            if (e.name == lower) return e.ior;
+        std::string list;
+        for (const auto& e : kNamedIors) list += (list.empty() ? "" : ", ") + std::string(e.name);
+        fail(*n, "unknown index of refraction \"" + v + "\" (known: " + list + ")");
+    }
+
+    /// distribution + alpha / alphaU, alphaV of the rough models; returns ("beckmann"|"ggx", α).
+    std::pair<std::string, double> roughness(Params& p, pugi::xml_node owner, bool anisotropic_allowed) {
+        std::string dist = "beckmann";
+        if (const auto d = p.string("distribution")) dist = *d;
+        if (dist != "beckmann" && dist != "ggx")
+            fail(*p.get("distribution"), "distribution \"" + dist + "\" is not supported (supported: beckmann, ggx)");
+        const bool has_a = p.has("alpha"), has_u = p.has("alphaU"), has_v = p.has("alphaV");
+        double alpha = 0.1;  // Mitsuba's default
+        if (has_a) {
+            if (has_u || has_v) fail(owner, "give either alpha or alphaU/alphaV");
+            alpha = p.real("alpha", 0.1);
+        } else if (has_u || has_v) {
+            if (!anisotropic_allowed) fail(owner, "alphaU/alphaV are not parameters of this BSDF (use alpha)");
+            if (!(has_u && has_v)) fail(owner, "give both alphaU and alphaV");
+            const double u = p.real("alphaU", 0.1), v = p.real("alphaV", 0.1);
+            // The renderer's tangent frame is not Mitsuba's ∂p/∂u, so only the isotropic case
+            // maps exactly.
+            if (u != v)
+                fail(owner,
+                     "alphaU ≠ alphaV (anisotropic roughness) is not supported: the renderer's tangent frame "
+                     "differs from Mitsuba's, so the highlight would be oriented differently");
+            alpha = u;
+        }
+        return {dist, alpha};
+    }
+
+    json bsdf_json(pugi::xml_node n, int depth) {
+        if (depth > kMaxBsdfDepth) fail(n, "BSDFs nested deeper than 16");
+        if (std::string_view(n.name()) == "ref") {
+            check_attrs(n, {"id", "name"});
+            const std::string id = required_attr(n, "id");
+            const auto it = bsdf_ids_.find(id);
+            if (it == bsdf_ids_.end()) fail(n, "no <bsdf id=\"" + id + "\"> before this reference");
+            return bsdf_json(it->second, depth + 1);
+        }
+        check_attrs(n, {"type", "id", "name"});
+        const std::string type = attr(n, "type").value_or("");
+        Params p(*this, n, {"bsdf", "ref"});
+        const auto check_spec = [&](const char* name) {
+            if (const auto c = p.color(name); c && *c != Rgb(1))
+                fail(n, std::string(name) + " ≠ 1 is not supported (the renderer's model has no such factor)");
+        };
+        const auto no_nested = [&] {
+            if (!p.nested().empty()) fail(p.nested()[0], "unexpected nested BSDF");
+        };
+        if (type == "twosided") {
+            // The renderer's materials are two-sided (docs/renderer.md §2): twosided is its nested BSDF.
+            p.finish("one nested BSDF");
+            if (p.nested().size() != 1)
+                fail(n, "expected exactly one nested BSDF (different front and back BSDFs are not supported)");
+            return bsdf_json(p.nested()[0], depth + 1);
+        }
+        if (type == "diffuse") {
+            const Rgb r = p.color("reflectance").value_or(Rgb(0.5));
+            p.finish("reflectance");
+            no_nested();
+            return {{"type", "lambert"}, {"reflectance", vec(r)}};
+        }
+        if (type == "roughconductor") {
+            const auto [dist, alpha] = roughness(p, n, true);
+            const auto material = p.string("material");
+            const auto eta = p.color("eta"), k = p.color("k");
+            const double ext = ior(p, "extEta", kAirIor);
+            check_spec("specularReflectance");
+            p.finish(
+                "distribution, alpha, alphaU, alphaV, material, eta, k, extEta, specularReflectance (1); ignored: "
+                "sampleVisible (sampling only)",
+                {"sampleVisible"});
+            no_nested();
+            json fresnel;
+            if (eta || k) {
+                if (!(eta && k)) fail(n, "give both eta and k (or a material name)");
+                if (material) fail(n, "give either a material name or eta and k");
+                // Mitsuba divides the conductor's index by the exterior one.
+                fresnel = {{"type", "conductor"}, {"eta", vec(*eta / ext)}, {"k", vec(*k / ext)}};
+            } else {
+                const std::string name = material.value_or("Cu");  // Mitsuba's default
+                if (name == "none") {
+                    fresnel = {{"type", "none"}};
+                } else {
+                    const auto it = std::find_if(kConductorNames.begin(), kConductorNames.end(),
+                                                 [&](const auto& c) { return c.mitsuba == name; });
+                    if (it == kConductorNames.end()) {
+                        std::string list;
+                        for (const auto& c : kConductorNames)
+                            list += (list.empty() ? "" : ", ") + std::string(c.mitsuba);
+                        fail(*p.get("material"), "conductor material \"" + name + "\" has no preset here (supported: " +
+                                                     list + ", none; or give eta and k)");
+                    }
+                    if (ext == 1.0 || ext == kAirIor) {
+                        fresnel = {{"type", "conductor"}, {"preset", std::string(it->preset)}};
+                    } else {
+                        const auto pr = *localsigma::find_conductor_preset(it->preset);
+                        fresnel = {{"type", "conductor"},
+                                   {"eta", {pr.eta[0] / ext, pr.eta[1] / ext, pr.eta[2] / ext}},
+                                   {"k", {pr.k[0] / ext, pr.k[1] / ext, pr.k[2] / ext}}};
+                    }
+                }
+            }
+            // Mitsuba 0.6's microfacet shadowing is the product G1(i)·G1(o) (Walter et al. 2007, Eq. 23).
+            return {{"type", dist}, {"alpha", alpha}, {"fresnel", fresnel}, {"masking", "separable"}};
+        }
+        if (type == "roughplastic") {
+            const auto [dist, alpha] = roughness(p, n, false);
+            const double in = ior(p, "intIOR", 1.49), ex = ior(p, "extIOR", kAirIor);
+            const Rgb kd = p.color("diffuseReflectance").value_or(Rgb(0.5));
+            check_spec("specularReflectance");
+            p.finish(
+                "distribution, alpha, intIOR, extIOR, diffuseReflectance, specularReflectance (1); ignored: "
+                "nonlinear (the layered model always includes the internal reflections)",
+                {"nonlinear"});
+            no_nested();
+            return {{"type", "layered"},
+                    {"coat", {{"alpha", alpha}, {"eta", in / ex}, {"distribution", dist}}},
+                    {"base", {{"type", "lambert"}, {"reflectance", vec(kd)}}}};
+        }
+        if (type == "roughcoating") {
+            const auto [dist, alpha] = roughness(p, n, false);
+            const double in = ior(p, "intIOR", 1.5046), ex = ior(p, "extIOR", kAirIor);
+            const double thickness = p.real("thickness", 1);
+            const Rgb sigma_a = p.color("sigmaA").value_or(Rgb(0));
+            check_spec("specularReflectance");
+            p.finish(
+                "distribution, alpha, intIOR, extIOR, thickness, sigmaA, specularReflectance (1), one nested BSDF");
+            if (p.nested().size() != 1) fail(n, "expected exactly one nested BSDF");
+            json j = {{"type", "layered"},
+                      {"coat", {{"alpha", alpha}, {"eta", in / ex}, {"distribution", dist}}},
+                      {"base", bsdf_json(p.nested()[0], depth + 1)}};
+            if (sigma_a != Rgb(0)) {
+                j["absorption"] = vec(sigma_a);
+                j["thickness"] = thickness;
+            }
+            return j;
+        }
+        if (type == "blendbsdf") {
+            const auto wn = p.get("weight");
+            if (!wn) fail(n, "missing <float name=\"weight\" .../>");
+            p.expect(*wn, {"float"});
+            const double w = number(*wn, required_attr(*wn, "value"), "value");
+            if (!(w >= 0 && w <= 1)) fail(*wn, "weight must be in [0, 1]");
+            p.finish("weight, two nested BSDFs");
+            if (p.nested().size() != 2) fail(n, "expected exactly two nested BSDFs");
+            // (1 − w)·first + w·second, flattened into one mixture of the library's lobes.
+            json lobes = json::array();
+            const double ws[2] = {1 - w, w};
+            for (int k = 0; k < 2; ++k) {
+                const pugi::xml_node b = p.nested()[std::size_t(k)];
+                json j = bsdf_json(b, depth + 1);
+                const std::string t = j.value("type", "");
+                if (t == "mix") {
+                    for (auto& l : j["lobes"])
+                        lobes.push_back({{"weight", ws[k] * l["weight"].get<double>()}, {"bsdf", l["bsdf"]}});
+                } else if (t == "lambert" || t == "beckmann" || t == "ggx") {
+                    lobes.push_back({{"weight", ws[k]}, {"bsdf", j}});
+                } else {
+                    fail(b,
+                         "blendbsdf can mix only diffuse, roughconductor and blendbsdf BSDFs (the library's "
+                         "mixture lobes); this one is a " +
+                             t + " model");
+                }
+            }
+            if (lobes.size() > 64) fail(n, "more than 64 lobes after flattening the nested blends");
+            return {{"type", "mix"}, {"lobes", lobes}};
+        }
+        if (type == "dielectric" || type == "roughdielectric" || type == "thindielectric") {
+            // The one place where transmitting materials would be mapped (to {"type":"dielectric"})
+            // once the renderer's paths refract.
+            fail(n, "refraction is not supported in XML scenes: this renderer's paths do not refract");
+        }
+        if (type == "conductor" || type == "plastic" || type == "coating")
+            fail(n, "the smooth (delta) " + type +
+                        " is not supported: the renderer's BSDFs must be finite functions (use rough" + type +
+                        " with a small alpha)");
+        fail(n, "BSDF type \"" + type + "\" is not supported (supported: " + std::string(kSupportedBsdfs) + ")");
+    }
+};
+
+}  // namespace
+
+XmlSceneJson xml_text_to_scene_json(const std::string& text, const std::string& name, const fs::path& dir,
+                                    const fs::path& json_dir, const std::map<std::string, std::string>& parameters) {
+    if (text.size() > kMaxXmlBytes) throw SceneError(name + ": scene file larger than 64 MiB");
+    Reader r(json_dir, parameters);
+    return r.run(text, name, dir, {});
+}
+
+XmlSceneJson xml_file_to_scene_json(const fs::path& file, const fs::path& json_dir,
+                                    const std::map<std::string, std::string>& parameters) {
+    Reader r(json_dir.empty() ? file.parent_path() : json_dir, parameters);
+    return r.run(read_file(file, "scene file"), file.string(), file.parent_path(), file);
+}
+
+Scene load_xml_scene(const fs::path& file, const std::map<std::string, std::string>& parameters) {
+    const XmlSceneJson x = xml_file_to_scene_json(file, file.parent_path(), parameters);
+    try {
+        return parse_scene(x.scene, file.parent_path());
+    } catch (const SceneError& e) {
+        // Report the JSON validator's finding at the XML element it came from.
+        const std::string msg = e.what();
+        std::string origin = file.string();
+        if (msg.rfind("scene.shapes[", 0) == 0) {
+            const std::size_t k = std::size_t(std::strtoul(msg.c_str() + 13, nullptr, 10));
+            if (k < x.shape_origin.size()) origin = x.shape_origin[k];
+        } else if (msg.rfind("scene.camera", 0) == 0) {
+            origin = x.camera_origin;
+        } else if (msg.rfind("scene.materials", 0) == 0) {
+            std::size_t best = 0;
+            for (const auto& [name, where] : x.material_origin) {
+                const std::string pre = localsigma::json_check::key_path("scene.materials", name);
+                if (name.size() > best && msg.rfind(pre, 0) == 0 &&
+                    (msg.size() == pre.size() || msg[pre.size()] == '.' || msg[pre.size()] == ':' ||
+                     msg[pre.size()] == '[')) {
+                    best = name.size();
+                    origin = where;
+                }
+            }
+        }
+        throw SceneError(origin + ": " + msg);
+    }
+}
+
+bool is_xml_scene_path(const fs::path& file) {
+    std::string ext = file.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".xml";
+}
+
+}  // namespace lsr

@@ -1,0 +1,1 @@
+<scene><include filename="fuzz.xml"/><include filename="/nonexistent/x.xml"/></scene>

@@ -1,0 +1,1 @@
+<scene><bsdf type="blendbsdf" id="a"><float name="weight" value="0.5"/><ref id="a"/><ref id="a"/></bsdf><shape type="obj"><string name="filename" value="m.obj"/><transform name="toWorld"><matrix value="1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1"/></transform></shape></scene>
