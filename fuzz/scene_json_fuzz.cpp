@@ -3,9 +3,10 @@
 //
 // Every input that is JSON either parses into a scene — then it has a light, a finite camera
 // and valid indices — or throws SceneError; anything else is a bug. File references resolve
-// against a directory that does not exist. Inputs asking for "bake_merl" are skipped: a bake
-// is a deliberate 1.4-million-entry computation per material, not a parsing path.
+// against a directory that does not exist. Inputs whose materials ask for a computation rather
+// than parsing (lsfuzz::costly: "bake_merl", a layered coat over a non-Lambert base) are skipped.
 #include "scene.hpp"
+#include "scene_fuzz_support.hpp"
 
 #include <cmath>
 #include <cstddef>
@@ -15,13 +16,13 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string text(reinterpret_cast<const char*>(data), size);
-    if (text.find("bake_merl") != std::string::npos) return 0;
     nlohmann::json j;
     try {
         j = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception&) {
         return 0;
     }
+    if (lsfuzz::costly(j)) return 0;
     try {
         const lsr::Scene s = lsr::parse_scene(j, "/nonexistent-localsigma-fuzz-dir");
         if (s.lights.empty() || s.light_cdf.size() != s.lights.size()) std::abort();

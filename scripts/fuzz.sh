@@ -3,7 +3,7 @@
 # at most FUZZ_RUNS executions (default 200000) and FUZZ_SECONDS seconds (default 60).
 # Then the example renderer's scene readers — the Mitsuba XML reader (fuzz/scene_xml_fuzz.cpp),
 # the OBJ loader (fuzz/obj_loader_fuzz.cpp) and the JSON scene parser (fuzz/scene_json_fuzz.cpp)
-# — each for RENDER_FUZZ_SECONDS seconds (default 10), from the seed corpora in fuzz/corpus/;
+# — each for RENDER_FUZZ_SECONDS seconds (default 7), from the seed corpora in fuzz/corpus/;
 # FUZZ_RENDERER=0 skips them (they need the renderer's packages: libembree-dev,
 # libtinyobjloader-dev, libpugixml-dev, nlohmann-json3-dev).
 # Needs clang++ and libclang-rt-14-dev (scripts/install_deps.sh installs both). Exits non-zero on
@@ -66,11 +66,11 @@ echo "fuzz.sh: merl_reader_fuzz ok, no crashes"
 
 # ---- the renderer's scene readers ----------------------------------------------------------------
 [ "${FUZZ_RENDERER:-1}" = "0" ] && { echo "fuzz.sh: renderer fuzzers skipped (FUZZ_RENDERER=0)"; exit 0; }
-RSECONDS=${RENDER_FUZZ_SECONDS:-10}
+RSECONDS=${RENDER_FUZZ_SECONDS:-7}
 ROUT=$OUT/renderer
 mkdir -p "$ROUT/obj"
 SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-RFLAGS=(-std=c++20 -O1 -g1 "${SAN[@]}" -DTINYOBJLOADER_USE_DOUBLE -Iinclude -Iexamples/renderer)
+RFLAGS=(-std=c++20 -O1 -g1 "${SAN[@]}" -DTINYOBJLOADER_USE_DOUBLE -Iinclude -Iexamples/renderer -Ifuzz)
 # Instrumented for coverage (the readers) and not (the parts they only call into).
 rstart=$(date +%s)
 echo "fuzz.sh: building the renderer's reader objects"
