@@ -3,7 +3,7 @@
 # at most FUZZ_RUNS executions (default 200000) and FUZZ_SECONDS seconds (default 60).
 # Then the example renderer's scene readers — the Mitsuba XML reader (fuzz/scene_xml_fuzz.cpp),
 # the OBJ loader (fuzz/obj_loader_fuzz.cpp) and the JSON scene parser (fuzz/scene_json_fuzz.cpp)
-# — each for RENDER_FUZZ_SECONDS seconds (default 7), from the seed corpora in fuzz/corpus/;
+# — all three at once for RENDER_FUZZ_SECONDS seconds (default 7), from the seed corpora in fuzz/corpus/;
 # FUZZ_RENDERER=0 skips them (they need the renderer's packages: libembree-dev,
 # libtinyobjloader-dev, libpugixml-dev, nlohmann-json3-dev).
 # Needs clang++ and libclang-rt-14-dev (scripts/install_deps.sh installs both). Exits non-zero on
@@ -48,62 +48,82 @@ seed inf "$HDR\x00\x00\x00\x00\x00\x00\xf0\x7f"
 seed negative "$HDR\x00\x00\x00\x00\x00\x00\xf0\xbf"
 seed empty ''
 
-echo "fuzz.sh: running (runs <= $RUNS, time <= ${SECONDS_MAX}s)"
-set +e
+# The MERL fuzzer runs in the background (one core) while the renderer's fuzzers are built.
+echo "fuzz.sh: running merl_reader_fuzz in the background (runs <= $RUNS, time <= ${SECONDS_MAX}s)"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   "$OUT/merl_reader_fuzz" -runs="$RUNS" -max_total_time="$SECONDS_MAX" -max_len=4096 -timeout=10 \
   -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$OUT/artifacts/" \
-  "$OUT/corpus" "$OUT/seeds" > "$OUT/fuzz.log" 2>&1
-status=$?
-set -e
-tail -n 12 "$OUT/fuzz.log"
-if [ "$status" -ne 0 ] || [ -n "$(ls -A "$OUT/artifacts")" ]; then
-  grep -E "ERROR|runtime error|deadly|==[0-9]+==" "$OUT/fuzz.log" | head -n 20 >&2 || true
-  echo "fuzz.sh: FAILED (exit $status); log $OUT/fuzz.log; artifacts: $(ls "$OUT/artifacts" | tr '\n' ' ')" >&2
-  exit 1
-fi
-echo "fuzz.sh: merl_reader_fuzz ok, no crashes"
+  "$OUT/corpus" "$OUT/seeds" > "$OUT/fuzz.log" 2>&1 &
+merl_pid=$!
+trap 'kill "$merl_pid" 2>/dev/null || true' EXIT  # a failed build below must not leave it running
+
+# check_merl: waits for the MERL fuzzer and fails on a non-zero exit or any artifact.
+check_merl() {
+  local status=0
+  wait "$merl_pid" || status=$?
+  tail -n 12 "$OUT/fuzz.log"
+  if [ "$status" -ne 0 ] || [ -n "$(ls -A "$OUT/artifacts")" ]; then
+    grep -E "ERROR|runtime error|deadly|==[0-9]+==" "$OUT/fuzz.log" | head -n 20 >&2 || true
+    echo "fuzz.sh: FAILED (exit $status); log $OUT/fuzz.log; artifacts: $(ls "$OUT/artifacts" | tr '\n' ' ')" >&2
+    return 1
+  fi
+  echo "fuzz.sh: merl_reader_fuzz ok, no crashes"
+}
 
 # ---- the renderer's scene readers ----------------------------------------------------------------
-[ "${FUZZ_RENDERER:-1}" = "0" ] && { echo "fuzz.sh: renderer fuzzers skipped (FUZZ_RENDERER=0)"; exit 0; }
+if [ "${FUZZ_RENDERER:-1}" = "0" ]; then
+  echo "fuzz.sh: renderer fuzzers skipped (FUZZ_RENDERER=0)"
+  check_merl
+  echo "fuzz.sh: ok, no crashes"
+  exit 0
+fi
 RSECONDS=${RENDER_FUZZ_SECONDS:-7}
 ROUT=$OUT/renderer
 mkdir -p "$ROUT/obj"
 SAN=(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-RFLAGS=(-std=c++20 -O1 -g1 "${SAN[@]}" -DTINYOBJLOADER_USE_DOUBLE -Iinclude -Iexamples/renderer -Ifuzz)
-# Instrumented for coverage (the readers) and not (the parts they only call into).
+RFLAGS=(-std=c++20 -g1 "${SAN[@]}" -DTINYOBJLOADER_USE_DOUBLE -Iinclude -Iexamples/renderer -Ifuzz)
+# Instrumented for coverage (the readers) and not (the parts they only call into). -O0, except
+# scene.cpp at -O1: clang builds at -O0 in half the time, but scene.cpp instantiates the materials
+# the scenes construct, and at -O0 that construction cuts the JSON and XML fuzzers' inputs per
+# second about tenfold.
 rstart=$(date +%s)
 echo "fuzz.sh: building the renderer's reader objects"
-build_obj() { # <source> <coverage: 1|0>
+build_obj() { # <source> <coverage: 1|0> <optimisation>
   local cov=()
   [ "$2" = 1 ] && cov=(-fsanitize=fuzzer-no-link)
-  "$CXX" "${RFLAGS[@]}" "${cov[@]}" -c "$1" -o "$ROUT/obj/$(basename "$1" .cpp).o"
+  "$CXX" "${RFLAGS[@]}" "$3" "${cov[@]}" -c "$1" -o "$ROUT/obj/$(basename "$1" .cpp).o"
 }
 pids=()
-for src in scene_xml.cpp:1 mesh.cpp:1 scene.cpp:1 mesh_accel.cpp:0 camera.cpp:0; do
-  build_obj "examples/renderer/${src%%:*}" "${src##*:}" & pids+=($!)
+for src in scene.cpp:1:-O1 scene_xml.cpp:1:-O0 mesh.cpp:1:-O0 mesh_accel.cpp:0:-O0 camera.cpp:0:-O0; do
+  IFS=: read -r file cov opt <<<"$src"
+  build_obj "examples/renderer/$file" "$cov" "$opt" & pids+=($!)
   if [ "${#pids[@]}" -ge 2 ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
 done
 for p in "${pids[@]}"; do wait "$p"; done
 LIBS=(-lembree3 -ltinyobjloader_double -lpugixml)
+pids=()
 for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
-  "$CXX" "${RFLAGS[@]}" -fsanitize=fuzzer "fuzz/$t.cpp" "$ROUT"/obj/*.o "${LIBS[@]}" -o "$ROUT/$t" &
+  "$CXX" "${RFLAGS[@]}" -O0 -fsanitize=fuzzer "fuzz/$t.cpp" "$ROUT"/obj/*.o "${LIBS[@]}" -o "$ROUT/$t" & pids+=($!)
 done
-wait
+for p in "${pids[@]}"; do wait "$p"; done  # not a bare `wait`: that would also reap the MERL fuzzer
 echo "fuzz.sh: renderer fuzzers built in $(( $(date +%s) - rstart ))s"
-failed=0
+# The three run at the same time (each for RSECONDS), then each is checked.
+declare -A fpid
 for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
   corpus=fuzz/corpus/${t%_fuzz}
   rm -rf "$ROUT/$t.work" && mkdir -p "$ROUT/$t.work/corpus" "$ROUT/$t.work/artifacts"
-  set +e
   # -max_len 4096 with -rss_limit_mb 2048: inputs that claim huge counts or nest deeply must
   # fail fast in bounded memory; -timeout 10 catches hangs.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     "$ROUT/$t" -max_total_time="$RSECONDS" -max_len=4096 -timeout=10 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$ROUT/$t.work/artifacts/" "$ROUT/$t.work/corpus" "$corpus" \
-    > "$ROUT/$t.log" 2>&1
-  status=$?
-  set -e
+    > "$ROUT/$t.log" 2>&1 &
+  fpid[$t]=$!
+done
+failed=0
+for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
+  status=0
+  wait "${fpid[$t]}" || status=$?
   runs=$(grep -Eo "stat::number_of_executed_units: *[0-9]+" "$ROUT/$t.log" | grep -Eo "[0-9]+$" || echo "?")
   if [ "$status" -ne 0 ] || [ -n "$(ls -A "$ROUT/$t.work/artifacts")" ]; then
     grep -E "ERROR|runtime error|deadly|==[0-9]+==" "$ROUT/$t.log" | head -n 20 >&2 || true
@@ -114,5 +134,6 @@ for t in scene_xml_fuzz obj_loader_fuzz scene_json_fuzz; do
   fi
 done
 echo "fuzz.sh: renderer fuzzers: $(( $(date +%s) - rstart ))s in total (build + run)"
+check_merl || failed=1
 [ "$failed" = 0 ] || exit 1
 echo "fuzz.sh: ok, no crashes"
