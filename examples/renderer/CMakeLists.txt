@@ -48,7 +48,7 @@ endif()
 # Renderer: lsr_render (scene, camera, sampler, path, film, pt, mlt and its moves; the file map
 # is in docs/renderer.md §10) and localsigma-render, its command line (CLI11, Debian
 # libcli11-dev):
-#   test_renderer_scene, _unbiased, _sigma_modes, _surface_param, _hslt_move, _mesh   Catch2 tests (LOCALSIGMA_BUILD_TESTS)
+#   test_renderer_scene, _unbiased, _sigma_modes, _surface_param, _hslt_move, _mesh, _refraction   Catch2 tests
 #   render_cli_*                                   command-line tests (render_cli_test.sh)
 find_package(Threads REQUIRED)
 # Triangle meshes (docs/renderer.md §2): OBJ files through tinyobjloader (Debian
@@ -81,7 +81,7 @@ add_executable(localsigma-render render_main.cpp)
 target_link_libraries(localsigma-render PRIVATE lsr_render CLI11::CLI11 localsigma_project_warnings)
 
 if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
-  foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move mesh)
+  foreach(_t IN ITEMS unbiased scene sigma_modes surface_param hslt_move mesh refraction)
     add_executable(test_renderer_${_t} tests/${_t}_test.cpp)
     target_link_libraries(test_renderer_${_t} PRIVATE lsr_render localsigma_project_warnings localsigma_catch_main)
     target_compile_definitions(test_renderer_${_t} PRIVATE LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -92,6 +92,12 @@ if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_catch_main)
   catch_discover_tests(test_renderer_surface_param TEST_PREFIX "test_renderer_surface_param:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_hslt_move TEST_PREFIX "test_renderer_hslt_move:" PROPERTIES LABELS "renderer")
   catch_discover_tests(test_renderer_mesh TEST_PREFIX "test_renderer_mesh:" PROPERTIES LABELS "renderer")
+  # Refraction (docs/renderer.md §6): closed forms (label renderer) and the statistical glass test,
+  # registered apart so that it carries the label "statistical" (optimised build only).
+  catch_discover_tests(test_renderer_refraction TEST_SPEC "~[statistical]" TEST_PREFIX "test_renderer_refraction:"
+    PROPERTIES LABELS "renderer")
+  catch_discover_tests(test_renderer_refraction TEST_SPEC "[statistical]" TEST_PREFIX "test_renderer_refraction:"
+    PROPERTIES LABELS statistical TIMEOUT 600)
   # Statistical convergence tests (~2 min at -O2 on 2 free cores, half of it the HSLT move):
   # labelled "statistical"; scripts/test.sh runs them in the optimised build only
   # (-LE statistical in the sanitizer build).

@@ -41,6 +41,7 @@ void HsltStats::add(const HsltStats& o) {
     walks += o.walks;
     iterations += o.iterations;
     reprojections += o.reprojections;
+    refraction_vertices += o.refraction_vertices;
     for (auto [a, b] : {std::pair{&glossy, &o.glossy}, std::pair{&diffuse, &o.diffuse}}) {
         a->vertices += b->vertices;
         a->capped += b->capped;
@@ -66,7 +67,7 @@ hs::SurfaceVertex surface_vertex(const Geometry& g, V2 uv, double orient) {
     v.dndv = d.dndv * orient;
     v.d2pdu2 = d.d2pdu2;
     v.d2pdudv = d.d2pdudv;
-    v.type = hs::VertexType::reflect();  // every library model is a BRDF (docs/renderer.md §9)
+    v.type = hs::VertexType::reflect();  // the caller sets a refraction (WalkSurface::type)
     return v;
 }
 
@@ -201,12 +202,14 @@ WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, 
             if (surf[i].geometry) {
                 inside = inside && in_domain(*surf[i].geometry, uv_new[i]);
                 if (inside) sv_new[i] = surface_vertex(*surf[i].geometry, uv_new[i], orient[i]);
+                sv_new[i].type = surf[i].type;
             } else {
                 inside = inside &&
                          mesh_step(surf[i], i == 0 ? first : sv_new[i - 1].p, uv_new[i], prim_new[i], reprojections);
                 if (inside)
                     sv_new[i] = mesh_surface_vertex(surf[i].scene->meshes[std::size_t(surf[i].mesh)],
                                                     std::uint32_t(prim_new[i]), uv_new[i], orient[i]);
+                sv_new[i].type = surf[i].type;
             }
         }
         left = left || !inside;
@@ -269,6 +272,9 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
             if (!in_domain(g, cache.uv[j])) return false;
             cache.sv[j] = surface_vertex(g, cache.uv[j], cache.orient[j]);
         }
+        // reflection or refraction (η_o/η_i) as the path does it at this vertex (a light: no material)
+        if (const Material* m = material_at(s, p.v[j].shape))
+            cache.sv[j].type = scattering_type(*m, p.v[j].n, prev - p.v[j].p, p.v[j + 1].p - p.v[j].p);
     }
     hs::ChainJacobian J;
     if (!hs::evaluate_chain(cam, cache.sv, p.v.back().p, cache.h, &J)) return false;
@@ -304,8 +310,10 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
         if (!cache.diffuse[j]) {
             const V3 prev = j == 0 ? cam : p.v[j - 1].p;
             const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);
-            sigma = c.sigma(*m, fr.to_local(glm::normalize(prev - cache.sv[j].p)),
-                            fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)));
+            // in the BSDF's frame: a transmitting material seen from inside is mirrored (Material::eval)
+            const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
+            sigma = c.sigma(*m, Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in),
+                            Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in));
         }
         cache.steps[j] = hs::step_from_sigma(sigma, c.step);
     }
@@ -353,6 +361,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     for (std::size_t j = 0; j < n; ++j) {
         auto& pc = cx.diffuse[j] ? st.diffuse : st.glossy;
         ++pc.vertices;
+        if (cx.sv[j].type.interaction == hs::Interaction::refraction) ++st.refraction_vertices;
         double total = 0;
         for (const auto& v : cx.steps) total += v.sigma;
         pc.share += cx.steps[j].sigma / total;
@@ -364,7 +373,10 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     std::vector<Vec2> target(n), h(n);
     for (std::size_t j = 0; j < n; ++j) target[j] = cx.h[j] + cx.L[j].apply(g[j]);
     std::vector<WalkSurface> geo(n);
-    for (std::size_t j = 0; j < n; ++j) geo[j] = walk_surface(s, x.v[j]);
+    for (std::size_t j = 0; j < n; ++j) {
+        geo[j] = walk_surface(s, x.v[j]);
+        geo[j].type = cx.sv[j].type;
+    }
     const V3 cam = s.camera.position, last = x.v.back().p;
     std::vector<hs::SurfaceVertex> sv = cx.sv;
     std::vector<V2> uv = cx.uv;
@@ -402,6 +414,19 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         if (!(glm::dot(sv[j].n, prev - sv[j].p) > 0) || !(glm::dot(y.v[j].n * cx.orient[j], prev - sv[j].p) > 0)) {
             ++st.side_failures;
             return false;
+        }
+        // at a transmitting material the path must also leave to the same side as in x: a
+        // reflection stays one and a refraction stays one (the constraint's type is x's; the
+        // reverse walk uses y's, so the pair is rejected in both directions)
+        const Material* m = material_at(s, x.v[j].shape);
+        if (m && m->transmissive()) {
+            const V3 next = j + 1 == n ? last : sv[j + 1].p;
+            const double sg = glm::dot(y.v[j].n * cx.orient[j], next - sv[j].p), ss = glm::dot(sv[j].n, next - sv[j].p);
+            const bool through = cx.sv[j].type.interaction == hs::Interaction::refraction;
+            if (!(through ? sg < 0 && ss < 0 : sg > 0 && ss > 0)) {
+                ++st.side_failures;
+                return false;
+            }
         }
     }
     fy = path_contribution(s, y, rgb_y);
@@ -478,6 +503,7 @@ nlohmann::json hslt_stats_json(const HsltStats& st) {
     j["state_failures"] = st.state_failures;
     j["mean_iterations"] = per(double(st.iterations), double(st.walks));
     j["mesh_reprojections"] = st.reprojections;
+    j["refraction_vertices"] = st.refraction_vertices;
     for (auto [name, pc] : {std::pair{"glossy", &st.glossy}, std::pair{"diffuse", &st.diffuse}}) {
         j[name] = {{"vertices", pc->vertices},
                    {"mean_budget_share", per(pc->share, double(pc->vertices))},

@@ -28,8 +28,9 @@ struct HsltContext {
     HsltOptions opt;
     localsigma::hslt::StepOptions step;  ///< s = clamp(scale·√(2/π)·σ, s_min, s_max)
     double pixel_sigma = 1;              ///< film step of the k = 1 move (pixels)
-    /// σ of a glossy vertex from its local directions (i towards x_{j−1}, o towards x_{j+1}, in
-    /// a frame whose z is the normal facing x_{j−1}).
+    /// σ of a glossy vertex from its local directions (i towards x_{j−1}, o towards x_{j+1}) in
+    /// the material's BSDF frame: z is the normal facing x_{j−1}, or for a transmitting material
+    /// its outside normal (Material::eval).
     std::function<double(const Material&, const V3& i, const V3& o)> sigma;
 };
 
@@ -61,6 +62,8 @@ struct WalkSurface {
     const Geometry* geometry = nullptr;  ///< an analytic shape, or
     const Scene* scene = nullptr;        ///< a mesh: scene->meshes[mesh], re-projected through scene->accel
     int mesh = -1;
+    /// the vertex's constraint: reflection, or refraction with η = η_o/η_i (the walk keeps it)
+    localsigma::hslt::VertexType type{};
 };
 
 /// The surface of inner vertex v of a path.

@@ -32,7 +32,8 @@ struct HsltStats {
     std::uint64_t reverse_failures = 0, occlusion_failures = 0, side_failures = 0, film_failures = 0;
     std::uint64_t zero_contribution = 0, state_failures = 0;  ///< f(y) = 0; x or y not walkable
     std::uint64_t walks = 0, iterations = 0;                  ///< forward walks and their iterations
-    std::uint64_t reprojections = 0;  ///< walk steps on a mesh that left their triangle (re-projected by a ray)
+    std::uint64_t reprojections = 0;        ///< walk steps on a mesh that left their triangle (re-projected by a ray)
+    std::uint64_t refraction_vertices = 0;  ///< perturbed vertices with a refraction constraint (Σ over steps)
     struct PerClass {
         std::uint64_t vertices = 0, capped = 0;  ///< capped: the step is below s_j on an axis
         double share = 0;                        ///< Σ w_j = σ_j/Σσ

@@ -33,8 +33,10 @@ double independent_pdf(const MltContext& c, const Path& p) {
         const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
         if (!m) return 0.0;
         const VertexLocal L = vertex_local(s, p, j);
-        if (!(L.i.z > 0 && L.o.z > 0 && L.d2 > 0)) return 0.0;
-        return m->pdf(L.i, L.o) * std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo)) / L.d2;
+        const V3& ng = p.v[std::size_t(j - 1)].n;
+        const V3 wi = L.frame.to_world(L.i);
+        if (!(L.d2 > 0) || !scattering_ok(*m, ng, wi, L.wo, L.i.z, L.o.z)) return 0.0;
+        return m->pdf(L.i, L.o, seen_from_inside(*m, ng, wi)) * std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo)) / L.d2;
     };
     for (int j = 1; j <= k - 2; ++j) pdf *= bsdf_area(j);
     pdf *= 0.5 * bsdf_area(k - 1) + 0.5 * s.light_pdf_area(p.v.back().shape);
@@ -75,8 +77,9 @@ Path independent_path(const MltContext& c, Rng& rng) {
             return p;
         }
         const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-        const auto smp = m->sample(i, u0, u1, u2);
-        if (!smp || !(smp->o.z > 0)) {
+        const auto smp = m->sample(i, u0, u1, u2, seen_from_inside(*m, hit->n, wi));
+        // o.z < 0: a transmission (transmitting materials only; path_contribution checks the sides)
+        if (!smp || !(smp->o.z > 0 || (m->transmissive() && smp->o.z < 0))) {
             p.v.clear();
             return p;
         }

@@ -41,6 +41,7 @@ void annotate_light(const MltContext& c, State& st) {
     const Scene& s = c.s;
     const Path& p = st.path;
     st.hl.clear();
+    st.hlt.clear();
     st.log_jacobian_light = 0;
     st.sigma_light = false;
     st.c = c.opt.caustic_prob > 0 ? last_break(s, p) : 0;
@@ -52,21 +53,27 @@ void annotate_light(const MltContext& c, State& st) {
         V3 i, o, wo;
         light_side_local(p, j, i, o, wo);
         const double d2 = glm::dot(xp.p - x.p, xp.p - x.p);
-        const auto hslope = hs::half_vector_slope(i, o, hs::VertexType{});
-        double jac = hs::jacobian_solid_angle(i, o, hs::VertexType{}) * d2 / std::abs(glm::dot(xp.n, wo));
+        // the held direction (towards the light) is this move's i: the type's η is η_o/η_i for it
+        const hs::VertexType ty =
+            scattering_type(*material_of(s, x.shape), x.n, unit_or_zero(p.v[std::size_t(j)].p - x.p), wo);
+        const bool through = ty.interaction == hs::Interaction::refraction;
+        const auto hslope = hs::half_vector_slope(i, o, ty);
+        double jac = hs::jacobian_solid_angle(i, o, ty) * d2 / std::abs(glm::dot(xp.n, wo));
         if (j - 1 == 1) {  // x1 is fixed by the film point: the density is in du
             const V3 e = s.camera.position - xp.p;
             const double e2 = glm::dot(e, e);
             jac *=
                 s.camera.film_per_solid_angle(-e / std::sqrt(e2)) * std::abs(glm::dot(xp.n, e)) / (e2 * std::sqrt(e2));
         }
-        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(i.z > 0 && o.z > 0)) {
+        if (!hslope || !(jac > 0) || !std::isfinite(jac) || !(i.z > 0 && (through ? o.z < 0 : o.z > 0))) {
             st.c = 0;
             st.hl.clear();
+            st.hlt.clear();
             st.log_jacobian_light = 0;
             return;
         }
         st.hl.push_back(V3(hslope->x, hslope->y, 0));
+        st.hlt.push_back(ty);
         st.log_jacobian_light += std::log(jac);
     }
 }
@@ -77,16 +84,20 @@ bool annotate(const MltContext& c, State& st) {
     const Scene& s = c.s;
     st.b = first_break(s, st.path);
     st.h.clear();
+    st.ht.clear();
     st.log_jacobian = 0;
     st.sigma_eye = false;
     for (int j = 1; j < st.b; ++j) {
+        const Vertex& x = st.path.v[std::size_t(j - 1)];
         const Vertex& xn = st.path.v[std::size_t(j)];
         const VertexLocal L = vertex_local(s, st.path, j);
-        const auto hslope = hs::half_vector_slope(L.i, L.o, hs::VertexType{});
+        const hs::VertexType ty = scattering_type(*material_of(s, x.shape), x.n, L.frame.to_world(L.i), L.wo);
+        const auto hslope = hs::half_vector_slope(L.i, L.o, ty);
         if (!hslope) return false;
-        const double jac = hs::jacobian_solid_angle(L.i, L.o, hs::VertexType{}) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
+        const double jac = hs::jacobian_solid_angle(L.i, L.o, ty) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
         if (!(jac > 0) || !std::isfinite(jac)) return false;
         st.h.push_back(V3(hslope->x, hslope->y, 0));
+        st.ht.push_back(ty);
         st.log_jacobian += std::log(jac);
     }
     annotate_light(c, st);
@@ -105,17 +116,29 @@ void ensure_sigma(const MltContext& c, State& st, bool light_side) {
     for (int q = 0; q < n; ++q) {
         const int j = light_side ? st.path.k() - 1 - q : q + 1;
         const Material& m = *material_of(c.s, st.path.v[std::size_t(j - 1)].shape);
-        V3 i, o, wo;
+        V3 i, o, wo, wi;
+        const Vertex& x = st.path.v[std::size_t(j - 1)];
         if (light_side) {
             light_side_local(st.path, j, i, o, wo);
+            wi = unit_or_zero(st.path.v[std::size_t(j)].p - x.p);
         } else {
             const VertexLocal L = vertex_local(c.s, st.path, j);
             i = L.i;
             o = L.o;
+            wi = L.frame.to_world(L.i);
         }
-        sig.push_back(vertex_sigma(c, m, i, o));
+        // σ in the BSDF's own frame (a transmitting material seen from inside: mirrored)
+        const bool inside = seen_from_inside(m, x.n, wi);
+        sig.push_back(vertex_sigma(c, m, Material::mirror_if(i, inside), Material::mirror_if(o, inside)));
         step.push_back(hs::step_from_sigma(sig.back(), c.step).s);
     }
+}
+
+bool same_types(const std::vector<hs::VertexType>& a, const std::vector<hs::VertexType>& b) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t j = 0; j < a.size(); ++j)
+        if (!same_type(a[j], b[j])) return false;
+    return true;
 }
 
 double chain_proposal_ratio(const std::vector<V3>& hx, const std::vector<V3>& hy, const std::vector<double>& sx,

@@ -33,17 +33,20 @@ struct MltContext {
 struct State {
     Path path;
     Rgb rgb{0};
-    double f = 0;               ///< luminance of the contribution
-    double pdf_ind = 0;         ///< independent-sampler density (large-step acceptance)
-    int b = 0;                  ///< first non-glossy vertex (diffuse or the light), 1-based
-    std::vector<V3> h;          ///< slope of the half vector at glossy vertices 1 … b−1 (xy used)
+    double f = 0;        ///< luminance of the contribution
+    double pdf_ind = 0;  ///< independent-sampler density (large-step acceptance)
+    int b = 0;           ///< first non-glossy vertex (diffuse or the light), 1-based
+    std::vector<V3> h;   ///< slope of the half vector at glossy vertices 1 … b−1 (xy used)
+    /// reflection or refraction (η = η_o/η_i) at those vertices: the half vector's type, kept by the move
+    std::vector<localsigma::hslt::VertexType> ht;
     std::vector<double> s;      ///< step at those vertices (valid once sigma_eye is set)
     std::vector<double> sigma;  ///< σ at those vertices (valid once sigma_eye is set)
     double log_jacobian = 0;    ///< Σ ln |∂x_{j+1}/∂h_j| over the glossy vertices
     // light-side chain (the caustic move, docs/renderer.md §5.7): x_c is the last diffuse vertex,
     // x_{c+1} … x_{k−1} are glossy; entry q belongs to vertex k−1−q (the order of the move).
-    int c = 0;           ///< 0: the path has no light-side chain
-    std::vector<V3> hl;  ///< slope of the half vector, held direction towards the light
+    int c = 0;                                      ///< 0: the path has no light-side chain
+    std::vector<V3> hl;                             ///< slope of the half vector, held direction towards the light
+    std::vector<localsigma::hslt::VertexType> hlt;  ///< its type (η_o/η_i with i the held direction)
     std::vector<double> sl, sigmal;
     double log_jacobian_light = 0;  ///< Σ ln |∂x_{j−1}/∂h_j|, the last factor in film measure if c = 1
     // σ is a deterministic function of the path, so it is evaluated only when a move needs it
@@ -72,6 +75,9 @@ int last_break(const Scene& s, const Path& p);
 
 /// σ at a vertex with local directions (i, o), from the mode opt.sigma (sigma_modes.hpp).
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o);
+
+/// Whether two lists of vertex types are equal (a move keeps each vertex's type; docs/renderer.md §5.2).
+bool same_types(const std::vector<localsigma::hslt::VertexType>& a, const std::vector<localsigma::hslt::VertexType>& b);
 
 /// Fills b, h and the Jacobians of both chains of a state whose path and f are set (σ and the
 /// steps come from ensure_sigma, when a move needs them); false if invalid.

@@ -38,10 +38,12 @@ double path_contribution(const Scene& s, const Path& p, Rgb& rgb) {
         const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
         if (!m) return 0;
         const VertexLocal L = vertex_local(s, p, j);
-        if (!(L.i.z > 0 && L.o.z > 0 && L.d2 > 0)) return 0;
-        if (!geometric_reflection(p.v[std::size_t(j - 1)].n, L.frame.to_world(L.i), L.wo)) return 0;
+        if (!(L.d2 > 0)) return 0;
+        const V3& ng = p.v[std::size_t(j - 1)].n;
+        const V3 wi = L.frame.to_world(L.i);
+        if (!scattering_ok(*m, ng, wi, L.wo, L.i.z, L.o.z)) return 0;
         const double cos_next = std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo));
-        f *= m->eval(L.i, L.o) * (L.o.z * cos_next / L.d2);
+        f *= m->eval(L.i, L.o, seen_from_inside(*m, ng, wi)) * (std::abs(L.o.z) * cos_next / L.d2);
     }
     const Vertex& xl = p.v.back();
     const Shape& light = s.shapes[std::size_t(xl.shape)];

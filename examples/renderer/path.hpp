@@ -11,6 +11,7 @@
 #include "scene.hpp"
 
 #include <localsigma/core/vector.hpp>
+#include <localsigma/hslt/half_vector_space.hpp>
 
 #include <cmath>
 
@@ -57,6 +58,38 @@ inline Frame facing_frame(const Vertex& v, const V3& wi) { return facing_frame(v
 /// §5.3: shading normals are a change of the BSDF, the geometry decides the side).
 inline bool geometric_reflection(const V3& ng, const V3& wi, const V3& wo) {
     return glm::dot(ng, wi) * glm::dot(ng, wo) > 0;
+}
+/// A transmission as the geometry sees it: wi and wo on opposite sides of the geometric normal.
+inline bool geometric_transmission(const V3& ng, const V3& wi, const V3& wo) {
+    return glm::dot(ng, wi) * glm::dot(ng, wo) < 0;
+}
+
+/// Whether the scattering wi → wo (world, away from the surface) at a vertex with geometric normal
+/// ng and material m can carry light, with iz, oz the directions' z in the shading frame facing wi:
+/// wi above the shading horizon, and either a reflection (oz > 0, wi and wo on one side of ng) or,
+/// for a transmitting material only, a transmission (oz < 0, wi and wo on opposite sides of ng).
+/// The geometry decides the side, the shading normal only changes the BSDF (Veach 1997, §5.3).
+inline bool scattering_ok(const Material& m, const V3& ng, const V3& wi, const V3& wo, double iz, double oz) {
+    if (!(iz > 0)) return false;
+    if (oz > 0) return geometric_reflection(ng, wi, wo);
+    return m.transmissive() && oz < 0 && geometric_transmission(ng, wi, wo);
+}
+/// Whether wi lies on the inside of a transmitting material (its side of ng opposite the outside
+/// normal); false for a reflecting material. The `inside` of Material::eval/pdf/sample.
+inline bool seen_from_inside(const Material& m, const V3& ng, const V3& wi) {
+    return m.transmissive() && glm::dot(ng, wi) < 0;
+}
+/// The half-vector type of the scattering wi → wo (localsigma::hslt::VertexType): reflection,
+/// or, when wi and wo lie on opposite sides of ng (transmission), refraction with
+/// η = η_o/η_i, η_i the index of wi's side (Walter et al. 2007, Eq. 16: the generalised half vector
+/// ∝ wi + η·wo).
+inline localsigma::hslt::VertexType scattering_type(const Material& m, const V3& ng, const V3& wi, const V3& wo) {
+    if (!m.transmissive() || !geometric_transmission(ng, wi, wo)) return localsigma::hslt::VertexType::reflect();
+    return localsigma::hslt::VertexType::refract(seen_from_inside(m, ng, wi) ? 1 / m.eta : m.eta);
+}
+/// Equal vertex types (interaction and η).
+inline bool same_type(const localsigma::hslt::VertexType& a, const localsigma::hslt::VertexType& b) {
+    return a.interaction == b.interaction && a.effective_eta() == b.effective_eta();
 }
 
 /// v / |v|, or 0 for the zero vector.

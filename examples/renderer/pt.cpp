@@ -37,6 +37,7 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
         const Frame fr = facing_frame(hit->n, hit->ns, wi);
         const V3 i = fr.to_local(wi);
         if (!(i.z > 0)) break;
+        const bool inside = seen_from_inside(m, hit->n, wi);  // transmitting materials (docs/renderer.md §3)
         // next-event estimation: the path of length j + 1 ending on a light point (the three
         // numbers are drawn either way, so the stream layout does not depend on --indirect-only)
         const double ul0 = rng.uniform(), ul1 = rng.uniform(), ul2 = rng.uniform();
@@ -47,11 +48,14 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
                 const V3 wo = d / std::sqrt(d2);
                 const double cos_l = -glm::dot(ls_->n, wo);
                 const V3 o = fr.to_local(wo);
-                if (cos_l > 0 && o.z > 0 && geometric_reflection(hit->n, wi, wo) && s.visible(hit->p, ls_->p)) {
-                    const Rgb f = m.eval(i, o);
+                // a transmission at this vertex is connected like a reflection; a shadow ray through
+                // another (or this) dielectric surface is occluded (the light reaches such paths by
+                // BSDF sampling only)
+                if (cos_l > 0 && scattering_ok(m, hit->n, wi, wo, i.z, o.z) && s.visible(hit->p, ls_->p)) {
+                    const Rgb f = m.eval(i, o, inside);
                     const double p_light = ls_->pdf_area * d2 / cos_l;  // solid angle
-                    const double p_bsdf = m.pdf(i, o);
-                    const Rgb c = beta * f * s.shapes[std::size_t(ls_->shape)].emission * (o.z / p_light) *
+                    const double p_bsdf = m.pdf(i, o, inside);
+                    const Rgb c = beta * f * s.shapes[std::size_t(ls_->shape)].emission * (std::abs(o.z) / p_light) *
                                   power_heuristic(p_light, p_bsdf);
                     if (finite3(c)) L += c;
                 }
@@ -59,12 +63,12 @@ Rgb trace_pt(const Scene& s, const Ray& camera_ray, Rng& rng, const DepthRange& 
         }
         // BSDF sampling
         const double u0 = rng.uniform(), u1 = rng.uniform(), u2 = rng.uniform();
-        const auto smp = m.sample(i, u0, u1, u2);
-        if (!smp || !(smp->pdf > 0) || !(smp->o.z > 0)) break;
-        beta *= smp->weight;
-        if (!finite3(beta) || !(luminance(beta) > 0)) break;
+        const auto smp = m.sample(i, u0, u1, u2, inside);
+        if (!smp || !(smp->pdf > 0)) break;
         const V3 wo = fr.to_world(smp->o);
-        if (!geometric_reflection(hit->n, wi, wo)) break;
+        if (!scattering_ok(m, hit->n, wi, wo, i.z, smp->o.z)) break;
+        beta *= smp->weight;  // includes (η_i/η_o)² on a transmission (Material::sample)
+        if (!finite3(beta) || !(luminance(beta) > 0)) break;
         const Ray r{hit->p, wo};
         const auto next = s.intersect(r);
         if (!next) break;

@@ -39,14 +39,18 @@ bool eye_step(const MltContext& c, const State& x, State& y, Rng& rng, double& l
         const V3 i = fr.to_local(-r.d);
         const ls::Vec2<double> hx(x.h[std::size_t(j - 1)].x, x.h[std::size_t(j - 1)].y);
         const auto hp = hx + g[std::size_t(j - 1)] * x.s[std::size_t(j - 1)];
-        const auto inv = hs::outgoing_from_slope(i, hp, hs::VertexType{});
-        if (inv.failure != hs::InverseFailure::none || !(inv.o.z > 0)) return false;
+        // x's type at this vertex: reflect, or refract with x's η (y's types are compared below)
+        const hs::VertexType ty = x.ht[std::size_t(j - 1)];
+        const auto inv = hs::outgoing_from_slope(i, hp, ty);
+        if (!inv.ok() || !(ty.interaction == hs::Interaction::reflection ? inv.o.z > 0 : inv.o.z < 0)) return false;
         r = Ray{hit->p, fr.to_world(inv.o)};
     }
     if (x.b < x.path.k() && !s.visible(y.path.v[std::size_t(x.b - 1)].p, y.path.v[std::size_t(x.b)].p)) return false;
     y.f = path_contribution(s, y.path, y.rgb);
     if (!(y.f > 0)) return false;
-    if (!annotate(c, y) || y.b != x.b) return false;
+    // the reverse move uses y's types: it can return to x only if they are x's (a vertex that
+    // reflected in x and refracts in y, or is reached from the other side, is rejected both ways)
+    if (!annotate(c, y) || y.b != x.b || !same_types(y.ht, x.ht)) return false;
     ensure_sigma(c, y, false);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian - x.log_jacobian;
     if (!c.opt.drop_proposal_ratio) {
@@ -75,8 +79,9 @@ bool caustic_step(const MltContext& c, const State& x, State& y, Rng& rng, doubl
         const Frame fr = facing_frame(xv, held);
         const V3 i = fr.to_local(held);
         const auto hp = ls::Vec2<double>(x.hl[q].x, x.hl[q].y) + g[q] * x.sl[q];
-        const auto inv = hs::outgoing_from_slope(i, hp, hs::VertexType{});
-        if (inv.failure != hs::InverseFailure::none || !(inv.o.z > 0)) return false;
+        const hs::VertexType ty = x.hlt[q];
+        const auto inv = hs::outgoing_from_slope(i, hp, ty);
+        if (!inv.ok() || !(ty.interaction == hs::Interaction::reflection ? inv.o.z > 0 : inv.o.z < 0)) return false;
         const V3 dir = fr.to_world(inv.o);
         const auto hit = s.intersect(Ray{xv.p, dir});
         if (!hit || hit->shape != x.path.v[std::size_t(j - 2)].shape) return false;
@@ -94,7 +99,7 @@ bool caustic_step(const MltContext& c, const State& x, State& y, Rng& rng, doubl
     }
     y.f = path_contribution(s, y.path, y.rgb);
     if (!(y.f > 0)) return false;
-    if (!annotate(c, y) || y.b != x.b || y.c != x.c) return false;
+    if (!annotate(c, y) || y.b != x.b || y.c != x.c || !same_types(y.hlt, x.hlt)) return false;
     ensure_sigma(c, y, true);  // the reverse step
     log_ratio = std::log(y.f) - std::log(x.f) + y.log_jacobian_light - x.log_jacobian_light;
     if (!c.opt.drop_proposal_ratio) log_ratio += chain_proposal_ratio(x.hl, y.hl, x.sl, y.sl);

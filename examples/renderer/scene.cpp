@@ -20,7 +20,16 @@ using json = nlohmann::json;
 
 double luminance(const Rgb& c) { return ls::kLuminanceR * c.x + ls::kLuminanceG * c.y + ls::kLuminanceB * c.z; }
 
-std::optional<ls::BsdfSample> Material::sample(const V3& i, double u1, double u2, double u3) const {
+std::optional<ls::BsdfSample> Material::sample(const V3& i, double u1, double u2, double u3, bool inside) const {
+    if (transmissive()) {
+        auto s = bsdf.sample(mirror_if(i, inside), u1, u2, u3);
+        if (!s || !(s->pdf > 0)) return std::nullopt;
+        s->o = mirror_if(s->o, inside);
+        // a transmission from i's side (index η_i) to the other (η_o): f(o → i) = f(i → o)·(η_i/η_o)²
+        // (Veach 1997, Eq. 5.14; the library's reciprocity test, tests/bsdf/dielectric_test.cpp)
+        if (s->o.z < 0) s->weight *= inside ? eta * eta : 1 / (eta * eta);
+        return s;
+    }
     if (!sampler) return bsdf.sample(i, u1, u2, u3);
     auto s = sampler->sample(i, u1, u2, u3);
     if (!s || !(s->pdf > 0)) return std::nullopt;
@@ -174,11 +183,12 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
     }
     const std::string desc_path = desc == &v ? path : path + (bake ? ".bake_merl" : ".bsdf");
     ls::AnyBsdf<double> source = parse_bsdf(*desc, desc_path, base);
-    // The renderer's paths reflect only (docs/renderer.md): a transmitting material is refused
-    // rather than rendered as if its light below the surface did not exist.
-    if (source.transmission_eta() > 0)
+    // A transmitting material (the rough dielectric) is evaluated as it is: a MERL table holds
+    // one hemisphere of reflection only.
+    m.eta = source.transmission_eta();
+    if (bake && m.transmissive())
         fail(desc_path,
-             "a dielectric (transmitting) material is not supported by this renderer: its paths do not refract");
+             "a dielectric (transmitting) material cannot be baked into a MERL table (it holds reflection only)");
     if (bake) {
         try {
             m.bsdf = ls::MerlBsdf<double>(ls::bake_merl<double>(source));

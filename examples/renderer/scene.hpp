@@ -63,11 +63,37 @@ struct Material {
     double global_sigma = 1;  ///< σ of `--sigma global` (the ndf_moment fit unless the scene gives it)
     GlobalSigmaSource global_sigma_source = GlobalSigmaSource::fit;
 
-    Rgb eval(const V3& i, const V3& o) const { return bsdf.eval(i, o); }
-    /// Solid-angle pdf of sample().
-    double pdf(const V3& i, const V3& o) const { return sampler ? sampler->pdf(i, o) : bsdf.pdf(i, o); }
-    /// Samples o; the weight is f·cos θo/pdf of *this* material (eval of the table, pdf of the proposal).
-    std::optional<localsigma::BsdfSample> sample(const V3& i, double u1, double u2, double u3) const;
+    /// η = n_inside/n_outside of a transmitting material (RoughDielectric: the outside is the
+    /// side the shading normal points to), 0 for a reflecting one (docs/renderer.md §3).
+    double eta = 0;
+    bool transmissive() const { return eta > 0; }
+
+    // The three queries take i (towards the camera side of the path) and o (towards the light
+    // side) in the shading frame facing i (z = the normal on i's side). `inside` (transmitting
+    // materials only, else ignored) says that i's side is the material's inside: the BSDF's own
+    // frame has z towards its outside, so there the directions are mirrored (z → −z).
+
+    /// The BSDF of the path: radiance arriving along o and leaving along i. For a reflecting
+    /// model bsdf.eval(i, o) (reciprocal); for a transmitting one Walter's f(o → i), i.e.
+    /// bsdf.eval(o, i) in its frame (bsdf/dielectric.hpp: eval(a, b) is f for light arriving
+    /// along −a, leaving along b).
+    Rgb eval(const V3& i, const V3& o, bool inside = false) const {
+        if (!transmissive()) return bsdf.eval(i, o);
+        return bsdf.eval(mirror_if(o, inside), mirror_if(i, inside));
+    }
+    /// Solid-angle pdf of sample(): o given i.
+    double pdf(const V3& i, const V3& o, bool inside = false) const {
+        if (transmissive()) return bsdf.pdf(mirror_if(i, inside), mirror_if(o, inside));
+        return sampler ? sampler->pdf(i, o) : bsdf.pdf(i, o);
+    }
+    /// Samples o given i; the weight is eval(i, o)·|cos θo|/pdf of *this* material (eval of the
+    /// table, pdf of the proposal; for a transmitting model the library's sample weight
+    /// f(i → o)|cos θo|/pdf times (η_i/η_o)², the factor between f(i → o) and f(o → i): Veach
+    /// 1997, Eq. 5.14). o.z < 0 is a transmission (transmitting materials only).
+    std::optional<localsigma::BsdfSample> sample(const V3& i, double u1, double u2, double u3,
+                                                 bool inside = false) const;
+
+    static V3 mirror_if(const V3& v, bool mirror) { return mirror ? V3(v.x, v.y, -v.z) : v; }
 };
 
 class MeshAccel;

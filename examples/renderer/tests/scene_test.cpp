@@ -139,8 +139,10 @@ TEST_CASE("malformed scenes give errors with the JSON path", "[renderer]") {
                Catch::Contains("scene.shapes[0].material"));
     CHECK_THAT(scene_error(scene(R"({"m": {"type": "beckmann", "alpha": -1}})", "[" + light + "]")),
                Catch::Contains("scene.materials.m.alpha"));
-    CHECK_THAT(scene_error(scene(R"({"m": {"type": "dielectric", "eta": 1.5, "alpha": 0.1}})", "[" + light + "]")),
-               Catch::Contains("scene.materials.m: a dielectric") && Catch::Contains("do not refract"));
+    CHECK(scene_error(scene(R"({"m": {"type": "dielectric", "eta": 1.5, "alpha": 0.1}})", "[" + light + "]")).empty());
+    CHECK_THAT(scene_error(scene(R"({"m": {"bake_merl": {"type": "dielectric", "eta": 1.5, "alpha": 0.1}}})",
+                                 "[" + light + "]")),
+               Catch::Contains("scene.materials.m.bake_merl: a dielectric") && Catch::Contains("MERL"));
     CHECK_THAT(scene_error(scene(R"({"m": {"bsdf": {"type": "lambert"}, "vertex": "shiny"}})", "[" + light + "]")),
                Catch::Contains("scene.materials.m.vertex"));
     CHECK_THAT(scene_error(scene("{}", R"([{"type": "sphere", "center": [0, "a", 0], "radius": 1, "emission": 1}])")),
