@@ -73,7 +73,8 @@ int first_break(const Scene& s, const Path& p);
 /// The last diffuse vertex c if x_{c+1} … x_{k−1} are glossy and there is at least one; else 0.
 int last_break(const Scene& s, const Path& p);
 
-/// σ at a vertex with local directions (i, o), from the mode opt.sigma (sigma_modes.hpp).
+/// σ at a vertex with local directions (i, o) in the material's BSDF frame (a transmitting
+/// material seen from inside: mirrored, Material::eval), from the mode opt.sigma (sigma_modes.hpp).
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o);
 
 /// Whether two lists of vertex types are equal (a move keeps each vertex's type; docs/renderer.md §5.2).
