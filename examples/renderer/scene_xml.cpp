@@ -57,7 +57,8 @@ constexpr std::array<ConductorName, 5> kConductorNames{{
     {"Cr", "chrome"},
 }};
 
-constexpr const char* kSupportedBsdfs = "diffuse, roughconductor, roughplastic, roughcoating, blendbsdf, twosided";
+constexpr const char* kSupportedBsdfs =
+    "diffuse, roughconductor, roughplastic, roughcoating, roughdielectric, blendbsdf, twosided";
 constexpr const char* kSupportedShapes = "obj, rectangle, sphere, disk, cylinder";
 constexpr const char* kSupportedSceneChildren = "default, include, sensor, integrator, bsdf (with an id), shape";
 constexpr int kMaxBsdfDepth = 16;
@@ -1031,12 +1032,27 @@ private:
             if (lobes.size() > 64) fail(n, "more than 64 lobes after flattening the nested blends");
             return {{"type", "mix"}, {"lobes", lobes}};
         }
-        if (type == "dielectric" || type == "roughdielectric" || type == "thindielectric") {
-            // The one place where transmitting materials would be mapped (to {"type":"dielectric"})
-            // once the renderer's paths refract.
-            fail(n, "refraction is not supported in XML scenes: this renderer's paths do not refract");
+        if (type == "roughdielectric") {
+            // Walter et al. 2007's rough interface, as in Mitsuba 0.6: η = intIOR/extIOR, separable
+            // shadowing G1(i)·G1(o) (Eq. 23), bk7 inside and air outside by default.
+            const auto [dist, alpha] = roughness(p, n, true);
+            const double in = ior(p, "intIOR", 1.5046), ex = ior(p, "extIOR", kAirIor);
+            check_spec("specularReflectance");
+            check_spec("specularTransmittance");
+            p.finish(
+                "distribution, alpha, alphaU, alphaV, intIOR, extIOR, specularReflectance (1), "
+                "specularTransmittance (1); ignored: sampleVisible (sampling only)",
+                {"sampleVisible"});
+            no_nested();
+            return {{"type", "dielectric"},
+                    {"eta", in / ex},
+                    {"alpha", alpha},
+                    {"distribution", dist},
+                    {"masking", "separable"}};
         }
-        if (type == "conductor" || type == "plastic" || type == "coating")
+        if (type == "thindielectric")
+            fail(n, "thindielectric is not supported (its two parallel interfaces are a delta transmission)");
+        if (type == "conductor" || type == "plastic" || type == "coating" || type == "dielectric")
             fail(n, "the smooth (delta) " + type +
                         " is not supported: the renderer's BSDFs must be finite functions (use rough" + type +
                         " with a small alpha)");

@@ -341,6 +341,19 @@ TEST_CASE("XML BSDFs map to the library's material descriptions", "[scene_xml]")
         CHECK(c["absorption"] == json::parse("[0.1, 0.2, 0.3]"));
         CHECK(c["base"]["type"] == "beckmann");
     }
+    SECTION("roughdielectric: η = intIOR/extIOR, Mitsuba's separable shadowing") {
+        CHECK(mat(R"(type="roughdielectric">)") == json{{"type", "dielectric"},
+                                                        {"eta", 1.5046 / 1.000277},
+                                                        {"alpha", 0.1},
+                                                        {"distribution", "beckmann"},
+                                                        {"masking", "separable"}});
+        const json g = mat(R"(type="roughdielectric"><string name="distribution" value="ggx"/>
+                              <float name="alpha" value="0.3"/><string name="intIOR" value="water"/>
+                              <float name="extIOR" value="1"/>)");
+        CHECK(g["eta"].get<double>() == 1.333);
+        CHECK(g["alpha"].get<double>() == 0.3);
+        CHECK(g["distribution"] == "ggx");
+    }
     SECTION("blendbsdf: (1 − w)·first + w·second, nested blends flattened") {
         const json b = mat(R"(type="blendbsdf"><float name="weight" value="0.25"/><bsdf type="diffuse"/>
                               <bsdf type="blendbsdf"><float name="weight" value="0.5"/><bsdf type="roughconductor"/>
@@ -371,8 +384,10 @@ TEST_CASE("unsupported XML elements are errors naming the element and its line",
         std::string body, expect;
     };
     const std::vector<Case> cases{
-        {R"(<bsdf type="roughdielectric" id="g"/>)", "refraction is not supported in XML scenes"},
-        {R"(<bsdf type="dielectric" id="g"/>)", "refraction is not supported in XML scenes"},
+        {R"(<bsdf type="dielectric" id="g"/>)", "smooth (delta) dielectric is not supported"},
+        {R"(<bsdf type="thindielectric" id="g"/>)", "thindielectric is not supported"},
+        {R"(<bsdf type="roughdielectric" id="g"><rgb name="specularTransmittance" value="0.5 0.5 0.5"/></bsdf>)",
+         "specularTransmittance ≠ 1 is not supported"},
         {R"(<bsdf type="conductor" id="g"/>)", "smooth (delta) conductor is not supported"},
         {R"(<bsdf type="plastic" id="g"/>)", "smooth (delta) plastic is not supported"},
         {R"(<bsdf type="coating" id="g"/>)", "smooth (delta) coating is not supported"},
