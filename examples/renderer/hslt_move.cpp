@@ -306,7 +306,7 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
         const Material* m = material_at(s, p.v[j].shape);
         if (!m) return false;
         double sigma = c.opt.diffuse_sigma;
-        cache.diffuse[j] = m->kind == VertexKind::diffuse;
+        cache.diffuse[j] = m->kind == localsigma::hslt::VertexClass::diffuse;
         if (!cache.diffuse[j]) {
             const V3 prev = j == 0 ? cam : p.v[j - 1].p;
             const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);

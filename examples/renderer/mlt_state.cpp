@@ -14,7 +14,7 @@ namespace hs = localsigma::hslt;
 int first_break(const Scene& s, const Path& p) {
     for (int j = 1; j < p.k(); ++j) {
         const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
-        if (!m || m->kind == VertexKind::diffuse) return j;
+        if (!m || m->kind == localsigma::hslt::VertexClass::diffuse) return j;
     }
     return p.k();
 }
@@ -23,7 +23,7 @@ int last_break(const Scene& s, const Path& p) {
     for (int j = p.k() - 1; j >= 1; --j) {
         const Material* m = material_of(s, p.v[std::size_t(j - 1)].shape);
         if (!m) return 0;
-        if (m->kind == VertexKind::diffuse) return j < p.k() - 1 ? j : 0;
+        if (m->kind == localsigma::hslt::VertexClass::diffuse) return j < p.k() - 1 ? j : 0;
     }
     return 0;
 }

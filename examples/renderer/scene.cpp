@@ -165,7 +165,7 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
     const json* desc = nullptr;
     bool bake = false;
     std::optional<double> given_sigma;
-    std::optional<VertexKind> kind;
+    std::optional<localsigma::hslt::VertexClass> kind;
     if (v.contains("type")) {
         desc = &v;
     } else {
@@ -176,7 +176,7 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
         desc = has_bsdf ? &v["bsdf"] : &v["bake_merl"];
         bake = has_bake;
         if (v.contains("vertex")) {
-            kind = parse<VertexKind>(string_at(v["vertex"], path + ".vertex"));
+            kind = parse<localsigma::hslt::VertexClass>(string_at(v["vertex"], path + ".vertex"));
             if (!kind) fail(path + ".vertex", "expected \"glossy\" or \"diffuse\", got " + describe(v["vertex"]));
         }
         if (v.contains("global_sigma"))
@@ -201,7 +201,7 @@ Material parse_material_entry(const std::string& name, const json& v, const std:
         m.bsdf = source;
     }
     const bool lambert = std::holds_alternative<ls::Lambert<double>>(m.bsdf.variant());
-    m.kind = kind.value_or(lambert ? VertexKind::diffuse : VertexKind::glossy);
+    m.kind = kind.value_or(lambert ? localsigma::hslt::VertexClass::diffuse : localsigma::hslt::VertexClass::glossy);
     if (given_sigma) {
         m.global_sigma = *given_sigma;
         m.global_sigma_source = GlobalSigmaSource::scene;

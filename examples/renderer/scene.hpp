@@ -15,6 +15,7 @@
 
 #include <localsigma/bsdf/any.hpp>
 #include <localsigma/core/vector.hpp>
+#include <localsigma/hslt/step_size.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -35,19 +36,20 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-/// The vertex class of a material for the HSLT perturbation (glossy: perturbed; diffuse: the
-/// perturbation ends and reconnects there).
-enum class VertexKind { glossy, diffuse };
 /// Where a material's `--sigma global` value comes from.
 enum class GlobalSigmaSource {
     fit,    ///< localsigma::global_sigma of the BSDF
     scene,  ///< the scene file's "global_sigma"
 };
 
+/// A material's vertex class for the HSLT perturbation is the library's
+/// localsigma::hslt::VertexClass (glossy: perturbed; diffuse: the perturbation ends and reconnects
+/// there). A scene names only those two: `specular` is what the library's step helper assigns a
+/// vertex from its σ, not a material setting.
 template <>
-struct EnumNames<VertexKind> {
-    static constexpr NameTable<VertexKind, 2> values{
-        {{VertexKind::glossy, "glossy"}, {VertexKind::diffuse, "diffuse"}}};
+struct EnumNames<localsigma::hslt::VertexClass> {
+    static constexpr NameTable<localsigma::hslt::VertexClass, 2> values{
+        {{localsigma::hslt::VertexClass::glossy, "glossy"}, {localsigma::hslt::VertexClass::diffuse, "diffuse"}}};
 };
 template <>
 struct EnumNames<GlobalSigmaSource> {
@@ -59,7 +61,7 @@ struct Material {
     std::string name;
     localsigma::AnyBsdf<double> bsdf;                    ///< evaluated (no cosine; local frame, z = normal)
     std::optional<localsigma::AnyBsdf<double>> sampler;  ///< sampling proposal if not bsdf itself
-    VertexKind kind = VertexKind::glossy;
+    localsigma::hslt::VertexClass kind = localsigma::hslt::VertexClass::glossy;  ///< glossy or diffuse
     double global_sigma = 1;  ///< σ of `--sigma global` (the ndf_moment fit unless the scene gives it)
     GlobalSigmaSource global_sigma_source = GlobalSigmaSource::fit;
 

@@ -189,7 +189,7 @@ TEST_CASE("mode enums round-trip through their names", "[renderer]") {
     check_names({lsr::SigmaSource::local, lsr::SigmaSource::global, lsr::SigmaSource::lobe, lsr::SigmaSource::median});
     check_names({localsigma::GlobalFit::ndf_moment, localsigma::GlobalFit::least_squares});
     check_names({lsr::SmallStep::retrace, lsr::SmallStep::hslt});
-    check_names({lsr::VertexKind::glossy, lsr::VertexKind::diffuse});
+    check_names({localsigma::hslt::VertexClass::glossy, localsigma::hslt::VertexClass::diffuse});
     check_names({lsr::GlobalSigmaSource::fit, lsr::GlobalSigmaSource::scene});
     CHECK(lsr::join_names(lsr::EnumNames<lsr::Integrator>::values) == "pt, mlt");
     CHECK(lsr::join_names(lsr::EnumNames<lsr::Integrator>::values, "|") == "pt|mlt");
