@@ -346,8 +346,6 @@ Image read_exr(const std::string& path) {
 
 double srgb_encode(double v) noexcept { return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1.0 / 2.4) - 0.055; }
 
-double srgb_decode(double c) noexcept { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
-
 double display_linear(double linear, double exposure_ev) noexcept {
     const double v = linear * std::exp2(exposure_ev);
     if (!(v > 0)) return 0;  // also NaN

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -88,7 +89,9 @@ struct ToneMap {
 /// else 1.055·v^(1/2.4) − 0.055.
 [[nodiscard]] double srgb_encode(double v) noexcept;
 /// Its inverse (the sRGB EOTF): c/12.92 for c ≤ 0.04045, else ((c + 0.055)/1.055)^2.4.
-[[nodiscard]] double srgb_decode(double c) noexcept;
+[[nodiscard]] inline double srgb_decode(double c) noexcept {
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
 /// clamp(linear · 2^ev, 0, 1), the value shown on screen in linear light. NaN → 0.
 [[nodiscard]] double display_linear(double linear, double exposure_ev) noexcept;
 /// The 8-bit PNG code of a linear value: round(255 · srgb_encode(display_linear(v, ev))).

@@ -440,15 +440,20 @@ Scene parse_scene(const json& j, const std::filesystem::path& base_dir) {
     }
 }
 
-Scene load_scene_file(const std::filesystem::path& file) {
+std::string read_scene_text(const std::filesystem::path& file, const std::string& what) {
     std::ifstream in(file, std::ios::binary);
-    if (!in) throw SceneError(file.string() + ": cannot open the scene file");
+    if (!in) throw SceneError(file.string() + ": cannot open the " + what);
     std::ostringstream ss;
     ss << in.rdbuf();
-    if (ss.str().size() > (64u << 20)) throw SceneError(file.string() + ": scene file larger than 64 MiB");
+    if (ss.str().size() > kMaxSceneFileBytes) throw SceneError(file.string() + ": " + what + " larger than 64 MiB");
+    return std::move(ss).str();
+}
+
+Scene load_scene_file(const std::filesystem::path& file) {
+    const std::string text = read_scene_text(file, "scene file");
     json j;
     try {
-        j = json::parse(ss.str());
+        j = json::parse(text);
     } catch (const json::exception& e) {
         throw SceneError(file.string() + ": not valid JSON: " + e.what());
     }

@@ -146,6 +146,12 @@ struct Scene {
 Scene parse_scene(const nlohmann::json& j, const std::filesystem::path& base_dir);
 Scene load_scene_file(const std::filesystem::path& file);
 
+/// Largest scene file (bytes) the readers accept (JSON, Mitsuba XML and its includes).
+inline constexpr std::size_t kMaxSceneFileBytes = std::size_t(64) << 20;
+/// The bytes of a scene file (what: "scene file", "included file", … for the messages). Throws
+/// SceneError naming the file if it cannot be opened or is larger than kMaxSceneFileBytes.
+std::string read_scene_text(const std::filesystem::path& file, const std::string& what);
+
 /// Built-in scenes: "ring", "coated", "ctd", "null" (the null control: single Beckmann lobe).
 const std::vector<std::string>& builtin_scene_names();
 /// The built-in scene's JSON text (examples/scenes/<name>.json holds the same).

@@ -2,6 +2,8 @@
 // (docs/renderer.md §2.1 has the table of what is supported and how each parameter maps).
 #include "scene_xml.hpp"
 
+#include "image.hpp"  // srgb_decode
+
 #include <localsigma/io/material_json.hpp>
 
 #include <pugixml.hpp>
@@ -11,12 +13,10 @@
 #include <charconv>
 #include <cmath>
 #include <deque>
-#include <fstream>
 #include <memory>
 #include <numbers>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <string_view>
 
 namespace lsr {
@@ -70,15 +70,6 @@ struct Source {
     std::string text;
     pugi::xml_document doc;
 };
-
-std::string read_file(const fs::path& file, const std::string& what) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw SceneError(file.string() + ": cannot open the " + what);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (ss.str().size() > kMaxXmlBytes) throw SceneError(file.string() + ": " + what + " larger than 64 MiB");
-    return ss.str();
-}
 
 /// The 3×3 part of an affine matrix and its determinant.
 glm::dmat3 linear_part(const glm::dmat4& m) { return glm::dmat3(m); }
@@ -412,9 +403,9 @@ private:
         std::vector<pugi::xml_node> nested_;
     };
 
-    /// IEC 61966-2-1 sRGB decoding (what Mitsuba's <srgb> does).
+    /// IEC 61966-2-1 sRGB decoding (what Mitsuba's <srgb> does): lsr::srgb_decode per channel.
     static Rgb srgb_to_linear(Rgb c) {
-        for (int k = 0; k < 3; ++k) c[k] = c[k] <= 0.04045 ? c[k] / 12.92 : std::pow((c[k] + 0.055) / 1.055, 2.4);
+        for (int k = 0; k < 3; ++k) c[k] = srgb_decode(c[k]);
         return c;
     }
 
@@ -557,7 +548,7 @@ private:
         if (!fs::is_regular_file(file, ec)) fail(c, "included file not found: \"" + file.string() + "\"");
         std::string text;
         try {
-            text = read_file(file, "included file");
+            text = read_scene_text(file, "included file");
         } catch (const SceneError& e) {
             fail(c, e.what());
         }
@@ -1072,7 +1063,7 @@ XmlSceneJson xml_text_to_scene_json(const std::string& text, const std::string& 
 XmlSceneJson xml_file_to_scene_json(const fs::path& file, const fs::path& json_dir,
                                     const std::map<std::string, std::string>& parameters) {
     Reader r(json_dir.empty() ? file.parent_path() : json_dir, parameters);
-    return r.run(read_file(file, "scene file"), file.string(), file.parent_path(), file);
+    return r.run(read_scene_text(file, "scene file"), file.string(), file.parent_path(), file);
 }
 
 Scene load_xml_scene(const fs::path& file, const std::map<std::string, std::string>& parameters) {

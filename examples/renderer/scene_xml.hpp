@@ -39,7 +39,7 @@ struct XmlSceneJson {
 };
 
 /// Largest XML file (bytes), include nesting and number of included files the reader accepts.
-inline constexpr std::size_t kMaxXmlBytes = std::size_t(64) << 20;
+inline constexpr std::size_t kMaxXmlBytes = kMaxSceneFileBytes;
 inline constexpr int kMaxXmlIncludeDepth = 16;
 inline constexpr int kMaxXmlIncludes = 256;
 
