@@ -20,6 +20,51 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 # ---------------------------------------------------------------------------
+# Catch2's header, precompiled once per build and reused by every test target compiled with the
+# same flags (CMake's REUSE_FROM). Parsing catch.hpp takes about 1.4 s of each test's compile with
+# GCC 12; reading the precompiled header takes a tenth of that. A test target whose flags differ
+# (the sanitizer build's -O1 tests below) parses the header itself. -Winvalid-pch reports a
+# precompiled header that GCC refuses to use, without failing the build: the tests' verdicts do
+# not depend on it, only their compile time.
+# ---------------------------------------------------------------------------
+option(LOCALSIGMA_TEST_PCH "Precompile Catch2's header for the test executables" ON)
+if(LOCALSIGMA_TEST_PCH)
+  add_library(localsigma_catch_pch OBJECT catch_pch.cpp)
+endif()
+
+# localsigma_test_setup(<target>): what every unit test target links and its compile definitions;
+# the precompiled header target is set up the same way, so that its header is valid for them.
+function(localsigma_test_setup tgt)
+  target_link_libraries(${tgt} PRIVATE
+    localsigma::localsigma
+    localsigma_project_warnings
+    Catch2::Catch2)
+  if(TARGET nlohmann_json::nlohmann_json)
+    target_link_libraries(${tgt} PRIVATE nlohmann_json::nlohmann_json)
+  endif()
+  target_compile_definitions(${tgt} PRIVATE
+    LOCALSIGMA_CMAKE_VERSION="${PROJECT_VERSION}"
+    LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    LOCALSIGMA_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}/tests")
+endfunction()
+
+if(LOCALSIGMA_TEST_PCH)
+  localsigma_test_setup(localsigma_catch_pch)
+  target_precompile_headers(localsigma_catch_pch PRIVATE <catch2/catch.hpp>)
+endif()
+
+# localsigma_test_use_pch(<target> <pch target>): reuse a precompiled Catch2 header (no-op
+# without LOCALSIGMA_TEST_PCH). examples/renderer owns a second one for its tests' flags.
+function(localsigma_test_use_pch tgt pch)
+  if(LOCALSIGMA_TEST_PCH)
+    target_precompile_headers(${tgt} REUSE_FROM ${pch})
+    if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+      target_compile_options(${tgt} PRIVATE -Winvalid-pch -Wno-error=invalid-pch)
+    endif()
+  endif()
+endfunction()
+
+# ---------------------------------------------------------------------------
 # Unit tests: every tests/<area>/<stem>_test.cpp -> executable test_<area>_<stem>
 # Each Catch TEST_CASE becomes one CTest test named "test_<area>_<stem>:<case>",
 # labelled <area> (so `ctest -L core` runs one area).
@@ -57,20 +102,13 @@ foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)
   endif()
 
   add_executable(${exe} ${src})
-  target_link_libraries(${exe} PRIVATE
-    localsigma::localsigma
-    localsigma_project_warnings
-    localsigma_catch_main)
-  if(TARGET nlohmann_json::nlohmann_json)
-    target_link_libraries(${exe} PRIVATE nlohmann_json::nlohmann_json)
-  endif()
+  localsigma_test_setup(${exe})
+  target_link_libraries(${exe} PRIVATE localsigma_catch_main)
   if(LOCALSIGMA_SANITIZE AND exe IN_LIST LOCALSIGMA_SANITIZE_O1_TESTS)
     target_compile_options(${exe} PRIVATE -O1)
+  else()
+    localsigma_test_use_pch(${exe} localsigma_catch_pch)
   endif()
-  target_compile_definitions(${exe} PRIVATE
-    LOCALSIGMA_CMAKE_VERSION="${PROJECT_VERSION}"
-    LOCALSIGMA_PROJECT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    LOCALSIGMA_TEST_BINARY_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   # Catch2 2.13's catch_discover_tests has no DISCOVERY_TIMEOUT option;
   # discovery runs the executable with --list-test-names-only at build time.
   catch_discover_tests(${exe}

@@ -113,7 +113,11 @@ TEST_CASE("camera film points and directions are inverse", "[renderer]") {
 
 TEST_CASE("the built-in scenes equal examples/scenes/*.json and parse", "[renderer]") {
     for (const auto& name : lsr::builtin_scene_names()) {
-        const std::string file = std::string(LOCALSIGMA_PROJECT_SOURCE_DIR) + "/examples/scenes/" + name + ".json";
+        // Appended step by step: GCC 12 reports a false -Warray-bounds on the chained
+        // `std::string + literal + string + literal` here once catch.hpp is included first.
+        std::string file = LOCALSIGMA_PROJECT_SOURCE_DIR "/examples/scenes/";
+        file += name;
+        file += ".json";
         const std::string text = read_file(file);
         INFO(file);
         REQUIRE_FALSE(text.empty());
