@@ -4,12 +4,15 @@
 // rules against exact integrals (an N-point rule integrates every polynomial of degree ≤ 2N − 1
 // exactly, and misses x^(2N) by the closed-form error term) and the two-point rule's nodes
 // ±1/√3; the Chebyshev sum against T_k(cos θ) = cos kθ, its dual derivative against
-// T_k′(cos θ) = k·sin kθ/sin θ.
+// T_k′(cos θ) = k·sin kθ/sin θ; the Chebyshev fit against the series of e^x (modified Bessel
+// functions) and its nodes against the zeros of T_N; Roberts' R2 points against the plastic
+// number and a closed-form integral.
 #include <catch2/catch.hpp>
 
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <numbers>
 
 #include <localsigma/core/dual.hpp>
 #include <localsigma/core/math.hpp>
@@ -96,4 +99,48 @@ TEST_CASE("chebyshev_sum against cos(k theta), its derivative through a dual", "
         CHECK(d.v == Approx(f).epsilon(0).margin(1e-15));
         CHECK(d.d == Approx(df).epsilon(1e-12).margin(1e-13));
     }
+}
+
+TEST_CASE("chebyshev_fit: the coefficients of exp are 2 I_j(1), nodes are the zeros of T_N", "[core][math]") {
+    // e^x = I_0(1) + 2 Σ_{j≥1} I_j(1) T_j(x) (Abramowitz & Stegun 9.6.34 with t = 1, θ = arccos x); at
+    // N = 16 nodes the interpolant's coefficients differ from the series' by the aliased terms,
+    // ~2 I_{2N−j}(1) < 1e-30, so they agree to rounding.
+    constexpr std::size_t N = 16;
+    std::array<double, N> f{};
+    for (std::size_t k = 0; k < N; ++k) {
+        const double x = chebyshev_node(k, N);
+        CHECK(std::abs(std::cos(double(N) * std::acos(x))) < 1e-13);  // a zero of T_N (measured ≤ 1.1e-14)
+        f[k] = std::exp(x);
+    }
+    const std::array<double, N> c = chebyshev_fit(f);
+    for (std::size_t j = 0; j < N; ++j) {
+        CAPTURE(j);
+        const double expected = (j == 0 ? 1.0 : 2.0) * std::cyl_bessel_i(double(j), 1.0);
+        CHECK(c[j] == Approx(expected).epsilon(0).margin(2e-15));  // measured ≤ 4.8e-16
+    }
+    // measured ≤ 1.6e-15 relative
+    for (double x = -1.0; x <= 1.0; x += 0.125) CHECK(chebyshev_sum(c, x) == Approx(std::exp(x)).epsilon(8e-15));
+}
+
+TEST_CASE("r2_point steps by (1/g, 1/g^2) with g^3 = g + 1 and integrates a smooth function", "[core][math]") {
+    double u0, v0, u1, v1;
+    r2_point(0, u0, v0);
+    r2_point(1, u1, v1);
+    CHECK(u0 == 0.5);
+    CHECK(v0 == 0.5);
+    const double a1 = u1 - u0 + (u1 < u0 ? 1.0 : 0.0), a2 = v1 - v0 + (v1 < v0 ? 1.0 : 0.0);
+    const double g = 1 / a1;
+    CHECK(g * g * g == Approx(g + 1).epsilon(1e-15));  // the plastic number
+    CHECK(a2 == Approx(a1 * a1).epsilon(1e-15));
+    // ∫∫ sin(πu)·sin(πv) du dv = 4/π²: a low-discrepancy rule's error falls about like 1/n (a
+    // pseudo-random one's like 1/√n, ~5e-3 at n = 4096).
+    double s = 0;
+    constexpr std::size_t n = 4096;
+    for (std::size_t k = 0; k < n; ++k) {
+        double u, v;
+        r2_point(k, u, v);
+        REQUIRE((u >= 0 && u < 1 && v >= 0 && v < 1));
+        s += std::sin(std::numbers::pi * u) * std::sin(std::numbers::pi * v);
+    }
+    CHECK(s / double(n) == Approx(4 / (std::numbers::pi * std::numbers::pi)).epsilon(0).margin(2e-4));
 }

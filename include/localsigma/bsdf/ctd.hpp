@@ -509,17 +509,11 @@ private:
         for (int c = 0; c < 3; ++c) {
             std::array<double, n> vals{};
             for (std::size_t k = 0; k < n; ++k) {
-                const double sq = 0.5 * (1 + std::cos(std::numbers::pi * (double(k) + 0.5) / double(n)));
+                const double sq = 0.5 * (1 + detail::chebyshev_node(k, n));
                 const double mu = sq * sq;
                 vals[k] = disk_integral(mu, c, [](double, double, double oz) { return oz; });
             }
-            auto& a = l_cheb_[static_cast<std::size_t>(c)];
-            for (std::size_t j = 0; j < n; ++j) {
-                double s = 0;
-                for (std::size_t k = 0; k < n; ++k)
-                    s += vals[k] * std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(n));
-                a[j] = (j == 0 ? 1.0 : 2.0) * s / double(n);
-            }
+            l_cheb_[static_cast<std::size_t>(c)] = detail::chebyshev_fit(vals);
         }
     }
 

@@ -464,9 +464,9 @@ private:
                 return;
             }
         }
-        constexpr double g = 1.32471795724474602596, a1 = 1 / g, a2 = a1 / g;
         for (std::size_t n = 0; n < count; ++n) {
-            const double u1 = std::fmod(0.5 + a1 * double(n), 1.0), u2 = std::fmod(0.5 + a2 * double(n), 1.0);
+            double u1, u2;
+            detail::r2_point(n, u1, u2);
             add(d.sample_visible(i, T(u1), T(u2)));
         }
         albedo = s / double(count);
@@ -492,7 +492,7 @@ private:
             const double e = a == 0 ? double(eta_) : 1 / double(eta_);
             std::array<double, K> at{}, tt{};
             for (std::size_t k = 0; k < K; ++k) {
-                const double y = 0.5 + 0.5 * std::cos(pi * (double(k) + 0.5) / double(K));
+                const double y = 0.5 + 0.5 * detail::chebyshev_node(k, K);
                 const double mu = double(map_mu(T(y)));
                 double albedo = 0, transmitted = 0;
                 with_distribution([&](const auto& d) {
@@ -510,19 +510,8 @@ private:
                 at[k] = 1 - albedo;
                 tt[k] = transmitted;
             }
-            // c_j = (2/K)Σ_k f(x_k)cos(πj(k + ½)/K), c_0 halved
-            std::array<double, K> tc{};
-            for (std::size_t j = 0; j < K; ++j) {
-                double c = 0, ct = 0;
-                for (std::size_t k = 0; k < K; ++k) {
-                    const double w = std::cos(pi * double(j) * (double(k) + 0.5) / double(K));
-                    c += at[k] * w;
-                    ct += tt[k] * w;
-                }
-                const double scale = (j == 0 ? 1.0 : 2.0) / double(K);
-                loss_cheb_[std::size_t(a)][j] = T(c * scale);
-                tc[j] = ct * scale;
-            }
+            const std::array<double, K> lc = detail::chebyshev_fit(at), tc = detail::chebyshev_fit(tt);
+            for (std::size_t j = 0; j < K; ++j) loss_cheb_[std::size_t(a)][j] = T(lc[j]);
             for (std::size_t bin = 0; bin < B; ++bin)
                 for (std::size_t q = 0; q < G; ++q) {
                     const double y = (double(bin) + gx[q]) / double(B);

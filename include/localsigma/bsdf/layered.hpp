@@ -136,34 +136,16 @@ public:
         if (internal_ == InternalReflections::off) return t;
         // y = (1 + α)μ/(μ + α) ∈ [0, 1]: E_c − F changes on the scale μ ~ α (masking near grazing)
         const S y = S(T(1) + coat_alpha_) * c / (c + S(coat_alpha_));
-        return t - clenshaw(ec_cheb_, S(2) * y - S(1));
+        return t - detail::chebyshev_sum(ec_cheb_, S(2) * y - S(1));
     }
 
-    /// Σ_k c_k T_k(x) by Clenshaw's recurrence (c_0 already halved).
-    template <Scalar S, std::size_t K>
-    LOCALSIGMA_HOST_DEVICE static S clenshaw(const std::array<T, K>& c, const S& x) {
-        S b1(0), b2(0);
-        for (std::size_t k = K - 1; k >= 1; --k) {
-            const S b0 = S(c[k]) + S(2) * x * b1 - b2;
-            b2 = b1;
-            b1 = b0;
-        }
-        return S(c[0]) + x * b1 - b2;
-    }
-
-    /// X(μ) by Clenshaw's recurrence on x = (2μ − (1 + μc))/(1 − μc); 0 where the fit is below 0.
+    /// X(μ) by its Chebyshev series in x = (2μ − (1 + μc))/(1 − μc); 0 where the fit is below 0.
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE Rgb<S> returned(const S& mu) const {
         if (internal_ == InternalReflections::off) return Rgb<S>(S(0));
         const S x = (S(2) * mu - S(T(1) + mu_c_)) / S(T(1) - mu_c_);
-        Rgb<S> b1(S(0)), b2(S(0));
-        for (std::size_t k = kReturnNodes - 1; k >= 1; --k) {
-            const Rgb<S> ck(S(ret_cheb_[k].x), S(ret_cheb_[k].y), S(ret_cheb_[k].z));
-            const Rgb<S> b0 = ck + b1 * (S(2) * x) - b2;
-            b2 = b1;
-            b1 = b0;
-        }
-        const Rgb<S> r = Rgb<S>(S(ret_cheb_[0].x), S(ret_cheb_[0].y), S(ret_cheb_[0].z)) + b1 * x - b2;
+        const Rgb<S> r(detail::chebyshev_sum(ret_cheb_[0], x), detail::chebyshev_sum(ret_cheb_[1], x),
+                       detail::chebyshev_sum(ret_cheb_[2], x));
         return {select(value_of(r.x) > 0, r.x, S(0)), select(value_of(r.y) > 0, r.y, S(0)),
                 select(value_of(r.z) > 0, r.z, S(0))};
     }
@@ -184,9 +166,9 @@ public:
     InternalReflections internal_ = InternalReflections::on;
     T coat_alpha_ = T(0.1);
     T mu_c_ = T(0);
-    std::array<Rgb<T>, kReturnNodes> ret_cheb_{};  ///< Chebyshev coefficients of X(μ) on [μc, 1]
-    std::array<T, kCoatNodes> ec_cheb_{};          ///< Chebyshev coefficients of E_c(μ) − F(μ) on [0, 1]
-    Rgb<T> ms_norm_{T(0)};                         ///< 1/(π·N)
+    std::array<std::array<T, kReturnNodes>, 3> ret_cheb_{};  ///< per channel: X(μ)'s Chebyshev coefficients on [μc, 1]
+    std::array<T, kCoatNodes> ec_cheb_{};                    ///< Chebyshev coefficients of E_c(μ) − F(μ) on [0, 1]
+    Rgb<T> ms_norm_{T(0)};                                   ///< 1/(π·N)
 };
 
 }  // namespace detail
@@ -214,7 +196,6 @@ template <class T, class Base>
 class Layered : private detail::LayeredCoat<T> {
     using C = detail::LayeredCoat<T>;
     using C::beckmann_;
-    using C::clenshaw;
     using C::coat_alpha_;
     using C::ec_cheb_;
     using C::eta_;
@@ -446,7 +427,7 @@ private:
         };
         auto leave = [&](T mu) { return absorption(mu, T(1)) * ((T(1) - internal_reflectance(mu)) * T(2) * mu); };
         const Rgb<T> t_a = integrate_hi(leave);
-        ret_cheb_.fill(Rgb<T>(T(0)));
+        ret_cheb_ = {};
         if (const auto rho = lambertian_reflectance(*base_)) {
             const Rgb<T> r(T(rho->x), T(rho->y), T(rho->z));
             auto back = [&](T mu) { return absorption(mu, T(2)) * (internal_reflectance(mu) * T(2) * mu); };
@@ -458,7 +439,8 @@ private:
                 const T den = T(1) - r[c] * r_a[c];
                 s[c] = den > T(0) ? std::min(r[c] * t_a[c] / den, T(1)) : T(1);
             }
-            ret_cheb_[0] = r * r_a * s;
+            const Rgb<T> x = r * r_a * s;  // a constant: the series' c_0 per channel
+            for (std::size_t c = 0; c < 3; ++c) ret_cheb_[c][0] = x[int(c)];
         } else {
             // s(μ) at Gauss–Legendre nodes of [0, μc] and [μc, 1] (increasing μ), by fixed-point
             // iteration; it converges geometrically (each round trip keeps at most max F·a_b < 1)
@@ -502,17 +484,15 @@ private:
                 if (change < T(1e-9)) break;
             }
             // X at the Chebyshev nodes of [μc, 1], then c_j = (2/K)Σ_k X(μ_k)cos(πj(k + ½)/K), c_0 halved
-            std::array<Rgb<T>, kReturnNodes> at{};
+            std::array<std::array<double, kReturnNodes>, 3> at{};
             const T mid = T(0.5) * (T(1) + mu_c_), half = T(0.5) * (T(1) - mu_c_);
-            for (std::size_t k = 0; k < kReturnNodes; ++k)
-                at[k] = step(
-                    base_samples(mid + half * T(std::cos(std::numbers::pi * (double(k) + 0.5) / double(kReturnNodes)))),
-                    false);
-            for (std::size_t j = 0; j < kReturnNodes; ++j) {
-                Rgb<T> c(T(0));
-                for (std::size_t k = 0; k < kReturnNodes; ++k)
-                    c += at[k] * T(std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(kReturnNodes)));
-                ret_cheb_[j] = c * T(j == 0 ? 1.0 / double(kReturnNodes) : 2.0 / double(kReturnNodes));
+            for (std::size_t k = 0; k < kReturnNodes; ++k) {
+                const Rgb<T> x = step(base_samples(mid + half * T(detail::chebyshev_node(k, kReturnNodes))), false);
+                for (std::size_t c = 0; c < 3; ++c) at[c][k] = double(x[int(c)]);
+            }
+            for (std::size_t c = 0; c < 3; ++c) {
+                const std::array<double, kReturnNodes> fit = detail::chebyshev_fit(at[c]);
+                for (std::size_t j = 0; j < kReturnNodes; ++j) ret_cheb_[c][j] = T(fit[j]);
             }
         }
         const Rgb<T> n = integrate_hi([&](T mu) { return returned(mu) * leave(mu); });
@@ -523,26 +503,22 @@ private:
     /// sequence (g³ = g + 1); the Chebyshev coefficients are those of E_c − F (smooth and small:
     /// the steep part of T stays the closed-form Fresnel factor).
     void init_coat_albedo() {
-        constexpr double g = 1.32471795724474602596, a1 = 1 / g, a2 = a1 / g;
-        std::array<T, kCoatNodes> at{};
+        std::array<double, kCoatNodes> at{};
         for (std::size_t k = 0; k < kCoatNodes; ++k) {
-            const T y = T(0.5 + 0.5 * std::cos(std::numbers::pi * (double(k) + 0.5) / double(kCoatNodes)));
+            const T y = T(0.5 + 0.5 * detail::chebyshev_node(k, kCoatNodes));
             const T mu = coat_alpha_ * y / (T(1) + coat_alpha_ - y);
             const Vec3<T> i(std::sqrt(std::max(T(0), T(1) - mu * mu)), T(0), mu);
             double sum = 0;
             for (std::size_t n = 0; n < kSamples; ++n) {
-                const double u1 = std::fmod(0.5 + a1 * double(n), 1.0), u2 = std::fmod(0.5 + a2 * double(n), 1.0);
+                double u1, u2;
+                detail::r2_point(n, u1, u2);
                 const auto s = with_coat([&](const auto& c) { return c.sample(i, T(u1), T(u2), T(0)); });
                 if (s && std::isfinite(s->weight.y)) sum += s->weight.y;
             }
-            at[k] = T(sum / double(kSamples)) - Fresnel<T>::fresnel_dielectric(mu, eta_);
+            at[k] = double(T(sum / double(kSamples)) - Fresnel<T>::fresnel_dielectric(mu, eta_));
         }
-        for (std::size_t j = 0; j < kCoatNodes; ++j) {
-            double c = 0;
-            for (std::size_t k = 0; k < kCoatNodes; ++k)
-                c += double(at[k]) * std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(kCoatNodes));
-            ec_cheb_[j] = T(c * (j == 0 ? 1.0 : 2.0) / double(kCoatNodes));
-        }
+        const std::array<double, kCoatNodes> fit = detail::chebyshev_fit(at);
+        for (std::size_t j = 0; j < kCoatNodes; ++j) ec_cheb_[j] = T(fit[j]);
     }
 
     /// P_m: the internal-reflection term's share of the base's light at i, from its energy

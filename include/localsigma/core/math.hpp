@@ -7,7 +7,9 @@
 //   * erfinv                          — inverse error function (Giles 2010 + Newton)
 //   * gamma_p, gamma_q, gamma_p_inv   — regularised incomplete gamma and the Gamma(a, 1) quantile
 //   * gauss_legendre<N>, gauss_legendre01 — N-point Gauss–Legendre rules on [−1, 1] and [0, 1]
+//   * chebyshev_node, chebyshev_fit   — Chebyshev interpolation of a tabulated function
 //   * chebyshev_sum                   — a Chebyshev series by Clenshaw's recurrence
+//   * r2_point                        — Roberts' R2 low-discrepancy sequence on [0, 1)²
 #pragma once
 
 #include "config.hpp"
@@ -177,6 +179,39 @@ LOCALSIGMA_HOST_DEVICE S chebyshev_sum(const std::array<C, N>& c, const S& x) {
         b1 = b0;
     }
     return S(c[0]) + x * b1 - b2;
+}
+
+/// x_k = cos(π(k + ½)/n), the k-th of the n Chebyshev nodes on [−1, 1] (the zeros of T_n).
+inline double chebyshev_node(std::size_t k, std::size_t n) {
+    return std::cos(std::numbers::pi * (double(k) + 0.5) / double(n));
+}
+/// The coefficients of the Chebyshev interpolant Σ_j c_j·T_j(x) through the values f_k at the
+/// N nodes x_k = chebyshev_node(k, N), by the discrete cosine transform
+/// c_j = (2 − δ_j0)/N · Σ_k f_k·cos(πj(k + ½)/N) (Press et al., Numerical Recipes, §5.8; c_0 is
+/// halved here, so chebyshev_sum takes the result as it is).
+template <std::size_t N>
+std::array<double, N> chebyshev_fit(const std::array<double, N>& f) {
+    std::array<double, N> c{};
+    for (std::size_t j = 0; j < N; ++j) {
+        double s = 0;
+        for (std::size_t k = 0; k < N; ++k)
+            s += f[k] * std::cos(std::numbers::pi * double(j) * (double(k) + 0.5) / double(N));
+        c[j] = (j == 0 ? 1.0 : 2.0) * s / double(N);
+    }
+    return c;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Quasi-random points
+// ---------------------------------------------------------------------------------------------
+/// The n-th point of Roberts' R2 sequence, u = frac(½ + n·(1/g, 1/g²)) with g the plastic number
+/// (the real root of g³ = g + 1): Roberts 2018, "The unreasonable effectiveness of quasirandom
+/// sequences". Used where a model integrates its own lobe at construction (deterministic, and
+/// more uniform than pseudo-random points for the same count).
+inline void r2_point(std::size_t n, double& u1, double& u2) {
+    constexpr double g = 1.32471795724474602596, a1 = 1 / g, a2 = a1 / g;
+    u1 = std::fmod(0.5 + a1 * double(n), 1.0);
+    u2 = std::fmod(0.5 + a2 * double(n), 1.0);
 }
 
 // ---------------------------------------------------------------------------------------------
