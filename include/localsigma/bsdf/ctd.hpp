@@ -274,7 +274,7 @@ public:
         const J& ci = j.p.i.z;
         const J& co = j.p.o.z;
         if (!(value_of(ci) > kMinCos && value_of(co) > kMinCos)) return Rgb<J>(J(0));
-        const J d = detail::epd_slice_d_jet(dist_, j);  // D = exp(ln P22(u))/cos⁴θh
+        const J d = dist_.slice_d_jet(j);  // D = exp(ln P22(u))/cos⁴θh
         const J lam_i = dist_.lambda_table().lambda_jet(dist_.projected_roughness2(j.p.i));
         const J lam_o = dist_.lambda_table().lambda_jet(dist_.projected_roughness2(j.p.o));
         const J g = g2(lam_i, lam_o);

@@ -214,7 +214,7 @@ public:
         if (!(value_of(m.z) > 0)) return Rgb<J>(ms);
         const T e = below ? T(1) / eta_ : eta_;
         return with_distribution([&](const auto& d) {
-            const J dj = detail::ndf_slice_jet(d, j);  // uses u, φh and h_z only: the same in both frames
+            const J dj = d.slice_d_jet(j);  // uses u, φh and h_z only: the same in both frames
             const J lam_i = detail::lambda_jet(d, d.projected_roughness2(ip));
             const J lam_o = detail::lambda_jet(d, d.projected_roughness2(op));
             return Rgb<J>(upper_value<J>(ip, op, m, dj, lam_i, lam_o, e, j.cos_d_constant) + ms);

@@ -39,6 +39,7 @@
 #include "../core/half_vector.hpp"
 #include "../core/math.hpp"
 #include "../core/slice.hpp"
+#include "ndf_lobe.hpp"
 #include "sampling.hpp"
 
 namespace localsigma {
@@ -445,47 +446,36 @@ public:
     /// Density of sample_normal per unit solid angle: D(m)·cos θm.
     T pdf_normal(const Vec3<T>& m) const { return D(m) * m.z; }
 
+    /// D(h) along a slice (Method::analytic): D = exp(ln P22(u))/cos⁴θh, u = tan²θh, ln P22 by
+    /// its closed-form u-derivatives and the jet's exp. (Beckmann and GGX take P22's value
+    /// directly and fold in the anisotropy, detail::ndf_slice_jet of microfacet.hpp; evaluating
+    /// the EPD that way would change the last bits of every EPD/CTD σ.)
+    template <class J>
+    LOCALSIGMA_HOST_DEVICE J slice_d_jet(const SliceJet<J>& j) const {
+        const double uv = value_of(j.u);
+        const J ln_p22 = chain(j.u, ln_p22_u0(uv), ln_p22_u1(uv), ln_p22_u2(uv));
+        const J cos2_h = j.p.h.z * j.p.h.z;
+        return exp(ln_p22) / (cos2_h * cos2_h);
+    }
+
 private:
     double norm_ = 1 / std::numbers::pi;
     EpdLambdaView table_;
 };
 
-namespace detail {
-/// D(h) of the (isotropic) EPD along a slice (Method::analytic): D = exp(ln P22(u))/cos⁴θh, u =
-/// tan²θh, ln P22 by its closed-form u-derivatives and the jet's exp. Shared by EpdNdfLobe and
-/// Ctd. (Beckmann and GGX use detail::ndf_slice_jet of microfacet.hpp, which takes P22's value
-/// directly and folds in the anisotropy; evaluating the EPD through it would change the last
-/// bits of every EPD/CTD σ.)
-template <class J, class T>
-LOCALSIGMA_HOST_DEVICE J epd_slice_d_jet(const EpdDistribution<T>& distribution, const SliceJet<J>& j) {
-    const double uv = value_of(j.u);
-    const J ln_p22 = chain(j.u, distribution.ln_p22_u0(uv), distribution.ln_p22_u1(uv), distribution.ln_p22_u2(uv));
-    const J cos2_h = j.p.h.z * j.p.h.z;
-    return exp(ln_p22) / (cos2_h * cos2_h);
-}
-}  // namespace detail
-
-/// The bare EPD as a lobe, f(i, o) = D(h) (the diagnostic lobe of ndf_lobe.hpp for the EPD).
-/// In the slope measure f·cos⁴θh = P22, so σ² = (β²/p)·(u/β²)^{1−p} exactly (docs/ctd.md §5).
+/// The bare EPD as a lobe, f(i, o) = D(h): ndf_lobe.hpp's NdfLobe for the EPD, whose eval and
+/// analytic jet it uses; it samples D(m)·cos θm instead of visible normals (the EPD has no
+/// visible-normal sampler). In the slope measure f·cos⁴θh = P22, so
+/// σ² = (β²/p)·(u/β²)^{1−p} exactly (docs/ctd.md §5).
 template <class T = double>
-class EpdNdfLobe {
+class EpdNdfLobe : public NdfLobe<T, EpdDistribution> {
 public:
-    EpdDistribution<T> distribution;
+    using NdfLobe<T, EpdDistribution>::distribution;
+    using NdfLobe<T, EpdDistribution>::eval;
 
-    explicit EpdNdfLobe(EpdDistribution<T> d = EpdDistribution<T>()) : distribution(std::move(d)) {}
-    EpdNdfLobe(T beta, T p) : distribution(beta, p) {}
+    explicit EpdNdfLobe(EpdDistribution<T> d = EpdDistribution<T>()) : NdfLobe<T, EpdDistribution>(std::move(d)) {}
+    EpdNdfLobe(T beta, T p) : NdfLobe<T, EpdDistribution>(EpdDistribution<T>(beta, p)) {}
 
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
-        if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
-        return Rgb<S>(distribution.D(normalize(i + o)));
-    }
-    /// Analytic: ln D = ln P22(u) − 2 ln(1 + u), ln P22 by its closed-form u-derivatives.
-    template <class J>
-    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
-        if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
-        return Rgb<J>(detail::epd_slice_d_jet(distribution, j));
-    }
     /// Sampling D(m)cos θm and reflecting: pdf = D(h) cos θh/(4 o·h).
     std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
         if (!(i.z > 0)) return std::nullopt;

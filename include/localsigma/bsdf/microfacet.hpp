@@ -34,32 +34,72 @@ namespace detail {
 /// Beckmann Λ(a) is below 1e-270 for a > 25; we return exactly 0 there (value and derivatives).
 inline constexpr double kBeckmannLambdaCutoff = 25.0;
 
+/// D(h) along a slice (Method::analytic) for the anisotropic closed-form distributions above:
+/// D = P22(u_a)/cos⁴θh with u_a = tan²θh·(cos²φh/αx² + sin²φh/αy²) (φh is constant along the
+/// slice), P22 = exp(ln P22) by the chain rule (e^g)′ = e^g·g′, (e^g)″ = e^g·(g″ + g′²) with the
+/// value taken directly (p22_u). The distributions' slice_d_jet.
+template <class J, class Distribution>
+LOCALSIGMA_HOST_DEVICE J ndf_slice_jet(const Distribution& distribution, const SliceJet<J>& j) {
+    const auto ax = distribution.alpha_x, ay = distribution.alpha_y;
+    const double k_phi = j.cos_phi_h * j.cos_phi_h / (ax * ax) + j.sin_phi_h * j.sin_phi_h / (ay * ay);
+    const J ua = j.u * J(k_phi);
+    const double uav = value_of(ua);
+    const double p0 = distribution.p22_u(uav), l1 = distribution.ln_p22_u1(uav), l2 = distribution.ln_p22_u2(uav);
+    const J p22 = chain(ua, p0, p0 * l1, p0 * (l2 + l1 * l1));
+    const J cos2_h = j.p.h.z * j.p.h.z;
+    return p22 / (cos2_h * cos2_h);
+}
+
 /// The two quadratic forms of an anisotropic slope distribution with roughness (αx, αy)
 /// (Heitz 2014, "Understanding the masking-shadowing function", JCGT 3(2), Eq. 73 and 80), shared
-/// by every distribution below:
+/// by every distribution below,
 ///   u  = (m_x²/αx² + m_y²/αy²)/m_z², the stretched squared slope of a normal m (m_z > 0);
 ///   b² = (v_x²αx² + v_y²αy²)/v_z² = α(φ)²tan²θ of a direction v (v_z > 0), Smith Λ's argument.
-template <Scalar S, class T>
-LOCALSIGMA_HOST_DEVICE S stretched_slope2(const Vec3<S>& m, T alpha_x, T alpha_y) {
-    return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
-}
-template <Scalar S, class T>
-LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v, T alpha_x, T alpha_y) {
-    return (v.x * v.x * S(alpha_x * alpha_x) + v.y * v.y * S(alpha_y * alpha_y)) / (v.z * v.z);
-}
-}  // namespace detail
-
-template <class T = double>
-struct BeckmannDistribution {
+/// They and what follows from them (Smith Λ of a direction from the distribution's Λ(b²), G1, D
+/// along a slice) are the members of this base; Derived supplies D, P22, Λ(b²) (lambda_of_b2)
+/// and its sampler.
+/// An aggregate, so a distribution is still written {αx, αy}.
+template <class Derived, class T>
+struct AnisotropicSlopeDistribution {
     T alpha_x = T(0.1), alpha_y = T(0.1);
-
-    static constexpr const char* name = "beckmann";
 
     /// Stretched squared slope u of a normal m (m_z > 0).
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE S stretched_slope2(const Vec3<S>& m) const {
-        return detail::stretched_slope2(m, alpha_x, alpha_y);
+        return (m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y)) / (m.z * m.z);
     }
+    /// b² = α(φ)²·tan²θ of a direction v (v_z > 0).
+    template <Scalar S>
+    LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v) const {
+        return (v.x * v.x * S(alpha_x * alpha_x) + v.y * v.y * S(alpha_y * alpha_y)) / (v.z * v.z);
+    }
+    /// Smith Λ(v) = Λ(b²(v)).
+    template <Scalar S>
+    LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
+        return Derived::lambda_of_b2(projected_roughness2(v));
+    }
+    /// Smith G1(v) = 1/(1 + Λ(v)) (Heitz 2014).
+    template <Scalar S>
+    LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
+        return S(1) / (S(1) + lambda(v));
+    }
+    /// D(h) along a slice, for Method::analytic (ndf_slice_jet).
+    template <class J>
+    LOCALSIGMA_HOST_DEVICE J slice_d_jet(const SliceJet<J>& j) const {
+        return ndf_slice_jet(static_cast<const Derived&>(*this), j);
+    }
+};
+}  // namespace detail
+
+template <class T = double>
+struct BeckmannDistribution : detail::AnisotropicSlopeDistribution<BeckmannDistribution<T>, T> {
+    using Base = detail::AnisotropicSlopeDistribution<BeckmannDistribution<T>, T>;
+    using Base::alpha_x;
+    using Base::alpha_y;
+    using Base::stretched_slope2;
+
+    static constexpr const char* name = "beckmann";
+
     /// ln P22 as a function of u, with its first two derivatives (closed form: −u + const).
     /// F is the precision of the computation (the estimator's jets use double for any T).
     template <std::floating_point F>
@@ -88,11 +128,6 @@ struct BeckmannDistribution {
         return exp(-stretched_slope2(m)) / (S(pi_v<S> * alpha_x * alpha_y) * cos2 * cos2);
     }
 
-    /// b² = α(φ)²·tan²θ of a direction v (v_z > 0).
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v) const {
-        return detail::projected_roughness2(v, alpha_x, alpha_y);
-    }
     /// Λ as a function of b² (exact erf form).
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE static S lambda_of_b2(const S& b2) {
@@ -116,15 +151,6 @@ struct BeckmannDistribution {
         l0 = (e * isp / a - std::erfc(a)) * F(0.5);
         l1 = -e * isp / (F(2) * a * a);
         l2 = e * isp * (F(1) / a + F(1) / (a * a * a));
-    }
-
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
-        return lambda_of_b2(projected_roughness2(v));
-    }
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
-        return S(1) / (S(1) + lambda(v));
     }
 
     /// Sample a visible normal for direction v (v_z > 0).
@@ -182,16 +208,14 @@ struct BeckmannDistribution {
 };
 
 template <class T = double>
-struct GgxDistribution {
-    T alpha_x = T(0.1), alpha_y = T(0.1);
+struct GgxDistribution : detail::AnisotropicSlopeDistribution<GgxDistribution<T>, T> {
+    using Base = detail::AnisotropicSlopeDistribution<GgxDistribution<T>, T>;
+    using Base::alpha_x;
+    using Base::alpha_y;
+    using Base::stretched_slope2;
 
     static constexpr const char* name = "ggx";
 
-    /// Stretched squared slope u of a normal m (m_z > 0).
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S stretched_slope2(const Vec3<S>& m) const {
-        return detail::stretched_slope2(m, alpha_x, alpha_y);
-    }
     /// ln P22 = −2 ln(1 + u) + const; derivatives −2/(1 + u) and 2/(1 + u)².
     template <std::floating_point F>
     LOCALSIGMA_HOST_DEVICE F ln_p22_u0(F u) const {
@@ -218,11 +242,6 @@ struct GgxDistribution {
         const S q = m.x * m.x / S(alpha_x * alpha_x) + m.y * m.y / S(alpha_y * alpha_y) + m.z * m.z;
         return S(1) / (S(pi_v<S> * alpha_x * alpha_y) * q * q);
     }
-    /// b² = α(φ)²·tan²θ of a direction v (v_z > 0).
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S projected_roughness2(const Vec3<S>& v) const {
-        return detail::projected_roughness2(v, alpha_x, alpha_y);
-    }
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE static S lambda_of_b2(const S& b2) {
         // Stable at b → 0; the direct form for b² ≥ 1 keeps b² = ∞ (grazing) finite: Λ = ∞, G1 = 0.
@@ -235,14 +254,6 @@ struct GgxDistribution {
         l0 = b2 / (F(2) * (F(1) + r));
         l1 = F(1) / (F(4) * r);
         l2 = -F(1) / (F(8) * r * r * r);
-    }
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
-        return lambda_of_b2(projected_roughness2(v));
-    }
-    template <Scalar S>
-    LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
-        return S(1) / (S(1) + lambda(v));
     }
 
     /// Heitz 2018, "Sampling the GGX distribution of visible normals", JCGT 7(4), Listing 1.
@@ -259,24 +270,6 @@ struct GgxDistribution {
         return normalize(Vec3<T>(alpha_x * nh.x, alpha_y * nh.y, std::max(T(0), nh.z)));
     }
 };
-
-namespace detail {
-/// D(h) along a slice (Method::analytic) for the anisotropic closed-form distributions above:
-/// D = P22(u_a)/cos⁴θh with u_a = tan²θh·(cos²φh/αx² + sin²φh/αy²) (φh is constant along the
-/// slice), P22 = exp(ln P22) by the chain rule (e^g)′ = e^g·g′, (e^g)″ = e^g·(g″ + g′²) with the
-/// value taken directly (p22_u). Shared by NdfLobe and MicrofacetReflection.
-template <class J, class Distribution>
-LOCALSIGMA_HOST_DEVICE J ndf_slice_jet(const Distribution& distribution, const SliceJet<J>& j) {
-    const auto ax = distribution.alpha_x, ay = distribution.alpha_y;
-    const double k_phi = j.cos_phi_h * j.cos_phi_h / (ax * ax) + j.sin_phi_h * j.sin_phi_h / (ay * ay);
-    const J ua = j.u * J(k_phi);
-    const double uav = value_of(ua);
-    const double p0 = distribution.p22_u(uav), l1 = distribution.ln_p22_u1(uav), l2 = distribution.ln_p22_u2(uav);
-    const J p22 = chain(ua, p0, p0 * l1, p0 * (l2 + l1 * l1));
-    const J cos2_h = j.p.h.z * j.p.h.z;
-    return p22 / (cos2_h * cos2_h);
-}
-}  // namespace detail
 
 }  // namespace localsigma
 

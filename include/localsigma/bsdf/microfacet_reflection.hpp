@@ -101,7 +101,7 @@ public:
         const J& ci = j.p.i.z;
         const J& co = j.p.o.z;
         if (!(value_of(ci) > 0 && value_of(co) > 0)) return Rgb<J>(J(0));
-        const J d = detail::ndf_slice_jet(distribution, j);  // D = P22(u_a)/cos⁴θh
+        const J d = distribution.slice_d_jet(j);  // D = P22(u_a)/cos⁴θh
         const J lam_i = detail::lambda_jet(distribution, distribution.projected_roughness2(j.p.i));
         const J lam_o = detail::lambda_jet(distribution, distribution.projected_roughness2(j.p.o));
         const J g = g2(lam_i, lam_o);

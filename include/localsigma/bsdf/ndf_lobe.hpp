@@ -27,11 +27,11 @@ public:
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         return Rgb<S>(distribution.D(normalize(i + o)));
     }
-    /// Analytic: D = P22(u_a)/cos⁴θh along the slice (detail::ndf_slice_jet, microfacet.hpp).
+    /// Analytic: D along the slice by the distribution's closed form (slice_d_jet).
     template <class J>
     LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
-        return Rgb<J>(detail::ndf_slice_jet(distribution, j));
+        return Rgb<J>(distribution.slice_d_jet(j));
     }
 
     /// Sampling by visible normals of i (a valid proposal for any positive f); pdf as for the
