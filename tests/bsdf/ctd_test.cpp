@@ -41,23 +41,21 @@ std::vector<NamedCtd> models() {
                             {"glossy_plastic", ctd_presets::glossy_plastic<double>()},
                             {"satin_gold", ctd_presets::satin_gold<double>()},
                             {"rough_ceramic", ctd_presets::rough_ceramic<double>()}};
-    CtdParams<double> heavy;
-    heavy.beta = 0.05;
-    heavy.p = 0.25;
-    heavy.fresnel = Fresnel<double>::conductor({0.2, 0.9, 1.1}, {3.9, 2.5, 2.3});
-    heavy.sigma_s = 0.02;
-    heavy.corr_b = 0.3;
-    heavy.corr_c = 1.2;
-    heavy.diffuse = Rgb<double>(0.1, 0.2, 0.3);
+    const CtdParams<double> heavy{.beta = 0.05,
+                                  .p = 0.25,
+                                  .fresnel = Fresnel<double>::conductor({0.2, 0.9, 1.1}, {3.9, 2.5, 2.3}),
+                                  .sigma_s = 0.02,
+                                  .corr_b = 0.3,
+                                  .corr_c = 1.2,
+                                  .diffuse = Rgb<double>(0.1, 0.2, 0.3)};
     m.push_back({"heavy tails p=0.25, broad spectrum", heavy});
-    CtdParams<double> flat;
-    flat.beta = 0.3;
-    flat.p = 4;
-    flat.fresnel = Fresnel<double>::schlick({0.9, 0.8, 0.5});
-    flat.sigma_s = 0.01;
-    flat.corr_b = 40;
-    flat.corr_c = 6;
-    flat.masking = Masking::separable;
+    const CtdParams<double> flat{.beta = 0.3,
+                                 .p = 4,
+                                 .fresnel = Fresnel<double>::schlick({0.9, 0.8, 0.5}),
+                                 .masking = Masking::separable,
+                                 .sigma_s = 0.01,
+                                 .corr_b = 40,
+                                 .corr_c = 6};
     m.push_back({"flat top p=4, narrow spectrum, separable", flat});
     return m;
 }
@@ -294,9 +292,7 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction off"
     for (double p : {0.25, 1.0, 4.0})
         for (double beta : {0.02, 0.3, 1.0})
             for (double theta : {0.0, 45.0, 75.0, 88.0}) {
-                CtdParams<double> par;
-                par.beta = beta;
-                par.p = p;
+                const CtdParams<double> par{.beta = beta, .p = p};
                 const Ctd<double> m(par);
                 const V3 i = lstest::spherical(theta * kPi / 180, 0.3);
                 const double q = specular_albedo(m, i, 0);
@@ -334,12 +330,7 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction on",
         for (const Shape& sh : shapes)
             for (double theta : {0.0, 85.0}) {
                 const double beta = sh.beta, b = sh.b, cc = sh.c;
-                CtdParams<double> par;
-                par.beta = beta;
-                par.p = sh.p;
-                par.sigma_s = sigma;
-                par.corr_b = b;
-                par.corr_c = cc;
+                const CtdParams<double> par{.beta = beta, .p = sh.p, .sigma_s = sigma, .corr_b = b, .corr_c = cc};
                 const Ctd<double> m(par);
                 const double mu = std::cos(theta * kPi / 180);
                 const V3 i(std::sqrt(1 - mu * mu), 0, mu);
@@ -360,12 +351,7 @@ TEST_CASE("CTD: white furnace with Fresnel none and no diffuse, diffraction on",
                 }
             }
     {
-        CtdParams<double> par;
-        par.beta = 0.4;
-        par.p = 5;
-        par.sigma_s = 0.02;
-        par.corr_b = 0.1;
-        par.corr_c = 101;
+        const CtdParams<double> par{.beta = 0.4, .p = 5, .sigma_s = 0.02, .corr_b = 0.1, .corr_c = 101};
         const Ctd<double> m(par);
         const double tot = specular_albedo(m, V3(0, 0, 1), 2) + diffraction_albedo(m, 1.0, 2);
         WARN(
@@ -428,12 +414,7 @@ TEST_CASE("CTD: sample() matches pdf() (chi-square) and pdf integrates to at mos
             {models()[k].name, [&, k, i, s](double& tot) { return chi2_case(ctds[k], i, s, n, 100 + k, tot); }});
     }
     // the diffraction lobe alone dominating (strong σs, narrow EPD) and the bare EPD lobes
-    CtdParams<double> haze;
-    haze.beta = 0.01;
-    haze.p = 0.7;
-    haze.sigma_s = 0.03;
-    haze.corr_b = 3;
-    haze.corr_c = 2.5;
+    const CtdParams<double> haze{.beta = 0.01, .p = 0.7, .sigma_s = 0.03, .corr_b = 3, .corr_c = 2.5};
     const Ctd<double> hz(haze);
     cases.push_back({"diffraction-dominated",
                      [&](double& tot) { return chi2_case(hz, lstest::spherical(0.4, 0.2), 0.05, n, 7, tot); }});

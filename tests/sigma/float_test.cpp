@@ -87,16 +87,14 @@ Layered<T, AnyBsdf<T>> instance(std::type_identity<Layered<T, AnyBsdf<T>>>) {
 }
 template <class T>
 Ctd<T> instance(std::type_identity<Ctd<T>>) {
-    CtdParams<T> p;
-    p.beta = T(0.125);
-    p.p = T(0.75);
-    p.fresnel = Fresnel<T>::dielectric(T(1.5));
-    p.sigma_s = T(0.0078125);
-    p.corr_b = T(2);
-    p.corr_c = T(2.25);
-    p.wavelength = Rgb<T>(T(0.625), T(0.53125), T(0.46875));
-    p.diffuse = Rgb<T>(T(0.5), T(0.125), T(0.0625));
-    return Ctd<T>(p);
+    return Ctd<T>(CtdParams<T>{.beta = T(0.125),
+                               .p = T(0.75),
+                               .fresnel = Fresnel<T>::dielectric(T(1.5)),
+                               .sigma_s = T(0.0078125),
+                               .corr_b = T(2),
+                               .corr_c = T(2.25),
+                               .wavelength = Rgb<T>(T(0.625), T(0.53125), T(0.46875)),
+                               .diffuse = Rgb<T>(T(0.5), T(0.125), T(0.0625))});
 }
 template <class T>
 RoughDielectric<T> instance(std::type_identity<RoughDielectric<T>>) {

@@ -518,11 +518,7 @@ private:
     }
 
     static CtdParams<T> simple_params(T beta, T p, Fresnel<T> f) {
-        CtdParams<T> q;
-        q.beta = beta;
-        q.p = p;
-        q.fresnel = f;
-        return q;
+        return CtdParams<T>{.beta = beta, .p = p, .fresnel = f};
     }
     static void check(bool ok, const char* what) {
         if (!ok) throw std::invalid_argument(std::string("localsigma::Ctd: ") + what);
@@ -567,54 +563,48 @@ namespace ctd_presets {
 /// diffraction halo (σs = 8 nm, b = 6 µm ⇒ b/λ ≈ 10–13, c = 2.2). Shiny with haze.
 template <class T = double>
 CtdParams<T> polished_aluminium() {
-    CtdParams<T> p;
-    p.beta = T(0.02);
-    p.p = T(0.5);
-    p.fresnel = Fresnel<T>::conductor({T(1.430), T(0.939), T(0.686)}, {T(7.508), T(6.420), T(5.635)});
-    p.sigma_s = T(0.008);
-    p.corr_b = T(6);
-    p.corr_c = T(2.2);
-    return p;
+    return CtdParams<T>{
+        .beta = T(0.02),
+        .p = T(0.5),
+        .fresnel = Fresnel<T>::conductor({T(1.430), T(0.939), T(0.686)}, {T(7.508), T(6.420), T(5.635)}),
+        .sigma_s = T(0.008),
+        .corr_b = T(6),
+        .corr_c = T(2.2)};
 }
 
 /// Glossy red plastic: dielectric η = 1.5, β = 0.08, p = 0.8 (slightly heavier tails than
 /// Beckmann), weak broad diffraction (σs = 4 nm, b = 1.5 µm, c = 3), diffuse ρ_d = (0.6, 0.08, 0.05).
 template <class T = double>
 CtdParams<T> glossy_plastic() {
-    CtdParams<T> p;
-    p.beta = T(0.08);
-    p.p = T(0.8);
-    p.fresnel = Fresnel<T>::dielectric(T(1.5));
-    p.sigma_s = T(0.004);
-    p.corr_b = T(1.5);
-    p.corr_c = T(3);
-    p.diffuse = Rgb<T>(T(0.6), T(0.08), T(0.05));
-    return p;
+    return CtdParams<T>{.beta = T(0.08),
+                        .p = T(0.8),
+                        .fresnel = Fresnel<T>::dielectric(T(1.5)),
+                        .sigma_s = T(0.004),
+                        .corr_b = T(1.5),
+                        .corr_c = T(3),
+                        .diffuse = Rgb<T>(T(0.6), T(0.08), T(0.05))};
 }
 
 /// Satin gold: β = 0.15, p = 1.5 (flat-topped, short-tailed lobe), moderate diffraction
 /// (σs = 15 nm, b = 2 µm, c = 1.8).
 template <class T = double>
 CtdParams<T> satin_gold() {
-    CtdParams<T> p;
-    p.beta = T(0.15);
-    p.p = T(1.5);
-    p.fresnel = Fresnel<T>::conductor({T(0.188), T(0.544), T(1.332)}, {T(3.403), T(2.231), T(1.869)});
-    p.sigma_s = T(0.015);
-    p.corr_b = T(2);
-    p.corr_c = T(1.8);
-    return p;
+    return CtdParams<T>{
+        .beta = T(0.15),
+        .p = T(1.5),
+        .fresnel = Fresnel<T>::conductor({T(0.188), T(0.544), T(1.332)}, {T(3.403), T(2.231), T(1.869)}),
+        .sigma_s = T(0.015),
+        .corr_b = T(2),
+        .corr_c = T(1.8)};
 }
 
 /// Rough ceramic: dielectric η = 1.5, β = 0.45, p = 1.2, no diffraction, diffuse ρ_d = 0.7.
 template <class T = double>
 CtdParams<T> rough_ceramic() {
-    CtdParams<T> p;
-    p.beta = T(0.45);
-    p.p = T(1.2);
-    p.fresnel = Fresnel<T>::dielectric(T(1.5));
-    p.diffuse = Rgb<T>(T(0.7), T(0.68), T(0.62));
-    return p;
+    return CtdParams<T>{.beta = T(0.45),
+                        .p = T(1.2),
+                        .fresnel = Fresnel<T>::dielectric(T(1.5)),
+                        .diffuse = Rgb<T>(T(0.7), T(0.68), T(0.62))};
 }
 
 }  // namespace ctd_presets

@@ -94,9 +94,7 @@ struct AnisotropicSlopeDistribution {
 template <class T = double>
 struct BeckmannDistribution : detail::AnisotropicSlopeDistribution<BeckmannDistribution<T>, T> {
     using Base = detail::AnisotropicSlopeDistribution<BeckmannDistribution<T>, T>;
-    using Base::alpha_x;
-    using Base::alpha_y;
-    using Base::stretched_slope2;
+    using Base::alpha_x, Base::alpha_y, Base::stretched_slope2;
 
     static constexpr const char* name = "beckmann";
 
@@ -210,9 +208,7 @@ struct BeckmannDistribution : detail::AnisotropicSlopeDistribution<BeckmannDistr
 template <class T = double>
 struct GgxDistribution : detail::AnisotropicSlopeDistribution<GgxDistribution<T>, T> {
     using Base = detail::AnisotropicSlopeDistribution<GgxDistribution<T>, T>;
-    using Base::alpha_x;
-    using Base::alpha_y;
-    using Base::stretched_slope2;
+    using Base::alpha_x, Base::alpha_y, Base::stretched_slope2;
 
     static constexpr const char* name = "ggx";
 
