@@ -30,13 +30,7 @@ const lsr::Scene& scene(const std::string& name) {
 }
 
 lsr::RenderOptions options() {
-    lsr::RenderOptions o;
-    o.threads = 1;
-    o.progress = false;
-    o.spp = 4;
-    o.mutations_per_pixel = 16;
-    o.bootstrap = 2000;
-    return o;
+    return {.threads = 1, .spp = 4, .mutations_per_pixel = 16, .bootstrap = 2000, .progress = false};
 }
 
 void pt(benchmark::State& st, std::string name) {

@@ -8,6 +8,17 @@ BAKE=${4:-}
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 fail() { echo "FAIL ($CASE): $*"; exit 1; }
+# expect_usage_error ARGS...: the renderer rejects each argument string with exit 2 and a message
+expect_usage_error() {
+  local args rc
+  for args in "$@"; do
+    # shellcheck disable=SC2086
+    "$R" $args --out "$T/x" >"$T/out" 2>"$T/err"
+    rc=$?
+    [ "$rc" -eq 2 ] || fail "'$args' exited $rc, expected 2"
+    grep -q "localsigma-render:" "$T/err" || fail "'$args' printed no message"
+  done
+}
 
 case "$CASE" in
 help)
@@ -116,22 +127,10 @@ sigma_modes)
   "$R" --scene null --integrator mlt --sigma global --global-fit least_squares --width 8 --height 8 --mpp 1 \
        --bootstrap 1000 --out "$T/g" --stats "$T/g.json" --no-progress 2>/dev/null || fail "--global-fit least_squares"
   grep -q '"global_fit": "least_squares"' "$T/g.json" || fail "--global-fit least_squares not reported"
-  for args in "--sigma Local" "--sigma lobes" "--sigma" "--global-fit moment" "--median-probe-paths 0"; do
-    # shellcheck disable=SC2086
-    "$R" $args --out "$T/x" >"$T/out" 2>"$T/err"
-    rc=$?
-    [ "$rc" -eq 2 ] || fail "'$args' exited $rc, expected 2"
-    grep -q "localsigma-render:" "$T/err" || fail "'$args' printed no message"
-  done ;;
+  expect_usage_error "--sigma Local" "--sigma lobes" "--sigma" "--global-fit moment" "--median-probe-paths 0" ;;
 bad_args)
-  for args in "--integrator bdpt" "--spp -3" "--spp abc" "--spp nan" "--sigma medium" "--small-step bogus" "--frobnicate" "--time" \
-              "--s-min 1 --s-max 0.5"; do
-    # shellcheck disable=SC2086
-    "$R" $args --out "$T/x" >"$T/out" 2>"$T/err"
-    rc=$?
-    [ "$rc" -eq 2 ] || fail "'$args' exited $rc, expected 2"
-    grep -q "localsigma-render:" "$T/err" || fail "'$args' printed no message"
-  done ;;
+  expect_usage_error "--integrator bdpt" "--spp -3" "--spp abc" "--spp nan" "--sigma medium" "--small-step bogus" \
+                     "--frobnicate" "--time" "--s-min 1 --s-max 0.5" ;;
 bad_scene)
   printf '{"camera": {"position": [0,0,1], "look_at": [0,0,0]}, "materials": {"m": {"type": "beckmann", "alpha": -2}}, "shapes": []}' > "$T/s.json"
   "$R" --scene "$T/s.json" --out "$T/x" 2>"$T/err"; rc=$?

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <optional>
 #include <set>
@@ -507,11 +508,23 @@ namespace {
 namespace jc = localsigma::json_check;
 constexpr jc::Range kGenLength{0, 1e6, true, false};
 
-double length_or(const nlohmann::json& v, const std::string& path, const char* key, double d) {
-    return v.contains(key) ? jc::number_in(v[key], jc::key_path(path, key), kGenLength) : d;
+// A generator's optional parameters, read in the order given; each keeps its default when absent.
+struct LengthField {
+    const char* key;
+    double* value;
+};
+struct IntField {
+    const char* key;
+    int* value;
+    int lo, hi;
+};
+void read_lengths(const nlohmann::json& v, const std::string& path, std::initializer_list<LengthField> fields) {
+    for (const LengthField& f : fields)
+        if (v.contains(f.key)) *f.value = jc::number_in(v[f.key], jc::key_path(path, f.key), kGenLength);
 }
-int int_or(const nlohmann::json& v, const std::string& path, const char* key, int d, int lo, int hi) {
-    return v.contains(key) ? int(jc::integer_in(v[key], jc::key_path(path, key), lo, hi)) : d;
+void read_ints(const nlohmann::json& v, const std::string& path, std::initializer_list<IntField> fields) {
+    for (const IntField& f : fields)
+        if (v.contains(f.key)) *f.value = int(jc::integer_in(v[f.key], jc::key_path(path, f.key), f.lo, f.hi));
 }
 
 }  // namespace
@@ -526,12 +539,9 @@ MeshGenerator parse_mesh_generator(const nlohmann::json& v, const std::string& p
         jc::check_keys(v, path, {"kind", "radius", "width", "thickness", "corner", "segments", "corner_segments"});
         g.kind = MeshGenerator::lathe_ring;
         LatheRingParams& p = g.ring;
-        p.radius = length_or(v, path, "radius", p.radius);
-        p.width = length_or(v, path, "width", p.width);
-        p.thickness = length_or(v, path, "thickness", p.thickness);
-        p.corner = length_or(v, path, "corner", p.corner);
-        p.segments = int_or(v, path, "segments", p.segments, 3, 4096);
-        p.corner_segments = int_or(v, path, "corner_segments", p.corner_segments, 1, 256);
+        read_lengths(v, path,
+                     {{"radius", &p.radius}, {"width", &p.width}, {"thickness", &p.thickness}, {"corner", &p.corner}});
+        read_ints(v, path, {{"segments", &p.segments, 3, 4096}, {"corner_segments", &p.corner_segments, 1, 256}});
         if (!(p.thickness < 2 * p.radius))
             jc::fail(jc::key_path(path, "thickness"), "the thickness must be less than 2·radius (an inner radius > 0)");
         if (!(p.corner < 0.5 * std::min(p.width, p.thickness)))
@@ -541,25 +551,20 @@ MeshGenerator parse_mesh_generator(const nlohmann::json& v, const std::string& p
         jc::check_keys(v, path, {"kind", "radius", "height", "segments", "rings"});
         g.kind = MeshGenerator::vase;
         VaseParams& p = g.vase_params;
-        p.radius = length_or(v, path, "radius", p.radius);
-        p.height = length_or(v, path, "height", p.height);
-        p.segments = int_or(v, path, "segments", p.segments, 3, 4096);
-        p.rings = int_or(v, path, "rings", p.rings, 2, 4096);
+        read_lengths(v, path, {{"radius", &p.radius}, {"height", &p.height}});
+        read_ints(v, path, {{"segments", &p.segments, 3, 4096}, {"rings", &p.rings, 2, 4096}});
         tris = vase_triangles(p);
     } else if (kind == "car_body") {
         jc::check_keys(v, path, {"kind", "length", "width", "height", "clearance", "segments", "rings"});
         g.kind = MeshGenerator::car_body;
         CarBodyParams& p = g.car;
-        p.length = length_or(v, path, "length", p.length);
-        p.width = length_or(v, path, "width", p.width);
-        p.height = length_or(v, path, "height", p.height);
+        read_lengths(v, path, {{"length", &p.length}, {"width", &p.width}, {"height", &p.height}});
         if (v.contains("clearance"))
             p.clearance =
                 jc::number_in(v["clearance"], jc::key_path(path, "clearance"), jc::Range{0, 1e6, false, false});
         if (!(p.clearance < p.height))
             jc::fail(jc::key_path(path, "clearance"), "the clearance must be below the height");
-        p.segments = int_or(v, path, "segments", p.segments, 4, 4096);
-        p.rings = int_or(v, path, "rings", p.rings, 2, 4096);
+        read_ints(v, path, {{"segments", &p.segments, 4, 4096}, {"rings", &p.rings, 2, 4096}});
         tris = car_body_triangles(p);
     } else {
         jc::fail(jc::key_path(path, "kind"),

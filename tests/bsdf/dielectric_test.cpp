@@ -29,6 +29,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <localsigma/hslt.hpp>
@@ -102,6 +103,16 @@ std::optional<V3> refracted_near_peak(lstest::Rng& rng, const V3& i, double eta,
     return o;
 }
 
+/// A random pair (i, o), both at |z| ≥ zmin; when `near_peak`, o is moved near the refraction of i
+/// through a facet tilted by about `spread` (kept uniform on total internal reflection).
+std::pair<V3, V3> random_pair(lstest::Rng& rng, double zmin, bool near_peak, double eta, double spread) {
+    const V3 i = sphere_dir(rng, zmin);
+    V3 o = sphere_dir(rng, zmin);
+    if (near_peak)
+        if (auto t = refracted_near_peak(rng, i, eta, spread)) o = *t;
+    return {i, o};
+}
+
 }  // namespace
 
 TEST_CASE("dielectric: eval matches Walter 2007 Eq. 20/21 written with eta_i, eta_o", "[dielectric]") {
@@ -112,10 +123,7 @@ TEST_CASE("dielectric: eval matches Walter 2007 Eq. 20/21 written with eta_i, et
                 const RoughDielectric<> m(alpha, eta, dist, Masking::height_correlated, MultipleScattering::off);
                 int nonzero_t = 0;
                 for (int k = 0; k < 400; ++k) {
-                    const V3 i = sphere_dir(rng, 0.02);
-                    V3 o = sphere_dir(rng, 0.02);
-                    if (k % 2 == 0)
-                        if (auto t = refracted_near_peak(rng, i, eta, 0.5)) o = *t;
+                    const auto [i, o] = random_pair(rng, 0.02, k % 2 == 0, eta, 0.5);
                     const double f = m.eval(i, o).x, r = walter_ref(i, o, eta, alpha, dist);
                     if (i.z * o.z < 0 && r > 0) ++nonzero_t;
                     INFO(alpha << " " << eta << " i " << i.x << "," << i.y << "," << i.z << " o " << o.x << "," << o.y
@@ -139,10 +147,7 @@ TEST_CASE("dielectric: non-symmetric reciprocity f(i, o)/eta_o^2 = f(o, i)/eta_i
                         CHECK(m.single_scattering_loss(0.3, true) > 0.01);  // (the lobe is there)
                     int transmitted = 0;
                     for (int k = 0; k < 300; ++k) {
-                        const V3 i = sphere_dir(rng, 0.01);
-                        V3 o = sphere_dir(rng, 0.01);
-                        if (k % 2 == 0)
-                            if (auto t = refracted_near_peak(rng, i, eta, 0.6)) o = *t;
+                        const auto [i, o] = random_pair(rng, 0.01, k % 2 == 0, eta, 0.6);
                         const double ni = i.z > 0 ? 1 : eta, no = o.z > 0 ? 1 : eta;
                         const double a = m.eval(i, o).x / (no * no), b = m.eval(o, i).x / (ni * ni);
                         if (i.z * o.z < 0 && a > 0) ++transmitted;

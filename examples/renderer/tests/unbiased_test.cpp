@@ -41,13 +41,13 @@ lsr::Scene small_scene(const std::string& name) {
 }
 
 lsr::RenderOptions base_options() {
-    lsr::RenderOptions o;
-    o.threads = 2;
-    o.progress = false;
-    o.spp = 512;
-    o.mutations_per_pixel = 512;
-    o.bootstrap = 20000;
-    o.small_step = lsr::SmallStep::retrace;  // the runs that test the HSLT move set it
+    // the retrace small step: the runs that test the HSLT move set it
+    lsr::RenderOptions o{.threads = 2,
+                         .spp = 512,
+                         .mutations_per_pixel = 512,
+                         .small_step = lsr::SmallStep::retrace,
+                         .bootstrap = 20000,
+                         .progress = false};
     if (const char* cp = std::getenv("LSR_TEST_CAUSTIC_PROB")) o.caustic_prob = std::stod(cp);
     if (const char* m = std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = std::stod(m);
     return o;
