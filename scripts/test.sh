@@ -5,9 +5,10 @@
 #            -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
 #   2. asan  build/asan: ASan + UBSan (-O0 -g1: line tables for reports, asserts on; the tests
 #            that run longest are compiled at -O1, see tests/CMakeLists.txt), benchmarks
-#            off, all tests except the label "statistical" (the renderer's convergence tests)
-#            (no -Werror there: GCC's sanitizer instrumentation causes false-positive warnings;
-#            build/ci is the warning gate)
+#            off, all tests except the labels "statistical" (the renderer's convergence tests),
+#            "packaging" and "consumer" (compile-time and CMake checks that build nothing with the
+#            sanitizers: their verdicts are those of build/ci) (no -Werror there: GCC's sanitizer
+#            instrumentation causes false-positive warnings; build/ci is the warning gate)
 #   3. scripts/fuzz.sh, if it exists
 # Exits non-zero on any failure; the last line is a summary.
 set -euo pipefail
@@ -65,8 +66,9 @@ preset_build asan
 step="ctest build/asan"
 # The renderer's statistical convergence tests (label "statistical") run in build/ci only: under
 # the sanitizers they would take most of the CI budget; the renderer's other tests (closed forms,
-# CLI, determinism) run in both builds. The test preset "asan" excludes the label and sets
-# ASAN_OPTIONS/UBSAN_OPTIONS.
+# CLI, determinism) run in both builds. So do the header, layering and consumer checks (labels
+# "packaging", "consumer"): they compile with their own flags, not the sanitizers'. The test
+# preset "asan" excludes the three labels and sets ASAN_OPTIONS/UBSAN_OPTIONS.
 run_ctest asan build/asan
 
 # ---- 3. Fuzzing (optional hook) ---------------------------------------------
