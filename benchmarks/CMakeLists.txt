@@ -42,6 +42,17 @@ target_link_libraries(localsigma-bench-merl PRIVATE
   localsigma::localsigma localsigma_project_warnings benchmark::benchmark)
 target_compile_features(localsigma-bench-merl PRIVATE cxx_std_20)
 
+# Construction of the models that fit tables at construction, against one eval (docs/performance.md).
+add_executable(localsigma-bench-construct construction_cost.cpp)
+target_link_libraries(localsigma-bench-construct PRIVATE
+  localsigma::localsigma localsigma_project_warnings benchmark::benchmark)
+target_compile_features(localsigma-bench-construct PRIVATE cxx_std_20)
+if(LOCALSIGMA_BUILD_TESTS)
+  add_test(NAME bench_construct_smoke COMMAND localsigma-bench-construct --benchmark_min_time=0.001)
+  set_tests_properties(bench_construct_smoke PROPERTIES LABELS benchmarks TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "construction against one eval")
+endif()
+
 # Example renderer throughput (docs/renderer.md §8): pt paths/s and mlt mutations/s per
 # core per scene, local vs global sigma side by side. Needs the renderer (LOCALSIGMA_BUILD_EXAMPLES).
 if(TARGET lsr_render)

@@ -1,0 +1,151 @@
+// localsigma-bench-construct: what building a model costs, against one evaluation of it.
+//
+// Some models integrate themselves once, at construction: RoughDielectric fits its
+// energy-compensation tables (docs/math.md §7.6: 1 − E_a and T_a at 16 Chebyshev nodes per side,
+// each a visible-normal quadrature), Layered fits the coat's directional albedo and, with internal
+// reflections, the returned light X(μ) (docs/layered.md), and Ctd fits L(μ) for its diffraction
+// loss (docs/ctd.md §4.2; the EPD's Λ table is shared per p and built once per process, so the
+// rows here measure the per-instance work only). This benchmark times each construction and one
+// eval(i, o) of the object built, and prints the two side by side with their ratio: how many
+// evaluations one construction costs. A renderer that builds materials per scene, not per ray,
+// pays it once per material.
+//
+// Recommended invocation (a quiet machine, one pinned core, a Release build: benchmarks/CMakeLists.txt):
+//   taskset -c 1 localsigma-bench-construct --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include <localsigma/bsdf/ctd.hpp>
+#include <localsigma/bsdf/dielectric.hpp>
+#include <localsigma/bsdf/layered.hpp>
+#include <localsigma/localsigma.hpp>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace localsigma;
+
+namespace {
+
+struct Config {
+    Vec3<double> i, o;
+};
+
+/// 1024 configurations, both directions in the upper hemisphere with cos θ ≥ 0.05 (fixed seed);
+/// for the dielectric every second o is mirrored below the surface (transmission).
+const std::vector<Config>& configs() {
+    static const std::vector<Config> c = [] {
+        std::mt19937_64 rng(0x636f6e73);
+        std::uniform_real_distribution<double> u(0, 1);
+        std::vector<Config> v;
+        while (v.size() < 1024) {
+            auto dir = [&] {
+                const double z = 0.05 + 0.95 * u(rng), phi = 6.283185307179586 * u(rng), r = std::sqrt(1 - z * z);
+                return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
+            };
+            v.push_back({dir(), dir()});
+        }
+        return v;
+    }();
+    return c;
+}
+
+/// One model: how to build it, and whether its eval rows use transmission configurations.
+struct Row {
+    std::string name;
+    std::function<void(benchmark::State&)> construct, eval;
+};
+
+template <class Make>
+Row row(std::string name, Make make, bool transmission = false) {
+    Row r;
+    r.name = std::move(name);
+    r.construct = [make](benchmark::State& state) {
+        for (auto _ : state) {
+            auto m = make();
+            benchmark::DoNotOptimize(&m);
+            benchmark::ClobberMemory();
+        }
+    };
+    r.eval = [make, transmission](benchmark::State& state) {
+        const auto m = make();
+        const auto& c = configs();
+        std::size_t k = 0;
+        for (auto _ : state) {
+            const Config& x = c[k & 1023];
+            const Vec3<double> o = transmission && (k & 1) ? Vec3<double>(x.o.x, x.o.y, -x.o.z) : x.o;
+            ++k;
+            benchmark::DoNotOptimize(m.eval(x.i, o));
+        }
+    };
+    return r;
+}
+
+std::vector<Row> rows() {
+    using Dist = MicrofacetDistribution;
+    const auto lambert = std::make_shared<const Lambert<double>>(Rgb<double>(0.5, 0.4, 0.3));
+    const auto copper = std::make_shared<const Ggx<double>>(
+        GgxDistribution<double>{0.2, 0.2}, Fresnel<double>::conductor({0.27, 0.68, 1.22}, {3.61, 2.63, 2.29}));
+    std::vector<Row> r;
+    r.push_back(row(
+        "dielectric beckmann 0.2", [] { return RoughDielectric<double>(0.2, 1.5, Dist::beckmann); }, true));
+    r.push_back(row(
+        "dielectric ggx 0.2", [] { return RoughDielectric<double>(0.2, 1.5, Dist::ggx); }, true));
+    r.push_back(row(
+        "dielectric ggx 0.2, off",
+        [] {
+            return RoughDielectric<double>(0.2, 1.5, Dist::ggx, Masking::height_correlated, MultipleScattering::off);
+        },
+        true));
+    r.push_back(row("coat over lambert", [lambert] { return Layered<double, Lambert<double>>(lambert, 0.1, 1.5); }));
+    r.push_back(row("coat over ggx copper", [copper] { return Layered<double, Ggx<double>>(copper, 0.1, 1.5); }));
+    r.push_back(row("coat over ggx copper, off", [copper] {
+        return Layered<double, Ggx<double>>(copper, 0.1, 1.5, Rgb<double>(0), 0.0, false, InternalReflections::off);
+    }));
+    r.push_back(row("ctd glossy_plastic", [] { return Ctd<double>(ctd_presets::glossy_plastic<double>()); }));
+    r.push_back(row("ctd polished_aluminium", [] { return Ctd<double>(ctd_presets::polished_aluminium<double>()); }));
+    return r;
+}
+
+/// CPU ns per iteration of each benchmark: the median of the repetitions when there are some,
+/// else the single run.
+class Summary : public benchmark::ConsoleReporter {
+public:
+    void ReportRuns(const std::vector<Run>& runs) override {
+        benchmark::ConsoleReporter::ReportRuns(runs);
+        for (const auto& r : runs)
+            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median")
+                ns[r.run_name.function_name] =
+                    r.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(r.time_unit) * 1e9;
+    }
+    std::map<std::string, double> ns;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const std::vector<Row> all = rows();
+    for (const Row& r : all) {
+        benchmark::RegisterBenchmark(("construct/" + r.name).c_str(), r.construct)->Unit(benchmark::kMicrosecond);
+        benchmark::RegisterBenchmark(("eval/" + r.name).c_str(), r.eval);
+    }
+    benchmark::Initialize(&argc, argv);
+    // the per-process caches (the EPD's Λ tables) are built here, before anything is timed
+    (void)Ctd<double>(ctd_presets::glossy_plastic<double>());
+    (void)Ctd<double>(ctd_presets::polished_aluminium<double>());
+    Summary rep;
+    benchmark::RunSpecifiedBenchmarks(&rep);
+    std::printf("\nconstruction against one eval (CPU time):\n");
+    std::printf("  %-28s %14s %10s %14s\n", "model", "construct µs", "eval ns", "construct/eval");
+    for (const Row& r : all) {
+        const double c = rep.ns["construct/" + r.name], e = rep.ns["eval/" + r.name];
+        if (c > 0 && e > 0) std::printf("  %-28s %14.3f %10.1f %14.1f\n", r.name.c_str(), c / 1e3, e, c / e);
+    }
+    return 0;
+}
