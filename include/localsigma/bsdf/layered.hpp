@@ -455,29 +455,53 @@ private:
             std::vector<std::vector<BaseSample>> samples;
             for (T mu : nodes) samples.push_back(base_samples(mu));
             std::array<Rgb<T>, 2 * kChainHalf> s{};
-            auto s_at = [&](T mu) {  // linear interpolation, constant beyond the end nodes
-                if (mu <= nodes.front()) return s.front();
-                if (mu >= nodes.back()) return s.back();
-                const std::size_t k = std::size_t(std::upper_bound(nodes.begin(), nodes.end(), mu) - nodes.begin());
-                const T w = (mu - nodes[k - 1]) / (nodes[k] - nodes[k - 1]);
-                return s[k - 1] * (T(1) - w) + s[k] * w;
+            // What a base sample contributes apart from s: its weight, the light that leaves through
+            // the interface (A·(1 − R)), what the interface sends back down (A²·R) and where s is
+            // read (linear interpolation between the nodes, constant beyond the end nodes). None of
+            // it changes between the fixed-point rounds, so it is computed once.
+            struct Term {
+                Rgb<T> weight, leave, down;
+                std::size_t k;  ///< s[k − 1]..s[k] with weight w; k = 0: s.front(), k = size: s.back()
+                T w;
             };
-            auto step = [&](const std::vector<BaseSample>& smp, bool first_leaves) {
-                Rgb<T> acc(T(0));
+            auto terms_of = [&](const std::vector<BaseSample>& smp) {
+                std::vector<Term> out;
+                out.reserve(smp.size());
                 for (const BaseSample& b : smp) {
                     const T f = internal_reflectance(b.mu);
-                    const Rgb<T> down = absorption(b.mu, T(2)) * f * s_at(b.mu);
-                    acc += b.weight * (first_leaves ? absorption(b.mu, T(1)) * (T(1) - f) + down : down);
+                    Term t{b.weight, absorption(b.mu, T(1)) * (T(1) - f), absorption(b.mu, T(2)) * f, 0, T(0)};
+                    if (b.mu >= nodes.back() && !(b.mu <= nodes.front())) {
+                        t.k = nodes.size();
+                    } else if (!(b.mu <= nodes.front())) {
+                        t.k = std::size_t(std::upper_bound(nodes.begin(), nodes.end(), b.mu) - nodes.begin());
+                        t.w = (b.mu - nodes[t.k - 1]) / (nodes[t.k] - nodes[t.k - 1]);
+                    }
+                    out.push_back(t);
+                }
+                return out;
+            };
+            auto s_at = [&](const Term& t) {
+                if (t.k == 0) return s.front();
+                if (t.k == nodes.size()) return s.back();
+                return s[t.k - 1] * (T(1) - t.w) + s[t.k] * t.w;
+            };
+            auto step = [&](const std::vector<Term>& terms, bool first_leaves) {
+                Rgb<T> acc(T(0));
+                for (const Term& t : terms) {
+                    const Rgb<T> down = t.down * s_at(t);
+                    acc += t.weight * (first_leaves ? t.leave + down : down);
                 }
                 return acc * (T(1) / T(kSamples));
             };
+            std::vector<std::vector<Term>> node_terms;
+            for (const auto& smp : samples) node_terms.push_back(terms_of(smp));
             for (int it = 0; it < 4000; ++it) {
                 std::array<Rgb<T>, 2 * kChainHalf> next{};
                 T change = 0;
                 for (std::size_t k = 0; k < nodes.size(); ++k) {
                     // s ≤ 1 for a base that conserves energy; the clamp keeps the quasi-random error of a
                     // nearly lossless base from growing over the round trips of trapped light
-                    next[k] = glm::min(step(samples[k], true), Rgb<T>(T(1)));
+                    next[k] = glm::min(step(node_terms[k], true), Rgb<T>(T(1)));
                     for (int c = 0; c < 3; ++c) change = std::max(change, std::abs(next[k][c] - s[k][c]));
                 }
                 s = next;
@@ -487,7 +511,8 @@ private:
             std::array<std::array<double, kReturnNodes>, 3> at{};
             const T mid = T(0.5) * (T(1) + mu_c_), half = T(0.5) * (T(1) - mu_c_);
             for (std::size_t k = 0; k < kReturnNodes; ++k) {
-                const Rgb<T> x = step(base_samples(mid + half * T(detail::chebyshev_node(k, kReturnNodes))), false);
+                const Rgb<T> x =
+                    step(terms_of(base_samples(mid + half * T(detail::chebyshev_node(k, kReturnNodes)))), false);
                 for (std::size_t c = 0; c < 3; ++c) at[c][k] = double(x[int(c)]);
             }
             for (std::size_t c = 0; c < 3; ++c) {
