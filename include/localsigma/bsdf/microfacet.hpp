@@ -34,10 +34,10 @@ namespace detail {
 /// Beckmann Λ(a) is below 1e-270 for a > 25; we return exactly 0 there (value and derivatives).
 inline constexpr double kBeckmannLambdaCutoff = 25.0;
 
-/// D(h) along a slice (Method::analytic) for the anisotropic closed-form distributions above:
+/// D(h) along a slice (Method::analytic) for the anisotropic closed-form distributions below:
 /// D = P22(u_a)/cos⁴θh with u_a = tan²θh·(cos²φh/αx² + sin²φh/αy²) (φh is constant along the
 /// slice), P22 = exp(ln P22) by the chain rule (e^g)′ = e^g·g′, (e^g)″ = e^g·(g″ + g′²) with the
-/// value taken directly (p22_u). The distributions' slice_d_jet.
+/// value taken directly (p22_u). Their slice_d_jet (AnisotropicSlopeDistribution).
 template <class J, class Distribution>
 LOCALSIGMA_HOST_DEVICE J ndf_slice_jet(const Distribution& distribution, const SliceJet<J>& j) {
     const auto ax = distribution.alpha_x, ay = distribution.alpha_y;
