@@ -19,6 +19,8 @@
 #include <localsigma/bsdf/layered.hpp>
 #include <localsigma/localsigma.hpp>
 
+#include "bench_support.hpp"
+
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
@@ -33,26 +35,12 @@ using namespace localsigma;
 
 namespace {
 
-struct Config {
-    Vec3<double> i, o;
-};
+using lsbench::Config;
 
-/// 1024 configurations, both directions in the upper hemisphere with cos θ ≥ 0.05 (fixed seed);
-/// for the dielectric every second o is mirrored below the surface (transmission).
+/// 1024 fixed configurations in the upper hemisphere (cos θ ≥ 0.05); for the dielectric every
+/// second o is mirrored below the surface (transmission).
 const std::vector<Config>& configs() {
-    static const std::vector<Config> c = [] {
-        std::mt19937_64 rng(0x636f6e73);
-        std::uniform_real_distribution<double> u(0, 1);
-        std::vector<Config> v;
-        while (v.size() < 1024) {
-            auto dir = [&] {
-                const double z = 0.05 + 0.95 * u(rng), phi = 6.283185307179586 * u(rng), r = std::sqrt(1 - z * z);
-                return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
-            };
-            v.push_back({dir(), dir()});
-        }
-        return v;
-    }();
+    static const std::vector<Config> c = lsbench::hemisphere_configs(0x636f6e73);
     return c;
 }
 
@@ -113,20 +101,6 @@ std::vector<Row> rows() {
     return r;
 }
 
-/// CPU ns per iteration of each benchmark: the median of the repetitions when there are some,
-/// else the single run.
-class Summary : public benchmark::ConsoleReporter {
-public:
-    void ReportRuns(const std::vector<Run>& runs) override {
-        benchmark::ConsoleReporter::ReportRuns(runs);
-        for (const auto& r : runs)
-            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median")
-                ns[r.run_name.function_name] =
-                    r.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(r.time_unit) * 1e9;
-    }
-    std::map<std::string, double> ns;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -139,7 +113,7 @@ int main(int argc, char** argv) {
     // the per-process caches (the EPD's Λ tables) are built here, before anything is timed
     (void)Ctd<double>(ctd_presets::glossy_plastic<double>());
     (void)Ctd<double>(ctd_presets::polished_aluminium<double>());
-    Summary rep;
+    lsbench::CpuNsReporter rep;
     benchmark::RunSpecifiedBenchmarks(&rep);
     std::printf("\nconstruction against one eval (CPU time):\n");
     std::printf("  %-28s %14s %10s %14s\n", "model", "construct µs", "eval ns", "construct/eval");

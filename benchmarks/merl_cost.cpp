@@ -14,28 +14,16 @@
 #include <localsigma/io/merl_bake.hpp>
 #include <localsigma/localsigma.hpp>
 
+#include "bench_support.hpp"
+
 using namespace localsigma;
 
 namespace {
 
-struct Config {
-    Vec3<double> i, o;
-};
+using lsbench::Config;
 
 const std::vector<Config>& configs() {
-    static const std::vector<Config> c = [] {
-        std::mt19937_64 rng(0x6d65726c);
-        std::uniform_real_distribution<double> u(0, 1);
-        std::vector<Config> v;
-        while (v.size() < 1024) {
-            auto dir = [&] {
-                const double z = 0.05 + 0.95 * u(rng), phi = 6.283185307179586 * u(rng), r = std::sqrt(1 - z * z);
-                return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
-            };
-            v.push_back({dir(), dir()});
-        }
-        return v;
-    }();
+    static const std::vector<Config> c = lsbench::hemisphere_configs(0x6d65726c);
     return c;
 }
 
@@ -64,17 +52,6 @@ void sigma(benchmark::State& state, Method method) {
     }
 }
 
-class Summary : public benchmark::ConsoleReporter {
-public:
-    void ReportRuns(const std::vector<Run>& runs) override {
-        benchmark::ConsoleReporter::ReportRuns(runs);
-        for (const auto& r : runs)
-            if (r.run_type == Run::RT_Iteration || r.aggregate_name == "median")
-                ns[r.run_name.function_name] = r.GetAdjustedCPUTime();
-    }
-    std::map<std::string, double> ns;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,7 +62,7 @@ int main(int argc, char** argv) {
     benchmark::RegisterBenchmark("sigma/finite_difference", sigma, Method::finite_difference);
     benchmark::Initialize(&argc, argv);
     (void)table();  // bake before timing
-    Summary rep;
+    lsbench::CpuNsReporter rep;
     benchmark::RunSpecifiedBenchmarks(&rep);
     const double li = rep.ns["lookup/interpolated"], ln = rep.ns["lookup/nearest"];
     std::printf("\nMERL table (Beckmann 0.1 baked), CPU ns per call:\n");
