@@ -37,6 +37,13 @@ inline std::vector<Config> hemisphere_configs(std::uint64_t seed, std::size_t n 
     return v;
 }
 
+/// hemisphere_configs(Seed), built once per process (so a benchmark's loop only reads it).
+template <std::uint64_t Seed>
+const std::vector<Config>& fixed_configs() {
+    static const std::vector<Config> c = hemisphere_configs(Seed);
+    return c;
+}
+
 /// The console output, plus ns[name]: CPU ns per iteration of each benchmark, the median of the
 /// repetitions when there are some, else the single run (whatever the benchmark's display unit).
 class CpuNsReporter : public benchmark::ConsoleReporter {

@@ -23,6 +23,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -36,13 +37,9 @@ using namespace localsigma;
 namespace {
 
 using lsbench::Config;
-
 /// 1024 fixed configurations in the upper hemisphere (cos θ ≥ 0.05); for the dielectric every
 /// second o is mirrored below the surface (transmission).
-const std::vector<Config>& configs() {
-    static const std::vector<Config> c = lsbench::hemisphere_configs(0x636f6e73);
-    return c;
-}
+constexpr std::uint64_t kConfigSeed = 0x636f6e73;
 
 /// One model: how to build it, and whether its eval rows use transmission configurations.
 struct Row {
@@ -63,7 +60,7 @@ Row row(std::string name, Make make, bool transmission = false) {
     };
     r.eval = [make, transmission](benchmark::State& state) {
         const auto m = make();
-        const auto& c = configs();
+        const auto& c = lsbench::fixed_configs<kConfigSeed>();
         std::size_t k = 0;
         for (auto _ : state) {
             const Config& x = c[k & 1023];

@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -21,11 +22,7 @@ using namespace localsigma;
 namespace {
 
 using lsbench::Config;
-
-const std::vector<Config>& configs() {
-    static const std::vector<Config> c = lsbench::hemisphere_configs(0x6d65726c);
-    return c;
-}
+constexpr std::uint64_t kConfigSeed = 0x6d65726c;
 
 const std::shared_ptr<const MerlTable<double>>& table() {
     static const auto t = std::make_shared<const MerlTable<double>>(bake_merl<double>(Beckmann<double>(0.1)));
@@ -34,7 +31,7 @@ const std::shared_ptr<const MerlTable<double>>& table() {
 
 void lookup(benchmark::State& state, MerlLookup mode) {
     const MerlBsdf<double> m(table(), mode);
-    const auto& c = configs();
+    const auto& c = lsbench::fixed_configs<kConfigSeed>();
     std::size_t k = 0;
     for (auto _ : state) {
         const Config& x = c[k++ & 1023];
@@ -44,7 +41,7 @@ void lookup(benchmark::State& state, MerlLookup mode) {
 
 void sigma(benchmark::State& state, Method method) {
     const MerlBsdf<double> m(table(), MerlLookup::interpolated);
-    const auto& c = configs();
+    const auto& c = lsbench::fixed_configs<kConfigSeed>();
     std::size_t k = 0;
     for (auto _ : state) {
         const Config& x = c[k++ & 1023];
