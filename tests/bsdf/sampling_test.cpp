@@ -423,3 +423,27 @@ TEST_CASE("sample() rejects incident directions at or below the horizon", "[samp
         CHECK(m.pdf(V3(0, 0, 1), V3(0.6, 0.0, -0.8)) == 0.0);
     }
 }
+
+TEST_CASE("sample_cosine_hemisphere: unit, upper, cosine-distributed", "[sampling]") {
+    // cos θ of a cosine-weighted direction has P(cos θ ≤ c) = c²: E[z] = 2/3 (variance 1/18),
+    // E[z²] = 1/2 (variance 1/12); the azimuth is uniform, E[x] = 0. N = 10⁵: 5σ bounds.
+    CHECK(localsigma::sample_cosine_hemisphere(0.5, 0.5) == V3(0, 0, 1));
+    lstest::Rng rng(21);
+    const int n = 100000;
+    double mz = 0, mz2 = 0, mx = 0, worst = 0;
+    long not_upper = 0;
+    for (int k = 0; k < n; ++k) {
+        const double u1 = rng.uniform(), u2 = rng.uniform();
+        const V3 o = localsigma::sample_cosine_hemisphere(u1, u2);
+        worst = std::max(worst, std::abs(glm::length(o) - 1));
+        if (!(o.z >= 0)) ++not_upper;
+        mz += o.z;
+        mz2 += o.z * o.z;
+        mx += o.x;
+    }
+    CHECK(worst <= 1e-15);
+    CHECK(not_upper == 0);
+    CHECK(std::abs(mz / n - 2.0 / 3) <= 5 * std::sqrt(1.0 / 18 / n));
+    CHECK(std::abs(mz2 / n - 0.5) <= 5 * std::sqrt(1.0 / 12 / n));
+    CHECK(std::abs(mx / n) <= 5 * std::sqrt(0.25 / n));
+}

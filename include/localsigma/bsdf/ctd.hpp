@@ -372,7 +372,7 @@ public:
             if (!(rr < 1)) return std::nullopt;
             o = Vec3<double>(ox, oy, std::sqrt(1 - rr));
         } else {
-            o = detail::sample_cosine_hemisphere(double(u1), double(u2));
+            o = sample_cosine_hemisphere(double(u1), double(u2));
         }
         if (!(o.z > 0)) return std::nullopt;
         const Vec3<T> ot = vec_cast<T>(o);

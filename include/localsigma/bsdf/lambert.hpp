@@ -34,7 +34,7 @@ public:
 
     LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {
         if (!(i.z > 0)) return std::nullopt;
-        const Vec3<T> o = detail::sample_cosine_hemisphere(u1, u2);
+        const Vec3<T> o = sample_cosine_hemisphere(u1, u2);
         if (!(o.z > 0)) return std::nullopt;
         return BsdfSample{o, reflectance, o.z / std::numbers::pi_v<T>};
     }

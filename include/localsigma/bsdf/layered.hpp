@@ -291,7 +291,7 @@ public:
             const T pm = internal_probability(i);
             const T v = (u_lobe - pc) / (T(1) - pc);
             if (v < pm) {
-                o = detail::sample_cosine_hemisphere(u1, u2);
+                o = sample_cosine_hemisphere(u1, u2);
             } else {
                 const T u_base = std::min((v - pm) / (T(1) - pm), T(1) - std::numeric_limits<T>::epsilon());
                 const auto s = base_->sample(refract_in(i), u1, u2, u_base);

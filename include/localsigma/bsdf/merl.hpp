@@ -369,7 +369,7 @@ public:
     /// Cosine-weighted hemisphere sampling (a valid proposal for any table), pdf = cos θo/π.
     std::optional<BsdfSample> sample(const Vec3<double>& i, double u1, double u2, double /*u_lobe*/ = 0) const {
         if (!(i.z > 0)) return std::nullopt;
-        const Vec3<double> o = detail::sample_cosine_hemisphere(u1, u2);
+        const Vec3<double> o = sample_cosine_hemisphere(u1, u2);
         if (!(o.z > 0)) return std::nullopt;
         const double p = o.z / std::numbers::pi;
         return BsdfSample{o, this->eval(i, o) * (o.z / p), p};

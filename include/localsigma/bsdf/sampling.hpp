@@ -19,9 +19,10 @@ struct BsdfSample {
     double pdf = 0;
 };
 
-namespace detail {
-
-/// Cosine-weighted hemisphere sample (Malley's method on Shirley–Chiu's concentric disk map).
+/// A cosine-weighted direction on the upper hemisphere from two uniforms u1, u2 in [0, 1): unit
+/// length, z ≥ 0, pdf cos θ/π per unit solid angle (Malley's method on Shirley–Chiu's concentric
+/// disk map; (0.5, 0.5) gives the normal (0, 0, 1)). The diffuse sampler of Lambert, Ctd, Layered
+/// and MerlBsdf, and a valid proposal for a model of your own (docs/custom_bsdf.md).
 LOCALSIGMA_HOST_DEVICE inline Vec3<double> sample_cosine_hemisphere(double u1, double u2) {
     const double a = 2 * u1 - 1, b = 2 * u2 - 1;
     double r = 0, phi = 0;
@@ -36,6 +37,8 @@ LOCALSIGMA_HOST_DEVICE inline Vec3<double> sample_cosine_hemisphere(double u1, d
     const double x = r * std::cos(phi), y = r * std::sin(phi);
     return {x, y, std::sqrt(std::max(0.0, 1 - x * x - y * y))};
 }
+
+namespace detail {
 
 LOCALSIGMA_HOST_DEVICE inline bool is_upper(const Vec3<double>& v) {
     return v.z > 0 && std::isfinite(v.x) && std::isfinite(v.y);
