@@ -217,6 +217,52 @@ TEST_CASE("invalid inputs give a status, never NaN", "[sigma][robustness]") {
     }
 }
 
+namespace {
+
+/// eval_with_sigma<method> on rejected input (docs/api.md, "Bad input"): f = 0 with the status
+/// local_sigma gives; non-unit directions and invalid options give f at the normalised directions.
+template <Method method, class M>
+void check_eval_with_sigma_input(const M& m) {
+    const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+    const Vec3<double> good(0.1, 0.2, 0.9), good2(-0.2, 0.1, 0.8);
+    INFO("method=" << to_string(method));
+    struct Case {
+        Vec3<double> i, o;
+        Status expected;
+    };
+    for (const Case& c :
+         {Case{{nan, 0, 1}, good, Status::invalid_direction}, Case{good, {0, inf, 1}, Status::invalid_direction},
+          Case{{0, 0, 0}, good, Status::invalid_direction}, Case{{0.3, 0.1, -0.5}, good, Status::below_horizon}}) {
+        const auto [f, s] = eval_with_sigma<method>(m, c.i, c.o);
+        CHECK(s.status == c.expected);
+        CHECK(s.status == local_sigma<method>(m, c.i, c.o).status);
+        CHECK(f == Rgb<double>(0.0));
+    }
+    const Rgb<double> unit = m.eval(normalize(good), normalize(good2));
+    REQUIRE(unit.x > 0);
+    const auto [f, s] = eval_with_sigma<method>(m, good * 7.5, good2 * 0.01);
+    CHECK(s.status == Status::ok);
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(f[c] - unit[c]) <= 1e-12 * unit[c]);
+    const auto [fb, sb] = eval_with_sigma<method>(m, good * 7.5, good2, SigmaOptions{.sigma_min = -1});
+    CHECK(sb.status == Status::invalid_options);
+    CHECK(sb.sigma == 1.0);
+    for (int c = 0; c < 3; ++c) CHECK(std::abs(fb[c] - unit[c]) <= 1e-12 * unit[c]);
+}
+
+}  // namespace
+
+TEST_CASE("eval_with_sigma: f = 0 for rejected directions, f at the normalised directions otherwise",
+          "[sigma][robustness]") {
+    const Beckmann<> beckmann(0.1, Fresnel<>::dielectric(1.5));
+    const AnyBsdf<> coat = Layered<double, AnyBsdf<>>(std::make_shared<const AnyBsdf<>>(Lambert<>()), 0.1, 1.5);
+    for (const AnyBsdf<>& m : {AnyBsdf<>(beckmann), AnyBsdf<>(Lambert<>()), coat, glossy_over_diffuse()}) {
+        check_eval_with_sigma_input<Method::analytic>(m);
+        check_eval_with_sigma_input<Method::dual>(m);
+        check_eval_with_sigma_input<Method::finite_difference>(m);
+    }
+    check_eval_with_sigma_input<Method::analytic>(beckmann);
+}
+
 TEST_CASE("clamps and fallback", "[sigma][clamp]") {
     Vec3<double> i, o;
     from_half_diff({std::atan(0.01), 0, 0.3, 0}, i, o);
