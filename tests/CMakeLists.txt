@@ -308,9 +308,10 @@ if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
     add_executable(test_cuda_analytic cuda/analytic_kernel.cu)
     # -std=c++20 by hand: CMake 3.25 does not know nvcc 13's flag for the CUDA20 dialect.
     # --expt-relaxed-constexpr: std::numeric_limits and std::max are constexpr host functions;
-    # 20012: GLM's defaulted constructors carry __host__ __device__ (ignored, harmless).
+    # No warning suppressed: the library's headers compile without nvcc warnings (GLM's #20012
+    # is suppressed around its #include, core/config.hpp).
     # --Werror=all-warnings: a host-only call on the device path is a warning (#20011) for nvcc.
-    set(_cuda_test_flags -std=c++20 --expt-relaxed-constexpr -diag-suppress=20012 --Werror=all-warnings)
+    set(_cuda_test_flags -std=c++20 --expt-relaxed-constexpr --Werror=all-warnings)
     target_compile_options(test_cuda_analytic PRIVATE ${_cuda_test_flags})
     target_link_libraries(test_cuda_analytic PRIVATE localsigma::localsigma)
     add_test(NAME cuda_host_body COMMAND test_cuda_analytic --host)

@@ -16,7 +16,7 @@ class Lambert {
 public:
     Rgb<T> reflectance{T(0.5)};
 
-    LOCALSIGMA_HOST_DEVICE Lambert() = default;
+    Lambert() = default;
     LOCALSIGMA_HOST_DEVICE explicit Lambert(Rgb<T> r) : reflectance(r) {}
 
     /// f(i, o) = R/π above the horizon, 0 below (no cosine; docs/conventions.md).

@@ -68,7 +68,7 @@ public:
     Fresnel<T> fresnel = Fresnel<T>::none();
     Masking masking = Masking::height_correlated;
 
-    LOCALSIGMA_HOST_DEVICE MicrofacetReflection() = default;
+    MicrofacetReflection() = default;
     LOCALSIGMA_HOST_DEVICE MicrofacetReflection(Distribution<T> d, Fresnel<T> f, Masking m = Masking::height_correlated)
         : distribution(d), fresnel(f), masking(m) {}
     /// Isotropic convenience constructor.

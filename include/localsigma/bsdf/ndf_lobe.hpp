@@ -18,7 +18,7 @@ class NdfLobe {
 public:
     Distribution<T> distribution{};
 
-    LOCALSIGMA_HOST_DEVICE NdfLobe() = default;
+    NdfLobe() = default;
     LOCALSIGMA_HOST_DEVICE explicit NdfLobe(Distribution<T> d) : distribution(d) {}
     LOCALSIGMA_HOST_DEVICE explicit NdfLobe(T alpha) : distribution{alpha, alpha} {}
 

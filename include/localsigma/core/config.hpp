@@ -20,7 +20,9 @@
 
 /// Functions on the analytic path (core, the analytic models, the estimators) are host and
 /// device functions under a CUDA compiler (nvcc, clang -x cuda) and plain functions otherwise.
-/// GLM marks its own functions the same way (GLM_CUDA_FUNC_DEF).
+/// GLM marks its own functions the same way (GLM_CUDA_FUNC_DEF). Not on a function defaulted on
+/// its first declaration (`T() = default;`): nvcc gives it the execution spaces of its callers
+/// and ignores the annotation with warning #20012.
 #if defined(__CUDACC__)
 #define LOCALSIGMA_HOST_DEVICE __host__ __device__
 #else
@@ -36,6 +38,19 @@
 #define LOCALSIGMA_EXEC_CHECK_DISABLE _Pragma("nv_exec_check_disable")
 #else
 #define LOCALSIGMA_EXEC_CHECK_DISABLE
+#endif
+
+/// Around the library's #include of GLM headers (core/vector.hpp, hslt/manifold.hpp): GLM 0.9.9
+/// marks its defaulted constructors and assignments GLM_CUDA_FUNC_DEF, which nvcc ignores with
+/// warning #20012 (24 of them in every file that includes core/vector.hpp, nvcc 13.0). The
+/// suppression applies to GLM's declarations only, wherever they are instantiated; the library's
+/// own headers and the caller's code keep the warning.
+#if defined(__CUDACC__) && defined(__NVCC__)
+#define LOCALSIGMA_BEGIN_GLM_INCLUDES _Pragma("nv_diagnostic push") _Pragma("nv_diag_suppress 20012")
+#define LOCALSIGMA_END_GLM_INCLUDES _Pragma("nv_diagnostic pop")
+#else
+#define LOCALSIGMA_BEGIN_GLM_INCLUDES
+#define LOCALSIGMA_END_GLM_INCLUDES
 #endif
 
 /// Small helpers on the estimator's per-call path (option and direction checks, the slice frame,

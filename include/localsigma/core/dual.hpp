@@ -56,7 +56,7 @@ struct Dual {
 
     /// Trivial (uninitialised, like double) so that Dual can live in GLM's vector unions;
     /// `Dual<T>{}` value-initialises to zero.
-    LOCALSIGMA_HOST_DEVICE Dual() = default;
+    Dual() = default;
     /// A constant: derivative 0. Implicit so that `Dual<T>(2) * x` and mixed arithmetic read
     /// like the scalar code they replace.
     template <class U>

@@ -8,9 +8,11 @@
 #include "config.hpp"
 #if LOCALSIGMA_CXX20
 
+LOCALSIGMA_BEGIN_GLM_INCLUDES
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+LOCALSIGMA_END_GLM_INCLUDES
 
 #include "scalar.hpp"
 

@@ -25,7 +25,9 @@
 #include <stdexcept>
 #include <vector>
 
+LOCALSIGMA_BEGIN_GLM_INCLUDES
 #include <glm/mat2x2.hpp>
+LOCALSIGMA_END_GLM_INCLUDES
 
 #include "../core/vector.hpp"
 #include "half_vector_space.hpp"
