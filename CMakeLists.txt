@@ -35,6 +35,20 @@ target_include_directories(localsigma INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(localsigma INTERFACE glm::glm)
+# CUDA sources compiled by nvcc (docs/conventions.md §8). cxx_std_20 reaches C++ sources only,
+# and CMake 3.25 has no C++20 flag for nvcc (cuda_std_20 and CUDA_STANDARD 20 add nothing), so the
+# dialect is passed here: -std=c++20 unless the consuming target asks for a newer CUDA_STANDARD
+# (a second, equal -std is accepted by nvcc). --expt-relaxed-constexpr: the device path calls
+# constexpr host functions of the standard library (std::numeric_limits, std::max, std::clamp,
+# std::array, std::span, std::get_if). No warning suppression is needed: the library's headers
+# compile without nvcc warnings (GLM's #20012 is suppressed around its #include, core/config.hpp).
+set(_localsigma_nvcc "$<COMPILE_LANG_AND_ID:CUDA,NVIDIA>")
+set(_localsigma_cuda_std "$<TARGET_PROPERTY:CUDA_STANDARD>")
+target_compile_options(localsigma INTERFACE
+  "$<$<AND:${_localsigma_nvcc},$<NOT:$<OR:$<STREQUAL:${_localsigma_cuda_std},23>,$<STREQUAL:${_localsigma_cuda_std},26>>>>:-std=c++20>"
+  "$<${_localsigma_nvcc}:--expt-relaxed-constexpr>")
+unset(_localsigma_nvcc)
+unset(_localsigma_cuda_std)
 
 # ---------------------------------------------------------------------------
 # Options for localsigma's *own* targets (tests, examples, benchmarks).

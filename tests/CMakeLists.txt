@@ -177,6 +177,52 @@ set_tests_properties(consumer_add_subdirectory PROPERTIES
   LABELS "consumer"
   TIMEOUT 600)
 
+# The CUDA consumer (tests/consumer/cuda): a .cu project that links localsigma::localsigma and
+# adds no flag of its own, against the installed package and with add_subdirectory. Registered
+# only when CMake finds a CUDA compiler; without one the C++ consumers above are the whole check.
+option(LOCALSIGMA_CUDA_TESTS "Build the CUDA tests when a CUDA compiler is found" ON)
+include(CheckLanguage)
+if(LOCALSIGMA_CUDA_TESTS)
+  check_language(CUDA)
+endif()
+if(LOCALSIGMA_CUDA_TESTS AND CMAKE_CUDA_COMPILER)
+  if(DEFINED CMAKE_CUDA_ARCHITECTURES)
+    set(_consumer_cuda_arch "${CMAKE_CUDA_ARCHITECTURES}")
+  else()
+    set(_consumer_cuda_arch 75-virtual)  # PTX only, as the CUDA tests below
+  endif()
+  set(_consumer_cuda_common
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer/cuda
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -DCUDA_COMPILER=${CMAKE_CUDA_COMPILER}
+    "-DCUDA_ARCHITECTURES=${_consumer_cuda_arch}"
+    -DEXPECTED_VERSION=${PROJECT_VERSION})
+  add_test(NAME consumer_cuda_find_package
+    COMMAND ${CMAKE_COMMAND}
+      -DMODE=find_package
+      -DPREFIX=${LOCALSIGMA_CONSUMER_PREFIX}
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-cuda-find_package
+      ${_consumer_cuda_common}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+  set_tests_properties(consumer_cuda_find_package PROPERTIES
+    FIXTURES_REQUIRED localsigma_installed
+    LABELS "consumer;cuda"
+    TIMEOUT 600)
+  add_test(NAME consumer_cuda_add_subdirectory
+    COMMAND ${CMAKE_COMMAND}
+      -DMODE=add_subdirectory
+      -DLOCALSIGMA_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-cuda-add_subdirectory
+      ${_consumer_cuda_common}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+  set_tests_properties(consumer_cuda_add_subdirectory PROPERTIES
+    LABELS "consumer;cuda"
+    TIMEOUT 600)
+else()
+  message(STATUS "localsigma: no CUDA compiler found; the CUDA consumer tests are not registered")
+endif()
+
 # ---------------------------------------------------------------------------
 # Layering (tests/packaging/layering_check.cmake): every #include of a public header points
 # core -> bsdf -> sigma -> hslt -> io (docs/architecture.md); the self-test shows the check
@@ -294,9 +340,7 @@ endif()
 #    without a CUDA device;
 #  - cuda_host_call_ok, cuda_host_call_break: the flags catch a host-only call on the device path.
 # ---------------------------------------------------------------------------
-option(LOCALSIGMA_CUDA_TESTS "Build the CUDA test when a CUDA compiler is found" ON)
 if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
-  include(CheckLanguage)
   check_language(CUDA)
   if(CMAKE_CUDA_COMPILER)
     if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
@@ -305,14 +349,16 @@ if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
       set(CMAKE_CUDA_ARCHITECTURES 75-virtual)
     endif()
     enable_language(CUDA)
+    # The CUDA targets get -std=c++20 and --expt-relaxed-constexpr from localsigma::localsigma
+    # (CMakeLists.txt), as a consumer's do; no warning is suppressed. --Werror=all-warnings: any
+    # nvcc warning from the library's headers on these kernels fails the build.
+    set(_cuda_target_flags --Werror=all-warnings)
+    # The nvcc command lines below compile without CMake's target: the documented flags
+    # (docs/conventions.md §8), and for cuda_host_call_* also the warnings as errors.
+    set(_cuda_nvcc_flags -std=c++20 --expt-relaxed-constexpr)
+    set(_cuda_test_flags ${_cuda_nvcc_flags} ${_cuda_target_flags})
     add_executable(test_cuda_analytic cuda/analytic_kernel.cu)
-    # -std=c++20 by hand: CMake 3.25 does not know nvcc 13's flag for the CUDA20 dialect.
-    # --expt-relaxed-constexpr: std::numeric_limits and std::max are constexpr host functions;
-    # No warning suppressed: the library's headers compile without nvcc warnings (GLM's #20012
-    # is suppressed around its #include, core/config.hpp).
-    # --Werror=all-warnings: a host-only call on the device path is a warning (#20011) for nvcc.
-    set(_cuda_test_flags -std=c++20 --expt-relaxed-constexpr --Werror=all-warnings)
-    target_compile_options(test_cuda_analytic PRIVATE ${_cuda_test_flags})
+    target_compile_options(test_cuda_analytic PRIVATE ${_cuda_target_flags})
     target_link_libraries(test_cuda_analytic PRIVATE localsigma::localsigma)
     add_test(NAME cuda_host_body COMMAND test_cuda_analytic --host)
     set_tests_properties(cuda_host_body PROPERTIES LABELS "cuda")

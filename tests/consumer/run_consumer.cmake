@@ -4,7 +4,8 @@
 #   MODE=find_package      configure/build/run tests/consumer against PREFIX
 #   MODE=add_subdirectory  configure/build/run tests/consumer with add_subdirectory(LOCALSIGMA_SOURCE_DIR)
 #
-# Common: CONSUMER_SOURCE_DIR, WORK_DIR, GENERATOR, CXX_COMPILER, EXPECTED_VERSION.
+# Common: CONSUMER_SOURCE_DIR, WORK_DIR, GENERATOR, CXX_COMPILER, EXPECTED_VERSION; for the CUDA
+# consumer (tests/consumer/cuda) also CUDA_COMPILER and CUDA_ARCHITECTURES.
 cmake_minimum_required(VERSION 3.25)
 
 function(run_step what)
@@ -38,6 +39,12 @@ set(_args -S "${CONSUMER_SOURCE_DIR}" -B "${WORK_DIR}" -G "${GENERATOR}"
   -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
   -DCMAKE_BUILD_TYPE=Release
   -DEXPECTED_VERSION=${EXPECTED_VERSION})
+if(CUDA_COMPILER)
+  list(APPEND _args -DCMAKE_CUDA_COMPILER=${CUDA_COMPILER})
+endif()
+if(CUDA_ARCHITECTURES)
+  list(APPEND _args -DCMAKE_CUDA_ARCHITECTURES=${CUDA_ARCHITECTURES})
+endif()
 if(MODE STREQUAL "find_package")
   list(APPEND _args
     -DCMAKE_PREFIX_PATH=${PREFIX}

@@ -15,7 +15,7 @@
 #else
 #define LOCALSIGMA_CXX20 0
 #error \
-    "localsigma requires C++20: compile with -std=c++20 (CMake: link localsigma::localsigma, which requests cxx_std_20)"
+    "localsigma requires C++20: compile with -std=c++20, nvcc: -std=c++20 --expt-relaxed-constexpr (CMake: link localsigma::localsigma, which requests cxx_std_20 for C++ and passes both nvcc flags to CUDA sources)"
 #endif
 
 /// Functions on the analytic path (core, the analytic models, the estimators) are host and
