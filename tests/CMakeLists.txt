@@ -338,7 +338,9 @@ endif()
 #  - cuda_host_body: the kernel's body run on the host against the library on the host;
 #  - cuda_kernel (label gpu): the kernel on the GPU against the host run; skipped (exit code 77)
 #    without a CUDA device;
-#  - cuda_host_call_ok, cuda_host_call_break: the flags catch a host-only call on the device path.
+#  - cuda_host_call_ok, cuda_host_call_break: the flags catch a host-only call on the device path;
+#  - cuda_host_only_model_*: a model without device code reached from a kernel does not compile
+#    (tests/cuda/host_only_model.cu), and its annotated twin gives the host's σ on a GPU.
 # ---------------------------------------------------------------------------
 if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
   check_language(CUDA)
@@ -380,6 +382,40 @@ if(LOCALSIGMA_CUDA_TESTS AND NOT LOCALSIGMA_SANITIZE)
     endforeach()
     set_tests_properties(cuda_host_call_break PROPERTIES
       PASS_REGULAR_EXPRESSION "calling a __host__ function[^\n]*on_device_path")
+
+    # A user model reached from a kernel (tests/cuda/host_only_model.cu). Case 0, the annotated
+    # twin, is built and run (label gpu: skipped without a device); cases 1-6 leave eval or
+    # eval_jet unmarked and must stop nvcc with its error naming the model and
+    # model_call_needs_LOCALSIGMA_HOST_DEVICE (bsdf/concepts.hpp), with the documented flags
+    # alone (no --Werror: the error must not depend on the user's warning settings); cases 7-9
+    # put the library's host-only models in a kernel and must stop ptxas (-cubin for sm_75: that
+    # check is where device code is linked).
+    add_executable(test_cuda_host_only_model cuda/host_only_model.cu)
+    target_compile_options(test_cuda_host_only_model PRIVATE ${_cuda_target_flags})
+    target_link_libraries(test_cuda_host_only_model PRIVATE localsigma::localsigma)
+    add_test(NAME cuda_host_only_model_twin COMMAND test_cuda_host_only_model)
+    set_tests_properties(cuda_host_only_model_twin PROPERTIES LABELS "cuda;gpu" SKIP_RETURN_CODE 77)
+    set(_host_only_cases 1:dual:eval 2:finite_difference:eval 3:analytic:eval_jet 4:eval_with_sigma:eval
+      5:mixture_view:eval_jet 6:layered_value:eval_jet 7:library_mixture 8:library_any 9:library_layered)
+    foreach(entry IN LISTS _host_only_cases)
+      string(REPLACE ":" ";" entry "${entry}")
+      list(GET entry 0 _case)
+      list(GET entry 1 _name)
+      if(_case LESS 7)
+        list(GET entry 2 _member)
+        set(_out -arch=compute_75 -ptx -o ${CMAKE_CURRENT_BINARY_DIR}/host_only_model_${_case}.ptx)
+        # #20011 names the model's function and the library's caller on one line; #20014 gives
+        # the instantiation chain, whose first entry names both.
+        set(_expect "error: calling a __host__ function.*model_call_needs_LOCALSIGMA_HOST_DEVICE::${_member}[^_a-z][^\n]*UserGgx")
+      else()
+        set(_out -arch=sm_75 -cubin -o ${CMAKE_CURRENT_BINARY_DIR}/host_only_model_${_case}.cubin)
+        set(_expect "Unresolved extern function 'localsigma_host_only_model_in_device_code'")
+      endif()
+      add_test(NAME cuda_host_only_model_${_name}
+        COMMAND ${CMAKE_CUDA_COMPILER} ${_cuda_nvcc_flags} -DLOCALSIGMA_CASE=${_case} ${_out}
+          -I ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/cuda/host_only_model.cu)
+      set_tests_properties(cuda_host_only_model_${_name} PROPERTIES LABELS "cuda" PASS_REGULAR_EXPRESSION "${_expect}")
+    endforeach()
   else()
     message(STATUS "localsigma: no CUDA compiler found; the CUDA test is not built")
   endif()

@@ -39,13 +39,25 @@ public:
 
     const Variant& variant() const { return v_; }
 
+    // eval, eval_jet and transmission_eta are host and device functions only so that the
+    // library's host-and-device templates accept an AnyBsdf from host code compiled by nvcc
+    // (bsdf/concepts.hpp, model_call); their device body is a link error
+    // (detail::host_only_model_in_device_code): std::visit is host code.
     template <Scalar S>
-    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<S>>();
+#else
         return std::visit([&](const auto& m) { return m.eval(i, o); }, v_);
+#endif
     }
     template <class J>
-    Rgb<J> eval_jet(const SliceJet<J>& j) const {
+    LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<J>>();
+#else
         return std::visit([&](const auto& m) { return m.eval_jet(j); }, v_);
+#endif
     }
     std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
         return std::visit([&](const auto& m) { return m.sample(i, u1, u2, u_lobe); }, v_);
@@ -55,7 +67,10 @@ public:
     }
     /// The held model's interface index (RoughDielectric), 0 for the reflection models: the σ
     /// estimators accept directions below the surface only for a transmitting alternative.
-    double transmission_eta() const {
+    LOCALSIGMA_HOST_DEVICE double transmission_eta() const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<double>();
+#else
         return std::visit(
             [](const auto& m) {
                 if constexpr (TransmissiveBsdf<std::remove_cvref_t<decltype(m)>>)
@@ -64,6 +79,7 @@ public:
                     return 0.0;
             },
             v_);
+#endif
     }
 
 private:

@@ -63,6 +63,46 @@ concept TransmissiveBsdf = Bsdf<M> && requires(const M& m) {
     { m.transmission_eta() } -> std::convertible_to<double>;
 };
 
+namespace detail {
+
+LOCALSIGMA_BEGIN_MODEL_CALLS
+/// The one place where the library's host-and-device templates (the estimators of
+/// sigma/local_sigma.hpp, LayeredCoat's base in layered.hpp, MixtureView's lobes in mixture.hpp)
+/// call a model. Compiled by nvcc, a model whose eval, eval_jet or transmission_eta is not
+/// LOCALSIGMA_HOST_DEVICE is an error here ("calling a __host__ function from a __host__
+/// __device__ function"), and the instantiation chain below it names this struct, the member and
+/// the model: mark that member of the model LOCALSIGMA_HOST_DEVICE (core/config.hpp,
+/// LOCALSIGMA_BEGIN_MODEL_CALLS; docs/custom_bsdf.md, "Your model on the GPU").
+struct model_call_needs_LOCALSIGMA_HOST_DEVICE {
+    template <class M, class... A>
+    LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static auto eval(const M& m, const A&... a) {
+        return m.eval(a...);
+    }
+    template <class M, class J>
+    LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static auto eval_jet(const M& m, const SliceJet<J>& j) {
+        return m.eval_jet(j);
+    }
+    template <class M>
+    LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static double transmission_eta(const M& m) {
+        return double(m.transmission_eta());
+    }
+};
+LOCALSIGMA_END_MODEL_CALLS
+
+using model_call = model_call_needs_LOCALSIGMA_HOST_DEVICE;
+
+/// The result of a host-only model's eval in device code: a link error (core/config.hpp,
+/// localsigma_host_only_model_in_device_code), never a value.
+template <class R>
+LOCALSIGMA_HOST_DEVICE R host_only_model_in_device_code() {
+#if LOCALSIGMA_DEVICE_PASS
+    localsigma_host_only_model_in_device_code();
+#endif
+    return R{};
+}
+
+}  // namespace detail
+
 }  // namespace localsigma
 
 #endif  // LOCALSIGMA_CXX20

@@ -74,7 +74,6 @@ public:
     static constexpr std::size_t kReturnNodes = 8;
     static constexpr std::size_t kCoatNodes = 12;
 
-    LOCALSIGMA_EXEC_CHECK_DISABLE
     template <class Base, Scalar S>
     requires EvaluableWith<Base, S> LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Base& base, const Vec3<S>& i,
                                                                        const Vec3<S>& o)
@@ -82,13 +81,13 @@ public:
         if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
         const Rgb<S> coat = ggx_coat_ ? ggx_.eval(i, o) : beckmann_.eval(i, o);
         const Vec3<S> ip = refract_in(i), op = refract_in(o);
-        return coat + (base.eval(ip, op) + internal_term(ip.z, op.z)) * through_layer(i.z, o.z, ip.z, op.z);
+        return coat +
+               (model_call::eval(base, ip, op) + internal_term(ip.z, op.z)) * through_layer(i.z, o.z, ip.z, op.z);
     }
 
     /// Analytic jets: the coat's own closed-form jets, and the base's jets on the refracted
     /// configuration. (i′ + o′)_xy = (i + o)_xy/η, so φh′ = φh stays constant along the slice;
     /// u′ = tan²θh′ is carried by jet arithmetic of the refraction formula, and cos θd′ moves.
-    LOCALSIGMA_EXEC_CHECK_DISABLE
     template <class Base, class J>
     requires JetEvaluableWith<Base, J> LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const Base& base, const SliceJet<J>& j)
     const {
@@ -104,7 +103,7 @@ public:
         inner.u = (s.x * s.x + s.y * s.y) / (s.z * s.z);
         inner.cos_phi_h = j.cos_phi_h;
         inner.sin_phi_h = j.sin_phi_h;
-        return coat + (base.eval_jet(inner) + internal_term(inner.p.i.z, inner.p.o.z)) *
+        return coat + (model_call::eval_jet(base, inner) + internal_term(inner.p.i.z, inner.p.o.z)) *
                           through_layer(j.p.i.z, j.p.o.z, inner.p.i.z, inner.p.o.z);
     }
 
@@ -258,16 +257,31 @@ public:
 
     using C::refract_in;
 
+    // Host and device functions only so that the library's host-and-device templates accept a
+    // Layered from host code compiled by nvcc (bsdf/concepts.hpp, model_call); the device body is
+    // a link error (detail::host_only_model_in_device_code): the base is behind a shared_ptr.
     template <Scalar S>
-    requires EvaluableWith<Base, S> Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
-    const { return C::eval(*base_, i, o); }
+    requires EvaluableWith<Base, S> LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
+    const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<S>>();
+#else
+        return C::eval(*base_, i, o);
+#endif
+    }
 
     /// Analytic jets: the coat's own closed-form jets, and the base's jets on the refracted
     /// configuration. (i′ + o′)_xy = (i + o)_xy/η, so φh′ = φh stays constant along the slice;
     /// u′ = tan²θh′ is carried by jet arithmetic of the refraction formula, and cos θd′ moves.
     template <class J>
-    requires JetEvaluableWith<Base, J> Rgb<J> eval_jet(const SliceJet<J>& j)
-    const { return C::eval_jet(*base_, j); }
+    requires JetEvaluableWith<Base, J> LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j)
+    const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<J>>();
+#else
+        return C::eval_jet(*base_, j);
+#endif
+    }
 
     /// The same model with the base held by value (a Layered base recursively): trivially
     /// copyable when the base is, for device code (LayeredValue; docs/conventions.md §8).

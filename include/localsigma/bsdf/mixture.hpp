@@ -35,22 +35,20 @@ namespace detail {
 /// lobe.eval(i, o) / lobe.eval_jet(j) of the alternative a variant holds, by its index (std::visit
 /// is host code: it throws for a valueless variant, which a variant of trivially copyable lobes
 /// never is; here a valueless variant gives 0).
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <std::size_t I = 0, class V, Scalar S>
 LOCALSIGMA_HOST_DEVICE Rgb<S> lobe_eval(const V& v, const Vec3<S>& i, const Vec3<S>& o) {
     if constexpr (I + 1 < std::variant_size_v<V>) {
         if (v.index() != I) return lobe_eval<I + 1>(v, i, o);
     }
-    if (const auto* l = std::get_if<I>(&v)) return l->eval(i, o);
+    if (const auto* l = std::get_if<I>(&v)) return model_call::eval(*l, i, o);
     return Rgb<S>(S(0));
 }
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <std::size_t I = 0, class V, class J>
 LOCALSIGMA_HOST_DEVICE Rgb<J> lobe_eval_jet(const V& v, const SliceJet<J>& j) {
     if constexpr (I + 1 < std::variant_size_v<V>) {
         if (v.index() != I) return lobe_eval_jet<I + 1>(v, j);
     }
-    if (const auto* l = std::get_if<I>(&v)) return l->eval_jet(j);
+    if (const auto* l = std::get_if<I>(&v)) return model_call::eval_jet(*l, j);
     return Rgb<J>(J(0));
 }
 
@@ -126,12 +124,27 @@ public:
     /// The evaluation over this model's (host) components.
     MixtureView<T, Extra...> view() const { return {components_.data(), components_.size()}; }
 
+    // Host and device functions only so that the library's host-and-device templates accept a
+    // Mixture from host code compiled by nvcc (bsdf/concepts.hpp, model_call); the device body is
+    // a link error (detail::host_only_model_in_device_code): the components are in host memory.
     template <Scalar S>
-    requires(EvaluableWith<Extra, S>&&...) Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
-    const { return view().eval(i, o); }
+    requires(EvaluableWith<Extra, S>&&...) LOCALSIGMA_HOST_DEVICE Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o)
+    const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<S>>();
+#else
+        return view().eval(i, o);
+#endif
+    }
     template <class J>
-    requires(JetEvaluableWith<Extra, J>&&...) Rgb<J> eval_jet(const SliceJet<J>& j)
-    const { return view().eval_jet(j); }
+    requires(JetEvaluableWith<Extra, J>&&...) LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j)
+    const {
+#if LOCALSIGMA_DEVICE_PASS
+        return detail::host_only_model_in_device_code<Rgb<J>>();
+#else
+        return view().eval_jet(j);
+#endif
+    }
 
     std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const
         requires(SamplableWith<Extra, T>&&...) {

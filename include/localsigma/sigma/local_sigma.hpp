@@ -106,19 +106,18 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void store_value(const Rgb<J>& f, Rgb<d
     if (out) *out = Rgb<double>(value_of(f.x), value_of(f.y), value_of(f.z));
 }
 
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt,
                                                              bool second, Rgb<double>* f_out) {
     LogJet g;
     if (second) {
         const SlicePoint<Dual2> p = seeded_slice_point<Dual2>(f, opt.slice);
-        const Rgb<Dual2> fj = m.eval(p.i, p.o);
+        const Rgb<Dual2> fj = model_call::eval(m, p.i, p.o);
         store_value(fj, f_out);
         g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
     } else {
         const SlicePoint<Dual1> p = seeded_slice_point<Dual1>(f, opt.slice);
-        const Rgb<Dual1> fj = m.eval(p.i, p.o);
+        const Rgb<Dual1> fj = model_call::eval(m, p.i, p.o);
         store_value(fj, f_out);
         g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
     }
@@ -126,7 +125,6 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_dual(const M& m, const S
     return g;
 }
 
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, const SliceFrame& f,
                                                                  const SigmaOptions& opt, bool second,
@@ -134,11 +132,11 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, con
     const double c4 = measure_scale(opt.measure, f);
     LogJet g;
     if (second) {
-        const Rgb<Dual2> fj = m.eval_jet(make_slice_jet<Dual2>(f, opt.slice));
+        const Rgb<Dual2> fj = model_call::eval_jet(m, make_slice_jet<Dual2>(f, opt.slice));
         store_value(fj, f_out);
         g = log_jet_from(reduce(fj, opt.channel_weights), c4);
     } else {
-        const Rgb<Dual1> fj = m.eval_jet(make_slice_jet<Dual1>(f, opt.slice));
+        const Rgb<Dual1> fj = model_call::eval_jet(m, make_slice_jet<Dual1>(f, opt.slice));
         store_value(fj, f_out);
         g = log_jet_from(reduce(fj, opt.channel_weights), c4);
     }
@@ -158,7 +156,6 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, con
 ///      u(δ) − u(−δ) = 4tτ(1 + t²)(1 + τ²)/(1 − t²τ²)²,
 ///      u(δ) − 2u(0) + u(−δ) = 2τ²(1 + t²)(1 + 3t² + t²τ²(1 − t²))/(1 − t²τ²)².
 /// Returned as an equivalent LogJet: g1 = u′·Δg/Δu, g2 = u″·Δ²g/Δ²u.
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt,
                                                            bool second, Rgb<double>* f_out) {
@@ -179,7 +176,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const Sli
     }
     (void)delta;
     LogJet g;
-    const Rgb<double> f0 = m.eval(f.i, f.o);
+    const Rgb<double> f0 = model_call::eval(m, f.i, f.o);
     if (f_out) *f_out = f0;
     const double m0 = reduce(f0, opt.channel_weights);
     if (!std::isfinite(m0) || !(m0 > std::numeric_limits<double>::min())) {
@@ -193,9 +190,9 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const Sli
         return g;
     }  // θh + δ past the horizon
     const SlicePoint<double> pp = slice_point(f, opt.slice, cd, sd);
-    const double mp = reduce(m.eval(pp.i, pp.o), opt.channel_weights);
+    const double mp = reduce(model_call::eval(m, pp.i, pp.o), opt.channel_weights);
     const SlicePoint<double> pm = slice_point(f, opt.slice, cd, -sd);
-    const double mm = reduce(m.eval(pm.i, pm.o), opt.channel_weights);
+    const double mm = reduce(model_call::eval(m, pm.i, pm.o), opt.channel_weights);
     const double tiny = std::numeric_limits<double>::min();
     if (!std::isfinite(mp) || !(mp > tiny) || !std::isfinite(mm) || !(mm > tiny)) {
         g.status = Status::non_finite;
@@ -354,7 +351,6 @@ inline constexpr bool method_supported = method == Method::finite_difference ||
 
 /// One estimate with the method fixed at compile time (supported by M). When f_out is given it
 /// receives f at the normalised (i, o) from the same evaluations.
-LOCALSIGMA_EXEC_CHECK_DISABLE
 template <Method method, class M>
 LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt,
                                            bool options_ok, Rgb<double>* f_out) {
@@ -363,11 +359,11 @@ LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<
     // A transmitting model (bsdf/concepts.hpp) accepts directions on both sides of the surface
     // and is sliced along the generalised half vector (core/slice.hpp); η = 0: reflection only.
     double eta = 0;
-    if constexpr (TransmissiveBsdf<M>) eta = double(model.transmission_eta());
+    if constexpr (TransmissiveBsdf<M>) eta = model_call::transmission_eta(model);
     const bool two_sided = eta > 0;
     const Status si = prepare_direction(i, two_sided), so = prepare_direction(o, two_sided);
     if (!options_ok) {
-        if (f_out && si == Status::ok && so == Status::ok) *f_out = model.eval(i, o);
+        if (f_out && si == Status::ok && so == Status::ok) *f_out = model_call::eval(model, i, o);
         set_fallback(r, Status::invalid_options, opt, false);
         return r;
     }
