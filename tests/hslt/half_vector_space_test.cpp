@@ -170,6 +170,41 @@ TEST_CASE("step sizes: s = sqrt(2/pi) sigma, clamps, vertex classes, budget", "[
     CHECK(out[0] == Approx(std::min(0.25 * 0.4, steps[0].s)));
     CHECK(out[1] == 0.0);
     CHECK(out[2] == Approx(std::min(0.75 * 0.1, steps[2].s)));
+
+    // Per class: two glossy vertices (σ 0.1, 0.3) share among themselves, the diffuse vertex
+    // (σ 1000, the renderers' effective roughness) takes its whole footprint. In the chain split
+    // the same glossy vertices get σ_j/1000.4 of theirs.
+    std::vector<VertexStep> mixed = {step_from_sigma(0.1), step_from_sigma(1000.0), step_from_sigma(0.3)};
+    mixed[1].kind = VertexClass::diffuse;
+    const std::vector<double> fp = {0.4, 2.0, 0.1};
+    std::vector<double> chain(3), per_class(3);
+    split_budget(mixed, fp, chain);
+    split_budget(mixed, fp, per_class, BudgetSplit::per_class);
+    CHECK(chain[0] == Approx(0.1 / 1000.4 * 0.4));
+    CHECK(chain[1] == Approx(std::min(1000 / 1000.4 * 2.0, mixed[1].s)));
+    CHECK(chain[2] == Approx(0.3 / 1000.4 * 0.1));
+    CHECK(per_class[0] == Approx(std::min(0.25 * 0.4, mixed[0].s)));
+    CHECK(per_class[1] == Approx(std::min(2.0, mixed[1].s)));
+    CHECK(per_class[2] == Approx(std::min(0.75 * 0.1, mixed[2].s)));
+    // budget_steps with isotropic film maps λ·I (footprint/λ per axis) gives the same steps
+    const std::vector<Mat2> film = {Mat2(2.5), Mat2(0.5), Mat2(10.0)};
+    std::vector<Step2> L(3);
+    budget_steps(mixed, film, 1.0, L, BudgetSplit::per_class);
+    for (std::size_t j = 0; j < 3; ++j) {
+        CHECK(std::abs(L[j].det()) == Approx(per_class[j] * per_class[j]).epsilon(1e-12));
+        CHECK(std::abs(L[j].a) + std::abs(L[j].c) == Approx(per_class[j]).epsilon(1e-12));
+    }
+    // a glossy vertex alone among diffuse ones: the whole footprint, so its cap √(2/π)·σ binds
+    const std::vector<VertexStep> alone = {step_from_sigma(0.02), mixed[1]};
+    const std::vector<double> wide = {1.0, 1.0};
+    std::vector<double> a(2);
+    split_budget(alone, wide, a, BudgetSplit::per_class);
+    CHECK(a[0] == Approx(std::sqrt(2 / std::numbers::pi) * 0.02).epsilon(1e-15));
+    // only diffuse vertices (Σ_glossy σ = 0): each takes its footprint
+    const std::vector<VertexStep> diffuse_only = {mixed[1], mixed[1]};
+    split_budget(diffuse_only, wide, a, BudgetSplit::per_class);
+    CHECK(a[0] == Approx(std::min(1.0, mixed[1].s)));
+    CHECK(a[1] == Approx(std::min(1.0, mixed[1].s)));
 }
 
 TEST_CASE("local vs global sigma mode: one switch", "[hslt][mode]") {
@@ -183,6 +218,39 @@ TEST_CASE("local vs global sigma mode: one switch", "[hslt][mode]") {
     inc.slice = Slice::incident;
     CHECK(local == local_sigma(mix, i, o, inc).sigma);
     CHECK(local < 0.1);  // at the specular peak the glossy lobe sets σ
+}
+
+TEST_CASE("a failed local estimate gives the step the global sigma, not sigma_max", "[hslt][mode]") {
+    // step_sigma keeps σ where the estimate holds (ok, clamped to σ_min) and takes the
+    // material's σ where it does not: a σ_max vertex would trap the chain (docs/hslt.md §3).
+    const Lambert<> lambert(Rgb<double>(0.8));
+    const Vec3<double> i = normalize(Vec3<double>(0.3, 0, 1)), o = normalize(Vec3<double>(-0.5, 0.1, 1));
+    const double global = 0.37;
+    // Lambert in the bsdf measure: f does not fall with t (docs/math.md §5.5)
+    SigmaOptions bsdf = incident_slice();
+    bsdf.measure = Measure::bsdf;
+    const LocalSigma flat = local_sigma(lambert, i, o, bsdf);
+    REQUIRE(flat.status == Status::not_decreasing);
+    REQUIRE(flat.sigma == bsdf.sigma_max);
+    CHECK(vertex_sigma(SigmaMode::local, lambert, i, o, global, bsdf) == global);
+    CHECK(step_sigma(flat, global) == global);
+    // below the horizon, and a NaN direction
+    CHECK(vertex_sigma(SigmaMode::local, lambert, i, Vec3<double>(0.3, 0, -1), global) == global);
+    CHECK(vertex_sigma(SigmaMode::local, lambert, Vec3<double>(NAN, 0, 1), o, global) == global);
+    // where the estimate holds it is kept, also when clamped up to σ_min
+    const LocalSigma ok = local_sigma(lambert, i, o, incident_slice());
+    REQUIRE(ok.status == Status::ok);
+    CHECK(vertex_sigma(SigmaMode::local, lambert, i, o, global) == ok.sigma);
+    SigmaOptions floor = incident_slice();
+    floor.sigma_min = 5.0;
+    const LocalSigma clamped = local_sigma(lambert, i, o, floor);
+    REQUIRE(clamped.status == Status::clamped_min);
+    CHECK(vertex_sigma(SigmaMode::local, lambert, i, o, global, floor) == 5.0);
+    // an estimate past σ_max saw no Gaussian either
+    SigmaOptions ceiling = incident_slice();
+    ceiling.sigma_max = 0.1;
+    REQUIRE(local_sigma(lambert, i, o, ceiling).status == Status::clamped_max);
+    CHECK(vertex_sigma(SigmaMode::local, lambert, i, o, global, ceiling) == global);
 }
 
 TEST_CASE("proposal density: normalised, and sampling matches its covariance", "[hslt][proposal]") {

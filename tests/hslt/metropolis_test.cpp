@@ -1,10 +1,13 @@
 // Detailed balance with a state-dependent step: a Metropolis–Hastings
 // chain on a known 2-D target whose proposal uses s(h) through the helper reproduces the
-// target; the same chain without the reverse-step correction is biased.
+// target; the same chain without the reverse-step correction is biased. The same for a defensive
+// mixture of the local and a broad step, with and without its mixture density; the mixture
+// density and the tempered σ against their closed forms.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -59,23 +62,44 @@ double ks_p_value(std::vector<double> x, const auto& cdf) {
     return std::clamp(q, 0.0, 1.0);
 }
 
+/// The kernels under test: the state-dependent step with and without its reverse-step
+/// correction; the defensive mixture (with probability ε a fixed broad step, else the local one)
+/// with its mixture density, and with the local component's density alone.
+enum class Kernel { corrected, uncorrected, mixture, mixture_local_density_only };
+
+constexpr double kBroadStep = 0.4, kEps = 0.3;
+
 /// Run `chains` independent chains, each started from an exact sample of the target, for
 /// `steps` MH steps; return the final states. With a correct kernel they are exact target
 /// samples (π is invariant), independent of each other.
-std::vector<Vec2<double>> run(bool with_reverse_correction, int chains, int steps, std::uint64_t seed) {
+std::vector<Vec2<double>> run(Kernel kernel, int chains, int steps, std::uint64_t seed) {
     const Target target;
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     std::vector<Vec2<double>> out;
     out.reserve(chains);
+    const bool mixture = kernel == Kernel::mixture || kernel == Kernel::mixture_local_density_only;
+    const Step2 broad = Step2::isotropic(kBroadStep);
     for (int c = 0; c < chains; ++c) {
         Vec2<double> h = target.sample(rng);
         for (int s = 0; s < steps; ++s) {
             const double sx = local_step(h);
-            const Vec2<double> y = perturb(h, sx, u(rng), u(rng));
+            const bool wide = mixture && u(rng) < kEps;
+            const Vec2<double> y = perturb(h, wide ? kBroadStep : sx, u(rng), u(rng));
             const double sy = local_step(y);  // the reverse step, evaluated at the proposal
             double log_a = target.log_density(y) - target.log_density(h);
-            if (with_reverse_correction) log_a += log_proposal_ratio(h, y, sx, sy);
+            switch (kernel) {
+                case Kernel::corrected:
+                case Kernel::mixture_local_density_only:
+                    log_a += log_proposal_ratio(h, y, sx, sy);
+                    break;
+                case Kernel::uncorrected:
+                    break;
+                case Kernel::mixture:
+                    log_a += log_mixture_density(h, y, Step2::isotropic(sy), broad, kEps) -
+                             log_mixture_density(y, h, Step2::isotropic(sx), broad, kEps);
+                    break;
+            }
             if (u(rng) < acceptance(log_a)) h = y;
         }
         out.push_back(h);
@@ -101,13 +125,71 @@ double min_p_over_projections(const std::vector<Vec2<double>>& states) {
 TEST_CASE("MH with a state-dependent step and the helper's proposal ratio keeps the target", "[hslt][mh]") {
     // 20000 independent chains × 40 steps. KS tests of 4 projections against the exact
     // marginal CDFs; significance 0.001 per test (family-wise ≈ 0.004).
-    const auto states = run(true, 20000, 40, 1);
+    const auto states = run(Kernel::corrected, 20000, 40, 1);
     CHECK(min_p_over_projections(states) > 0.001);
 }
 
 TEST_CASE("the same chain without the reverse-step correction is biased", "[hslt][mh]") {
     // Dropping T(y→x)/T(x→y) leaves the acceptance of a symmetric proposal: the chain then
     // drifts away from the target. The test would pass only if the correction did not matter.
-    const auto states = run(false, 20000, 40, 1);
+    const auto states = run(Kernel::uncorrected, 20000, 40, 1);
     CHECK(min_p_over_projections(states) < 1e-6);
+}
+
+TEST_CASE("a defensive mixture of the local and a broad step keeps the target with its mixture density", "[hslt][mh]") {
+    // Same protocol and significance; with probability ε = 0.3 the step is a fixed broad one.
+    const auto states = run(Kernel::mixture, 20000, 40, 1);
+    CHECK(min_p_over_projections(states) > 0.001);
+}
+
+TEST_CASE("the mixture with the local component's density alone is biased", "[hslt][mh]") {
+    // The broad draws are then weighed as if the local step had made them.
+    const auto states = run(Kernel::mixture_local_density_only, 20000, 40, 1);
+    CHECK(min_p_over_projections(states) < 1e-6);
+}
+
+TEST_CASE("log_mixture_density: the two-component formula, its limits and its normalisation", "[hslt][proposal]") {
+    const Step2 a = Step2::anisotropic(0.3, 0.05, 0.02), b = Step2::isotropic(0.4);
+    const Vec2<double> from{0.1, -0.2};
+    // ε = 0 and ε = 1: one component; a NaN ε: −inf
+    for (const Vec2<double> to : {Vec2<double>{0.12, -0.21}, Vec2<double>{0.9, 0.4}}) {
+        CHECK(log_mixture_density(to, from, a, b, 0.0) == log_proposal_density(to, from, a));
+        CHECK(log_mixture_density(to, from, a, b, 1.0) == log_proposal_density(to, from, b));
+        CHECK(log_mixture_density(to, from, a, b, std::nan("")) == -std::numeric_limits<double>::infinity());
+        // against the direct sum of the two densities
+        const double eps = 0.25;
+        const double direct = std::log((1 - eps) * std::exp(log_proposal_density(to, from, a)) +
+                                       eps * std::exp(log_proposal_density(to, from, b)));
+        CHECK(log_mixture_density(to, from, a, b, eps) == Approx(direct).epsilon(1e-12));
+    }
+    // far in the tail of the narrow component, where its exp underflows: the broad one remains
+    const Vec2<double> far{3.0, 3.0};
+    CHECK(std::isfinite(log_mixture_density(far, from, a, b, 0.1)));
+    CHECK(log_mixture_density(far, from, a, b, 0.1) == Approx(std::log(0.1) + log_proposal_density(far, from, b)));
+    // integrates to 1: midpoint rule on a grid covering both components (±8 broad widths)
+    const int n = 1200;
+    const double half = 8 * 0.4, dx = 2 * half / n;
+    double sum = 0;
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < n; ++k) {
+            const Vec2<double> to{from.x - half + (i + 0.5) * dx, from.y - half + (k + 0.5) * dx};
+            sum += std::exp(log_mixture_density(to, from, a, b, 0.3)) * dx * dx;
+        }
+    CHECK(sum == Approx(1.0).epsilon(2e-3));
+}
+
+TEST_CASE("tempered_sigma: the geometric interpolation and its limits", "[hslt][step]") {
+    CHECK(tempered_sigma(0.02, 0.2, 1.0) == 0.02);
+    CHECK(tempered_sigma(0.02, 0.2, 0.0) == 0.2);
+    CHECK(tempered_sigma(0.02, 0.2, 0.5) == Approx(std::sqrt(0.02 * 0.2)).epsilon(1e-14));
+    CHECK(tempered_sigma(0.02, 0.2, 0.25) == Approx(std::pow(0.02, 0.25) * std::pow(0.2, 0.75)).epsilon(1e-14));
+    // the ratio of two tempered σ with the same global value is the local ratio to the power β
+    CHECK(tempered_sigma(0.3, 0.1, 0.4) / tempered_sigma(0.02, 0.1, 0.4) == Approx(std::pow(15.0, 0.4)).epsilon(1e-13));
+    // outside [0, 1] clamped; unusable inputs leave σ_local unchanged
+    CHECK(tempered_sigma(0.02, 0.2, 2.0) == 0.02);
+    CHECK(tempered_sigma(0.02, 0.2, -1.0) == 0.2);
+    CHECK(tempered_sigma(0.02, 0.0, 0.5) == 0.02);
+    CHECK(tempered_sigma(0.02, std::numeric_limits<double>::infinity(), 0.5) == 0.02);
+    CHECK(tempered_sigma(0.02, 0.2, std::nan("")) == 0.02);
+    CHECK(std::isnan(tempered_sigma(std::nan(""), 0.2, 0.5)));
 }

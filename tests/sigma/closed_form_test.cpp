@@ -221,3 +221,69 @@ TEST_CASE("A user model through the concept: cos^n lobe, sigma^2 = 2(1+t^2)/(n+4
         CHECK(local_sigma(lobe, i, o).method == Method::dual);  // best_method
     }
 }
+
+namespace {
+/// Two Beckmann NDFs in one lobe, f = w·D_a + (1 − w)·D_b: a narrow peak on a broad lobe (the
+/// ring's two-lobe gold in the renderer's experiment). In the slope measure
+/// m(u) = w·e^{−u/a²}/(πa²) + (1 − w)·e^{−u/b²}/(πb²), u = tan²θh.
+struct TwoBeckmannNdf {
+    double w = 0.6, a = 0.02, b = 0.3;
+    template <Scalar S>
+    Rgb<S> eval(const Vec3<S>& i, const Vec3<S>& o) const {
+        if (!(value_of(i.z) > 0 && value_of(o.z) > 0)) return Rgb<S>(S(0));
+        const Vec3<S> h = normalize(i + o);
+        return Rgb<S>(S(w) * BeckmannDistribution<double>{a, a}.D(h) +
+                      S(1 - w) * BeckmannDistribution<double>{b, b}.D(h));
+    }
+    double slope_measure(double u) const {
+        return w * std::exp(-u / (a * a)) / (M_PI * a * a) + (1 - w) * std::exp(-u / (b * b)) / (M_PI * b * b);
+    }
+};
+}  // namespace
+
+TEST_CASE("sigma over a neighbourhood (fd_step = delta): the secant Gaussian through theta_h +- delta",
+          "[sigma][closed_form][neighbourhood]") {
+    // With fd_step = δ the finite-difference method fits the Gaussian through the two points
+    // θh ± δ of the slice instead of the tangent at θh: σ² = −Δu/Δg with Δu = u(θh + δ) − u(θh − δ),
+    // Δg = ln m(θh + δ) − ln m(θh − δ) (docs/math.md §4.4). Closed forms: exactly α for one
+    // Beckmann NDF whatever δ (g is affine in u); on two Beckmann lobes the secant of m(u) above,
+    // which tends to the tangent (analytic) σ as δ → 0 and widens towards the broad lobe as δ grows.
+    const BeckmannNdf<> one(0.05);
+    const TwoBeckmannNdf two;
+    int checked = 0;
+    for (double delta : {1e-3, 0.01, 0.05, 0.2}) {
+        for (double t : {1e-3, 0.01, 0.02, 0.05, 0.1, 0.3, 0.8}) {
+            for (double theta_d : {0.0, 0.5}) {
+                Vec3<double> i, o;
+                config(t, 0.7, theta_d, 1.1, i, o);
+                if (i.z <= 0 || o.z <= 0) continue;
+                const double th = std::atan(t_of(i, o));
+                if (th + delta >= M_PI / 2) continue;
+                const SigmaOptions opt{.fd_step = delta};
+                const LocalSigma r1 = local_sigma(one, i, o, Method::finite_difference, opt);
+                INFO("delta=" << delta << " t=" << t << " theta_d=" << theta_d << " status=" << to_string(r1.status));
+                REQUIRE(r1.status == Status::ok);
+                CHECK(r1.sigma == Approx(0.05).epsilon(1e-9));
+                const double up = std::pow(std::tan(th + delta), 2), um = std::pow(std::tan(th - delta), 2);
+                const double mp = two.slope_measure(up), mm = two.slope_measure(um);
+                if (!(mp > 1e-250) || !(mm > 1e-250)) continue;  // the narrow lobe's tail underflows
+                const double secant = std::sqrt(-(up - um) / std::log(mp / mm));
+                const LocalSigma r2 = local_sigma(two, i, o, Method::finite_difference, opt);
+                REQUIRE(r2.status == Status::ok);
+                CHECK(r2.sigma == Approx(secant).epsilon(1e-8));
+                ++checked;
+            }
+        }
+    }
+    CHECK(checked > 40);
+    // δ → 0: the secant tends to the tangent σ of the dual method; a wide δ sees the broad lobe
+    Vec3<double> i, o;
+    config(0.03, 0.7, 0.3, 1.1, i, o);
+    const double tangent = local_sigma(two, i, o, Method::dual).sigma;
+    CHECK(local_sigma(two, i, o, Method::finite_difference, SigmaOptions{.fd_step = 1e-5}).sigma ==
+          Approx(tangent).epsilon(1e-4));
+    const double wide = local_sigma(two, i, o, Method::finite_difference, SigmaOptions{.fd_step = 0.2}).sigma;
+    CHECK(wide > 2 * tangent);
+    // at θh ± 0.2 the narrow lobe has vanished at both ends: the secant is the broad lobe's α
+    CHECK(wide == Approx(0.3).epsilon(1e-9));
+}

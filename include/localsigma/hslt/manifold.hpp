@@ -444,19 +444,20 @@ inline Svd2 svd2(const Mat2& M) {
 /// w_j = σ_j/Σσ_k; with film[j] = U Σ Vᵀ (SVD, singular values λ₁ ≥ λ₂), the step along the
 /// h-space axis V e_k is min(w_j·footprint/λ_k, s_j); the result is
 /// out[j] = Step2 with L = V·diag(σ_{j,1}, σ_{j,2}). Specular (s = 0) → zero step; λ_k = 0 → the
-/// cap s_j. Shares its weighting with split_budget (the scalar version).
+/// cap s_j. Shares its weighting with split_budget (the scalar version), `split` included
+/// (BudgetSplit::per_class: the glossy vertices share among themselves, a diffuse one takes it all).
 /// Vertices that take no share of the footprint (non-finite or negative σ, or Σσ_k = 0), a
 /// non-finite film[j] and a NaN or infinite footprint get the isotropic cap s_j·I; a negative
 /// footprint counts as 0 (zero step for every vertex that takes a share). Throws
 /// std::invalid_argument unless steps, film and out have the same length.
 inline void budget_steps(std::span<const VertexStep> steps, std::span<const Mat2> film, double footprint_px,
-                         std::span<Step2> out) {
+                         std::span<Step2> out, BudgetSplit split = BudgetSplit::chain) {
     if (film.size() != steps.size() || out.size() != steps.size())
         throw std::invalid_argument("localsigma::hslt::budget_steps: steps, film and out lengths differ");
-    const double total = detail::budget_total(steps);
+    const double total = detail::budget_total(steps, split);
     for (std::size_t j = 0; j < steps.size(); ++j) {
         const double cap = steps[j].s;
-        const double w = detail::budget_weight(steps[j], total);
+        const double w = detail::budget_weight(steps[j], total, split);
         const Mat2& M = film[j];
         if (!std::isfinite(M[0][0] + M[0][1] + M[1][0] + M[1][1])) {
             out[j] = Step2::isotropic(cap);

@@ -85,6 +85,26 @@ LOCALSIGMA_HOST_DEVICE inline double log_proposal_ratio(const Vec2<double>& h_x,
     return log_proposal_ratio(h_x, h_y, Step2::isotropic(s_x), Step2::isotropic(s_y));
 }
 
+/// ln q for the defensive mixture of two Gaussian steps from `from`: with probability 1 − ε the
+/// step L_a, with probability ε the step L_b (Hesterberg 1995, "Weighted average importance
+/// sampling and defensive mixture distributions", Technometrics 37(2)):
+/// ln[(1 − ε)·q(to | from; L_a) + ε·q(to | from; L_b)], by log-sum-exp. ε ≤ 0 gives the density
+/// of L_a alone, ε ≥ 1 that of L_b alone, a NaN ε −inf. A Metropolis–Hastings ratio of a move
+/// drawn from the mixture is log_mixture_density(x, y; L_a(y), L_b(y), ε) −
+/// log_mixture_density(y, x; L_a(x), L_b(x), ε): the reverse mixture uses the steps at the
+/// proposal, and both components enter whichever one drew the step.
+LOCALSIGMA_HOST_DEVICE inline double log_mixture_density(const Vec2<double>& to, const Vec2<double>& from,
+                                                         const Step2& step_a, const Step2& step_b, double eps) {
+    if (std::isnan(eps)) return -std::numeric_limits<double>::infinity();
+    if (eps <= 0) return log_proposal_density(to, from, step_a);
+    if (eps >= 1) return log_proposal_density(to, from, step_b);
+    const double la = std::log1p(-eps) + log_proposal_density(to, from, step_a);
+    const double lb = std::log(eps) + log_proposal_density(to, from, step_b);
+    const double hi = std::max(la, lb);
+    if (hi == -std::numeric_limits<double>::infinity()) return hi;
+    return hi + std::log1p(std::exp(std::min(la, lb) - hi));
+}
+
 /// Metropolis–Hastings acceptance probability min(1, exp(log_ratio)), 0 for NaN or −inf.
 LOCALSIGMA_HOST_DEVICE inline double acceptance(double log_ratio) {
     if (std::isnan(log_ratio)) return 0.0;

@@ -60,6 +60,20 @@ LOCALSIGMA_HOST_DEVICE inline VertexStep step_from_sigma(double sigma, const Ste
     return v;
 }
 
+/// A tempered σ between a local and a global value: σ_local^β·σ_global^(1−β), β ∈ [0, 1]
+/// (β = 1: σ_local, β = 0: σ_global; clamped to that range). Tempering narrows the spread of a
+/// state-dependent σ by the power β, and with it the factor (σ_x/σ_y)² that a move between two
+/// states of different σ pays in its proposal ratio (docs/hslt.md §3). A non-positive or
+/// non-finite σ on either side, or a NaN β, gives σ_local unchanged.
+LOCALSIGMA_HOST_DEVICE inline double tempered_sigma(double sigma_local, double sigma_global, double beta) {
+    if (!(sigma_local > 0) || !(sigma_global > 0) || !std::isfinite(sigma_local) || !std::isfinite(sigma_global) ||
+        std::isnan(beta))
+        return sigma_local;
+    if (beta >= 1) return sigma_local;
+    if (beta <= 0) return sigma_global;
+    return std::exp(beta * std::log(sigma_local) + (1 - beta) * std::log(sigma_global));
+}
+
 /// The default σ options for HSLT use: incident slice, slope measure.
 LOCALSIGMA_HOST_DEVICE inline SigmaOptions incident_slice() {
     SigmaOptions o;
@@ -68,24 +82,46 @@ LOCALSIGMA_HOST_DEVICE inline SigmaOptions incident_slice() {
     return o;
 }
 
+/// The σ a step uses from a local estimate: its σ where the estimate holds (ok, or clamped up to
+/// σ_min), the material's global σ where it failed or saw no Gaussian (f flat or rising, an
+/// estimate past σ_max, f = 0, a non-finite value, a direction at the horizon). The estimator's own fallback, σ_max, would make such a
+/// vertex a trap for a Metropolis chain: every proposal from it to a neighbour of ordinary σ pays
+/// (s_y/s_x)² ≈ (σ/σ_max)² in the ratio and is rejected, while the states around it rarely
+/// propose into it (docs/hslt.md §3; measured in docs/results.md, "Why local σ lost").
+LOCALSIGMA_HOST_DEVICE inline double step_sigma(const LocalSigma& r, double global_sigma) {
+    const bool held = r.status == Status::ok || r.status == Status::clamped_min;
+    return held ? r.sigma : global_sigma;
+}
+
 /// σ for a vertex in either mode: local → local_sigma(model, i, o) on the incident slice
 /// (the previous vertex is held, as in the perturbation), else the given per-material value.
-/// A failed local estimate (status not ok) yields its fallback σ (σ_max ⇒ diffuse).
+/// A failed local estimate gives the per-material value too (step_sigma).
 template <Bsdf M>
 LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o,
                                            double global_sigma, const SigmaOptions& sigma_options = incident_slice()) {
     if (mode == SigmaMode::global) return global_sigma;
-    return local_sigma(model, i, o, sigma_options).sigma;
+    return step_sigma(local_sigma(model, i, o, sigma_options), global_sigma);
 }
 /// The same with the σ method chosen at run time (the probe's and renderers' --sigma-method); an
-/// unsupported method gives Status::unsupported_method and its fallback σ.
+/// unsupported method gives Status::unsupported_method, hence the per-material value.
 template <Bsdf M>
 LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o,
                                            double global_sigma, Method method,
                                            const SigmaOptions& sigma_options = incident_slice()) {
     if (mode == SigmaMode::global) return global_sigma;
-    return local_sigma(model, i, o, method, sigma_options).sigma;
+    return step_sigma(local_sigma(model, i, o, method, sigma_options), global_sigma);
 }
+
+/// Who shares the image-space budget of a perturbed chain (docs/hslt.md §3).
+enum class BudgetSplit {
+    /// every vertex that takes a share, w_j = σ_j/Σσ_k (the HSLT authors' rule: a glossy vertex
+    /// next to a diffuse one, σ = 1000, gets w ≈ σ_j/1000)
+    chain,
+    /// the glossy vertices among themselves, w_j = σ_j/Σ_glossy σ_k; each diffuse vertex takes the
+    /// whole footprint (w = 1). A glossy vertex alone among diffuse ones then gets the whole budget
+    /// and its cap √(2/π)·σ_j can bind, as inside the authors' break-up sub-chains.
+    per_class,
+};
 
 namespace detail {
 
@@ -94,18 +130,23 @@ LOCALSIGMA_HOST_DEVICE inline bool takes_budget_share(const VertexStep& s) {
     return s.kind != VertexClass::specular && std::isfinite(s.sigma) && s.sigma >= 0;
 }
 
-/// Σσ_k over the vertices that take a share (the HSLT authors' normaliser).
-LOCALSIGMA_HOST_DEVICE inline double budget_total(std::span<const VertexStep> steps) {
+/// Σσ_k over the vertices that take a share (the HSLT authors' normaliser); with
+/// BudgetSplit::per_class over the glossy ones only.
+LOCALSIGMA_HOST_DEVICE inline double budget_total(std::span<const VertexStep> steps,
+                                                  BudgetSplit split = BudgetSplit::chain) {
     double total = 0;
     for (const auto& s : steps)
-        if (takes_budget_share(s)) total += s.sigma;
+        if (takes_budget_share(s) && (split == BudgetSplit::chain || s.kind == VertexClass::glossy)) total += s.sigma;
     return total;
 }
 
-/// The vertex's share w_j = σ_j/Σσ_k, or +∞ for "no share: use the vertex's own cap"
-/// (specular, non-finite or negative σ, or Σσ_k = 0).
-LOCALSIGMA_HOST_DEVICE inline double budget_weight(const VertexStep& s, double total) {
-    if (!takes_budget_share(s) || !(total > 0)) return std::numeric_limits<double>::infinity();
+/// The vertex's share w_j = σ_j/Σσ_k (per_class: 1 for a diffuse vertex), or +∞ for "no share:
+/// use the vertex's own cap" (specular, non-finite or negative σ, or Σσ_k = 0).
+LOCALSIGMA_HOST_DEVICE inline double budget_weight(const VertexStep& s, double total,
+                                                   BudgetSplit split = BudgetSplit::chain) {
+    if (!takes_budget_share(s)) return std::numeric_limits<double>::infinity();
+    if (split == BudgetSplit::per_class && s.kind == VertexClass::diffuse) return 1.0;
+    if (!(total > 0)) return std::numeric_limits<double>::infinity();
     return s.sigma / total;
 }
 
@@ -124,12 +165,14 @@ LOCALSIGMA_HOST_DEVICE inline double budgeted_step(double w, double footprint, d
 /// vertices with a non-finite or negative σ, which keep their own step s_j (as does every
 /// vertex when Σσ_k = 0, or when v_j is NaN or infinite). budget_steps (manifold.hpp) is the
 /// 2×2 version with the same weights.
-/// `steps` and `footprint` have the same length; results are written to `out`.
+/// `steps` and `footprint` have the same length; results are written to `out`. With
+/// BudgetSplit::per_class the glossy vertices share among themselves and each diffuse vertex
+/// (kind VertexClass::diffuse) takes its whole footprint.
 LOCALSIGMA_HOST_DEVICE inline void split_budget(std::span<const VertexStep> steps, std::span<const double> footprint,
-                                                std::span<double> out) {
-    const double total = detail::budget_total(steps);
+                                                std::span<double> out, BudgetSplit split = BudgetSplit::chain) {
+    const double total = detail::budget_total(steps, split);
     for (std::size_t j = 0; j < steps.size() && j < footprint.size() && j < out.size(); ++j)
-        out[j] = detail::budgeted_step(detail::budget_weight(steps[j], total), footprint[j], steps[j].s);
+        out[j] = detail::budgeted_step(detail::budget_weight(steps[j], total, split), footprint[j], steps[j].s);
 }
 
 }  // namespace localsigma::hslt
