@@ -302,10 +302,15 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     if (!std::isfinite(cache.log_det)) return false;
     // σ per vertex: the material's σ source (local or global), the authors' large effective
     // roughness at a diffuse vertex; the cap s_j = √(2/π)·σ_j (step_from_sigma)
+    // (the defensive mixture's broad component: the same with every glossy σ its global value;
+    // tempering moves the mode's σ towards that value)
+    const bool mixture = c.opt.defensive > 0;
+    thread_local std::vector<hs::VertexStep> broad;
+    broad.resize(n);
     for (std::size_t j = 0; j < n; ++j) {
         const Material* m = material_at(s, p.v[j].shape);
         if (!m) return false;
-        double sigma = c.opt.diffuse_sigma;
+        double sigma = c.opt.diffuse_sigma, sigma_broad = c.opt.diffuse_sigma;
         cache.diffuse[j] = m->kind == localsigma::hslt::VertexClass::diffuse;
         if (!cache.diffuse[j]) {
             const V3 prev = j == 0 ? cam : p.v[j - 1].p;
@@ -314,20 +319,38 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
             const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
             sigma = c.sigma(*m, Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in),
                             Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in));
+            if (mixture || c.opt.temper != 1) sigma_broad = c.global_sigma(*m);
+            if (c.opt.temper != 1) sigma = hs::tempered_sigma(sigma, sigma_broad, c.opt.temper);
         }
         cache.steps[j] = hs::step_from_sigma(sigma, c.step);
+        broad[j] = hs::step_from_sigma(sigma_broad, c.step);
+        // the material decides the class (the renderer's StepOptions classify nothing by σ)
+        if (cache.diffuse[j]) cache.steps[j].kind = broad[j].kind = hs::VertexClass::diffuse;
     }
     // the image-space budget: film[j] = ∂u/∂h_j = (∂u/∂x_1)·[J⁻¹]_{1,j}
     std::vector<hs::Mat2> row(n), film(n);
     lu.inverse_row(0, row);
     for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
     const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
-    hs::budget_steps(cache.steps, film, footprint, cache.L);
+    hs::budget_steps(cache.steps, film, footprint, cache.L, c.opt.split);
     for (const auto& L : cache.L)
         if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
+    if (mixture) {
+        cache.L_broad.resize(n);
+        hs::budget_steps(broad, film, footprint, cache.L_broad, c.opt.split);
+        for (const auto& L : cache.L_broad)
+            if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
+    }
     cache.ok = true;
     return true;
 }
+
+namespace {
+
+/// k·L (k = 1 returns L itself: the chains without adaptation are bit-identical to before).
+hs::Step2 scaled(const hs::Step2& L, double k) { return k == 1 ? L : hs::Step2{k * L.a, k * L.b, k * L.c, k * L.d}; }
+
+}  // namespace
 
 bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Path& y, double& fy, Rgb& rgb_y,
                HsltCache& cy, Rng& rng, double& log_ratio, HsltStats& st) {
@@ -337,6 +360,12 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     thread_local std::vector<Vec2> g;
     g.resize(std::max<std::size_t>(n, 1));
     for (auto& gj : g) gj = hs::standard_normal2(rng.uniform(), rng.uniform());
+    // the defensive mixture's component per vertex (no draw without it: the same stream as before)
+    const double eps = c.opt.defensive;
+    thread_local std::vector<char> wide;
+    wide.assign(n, 0);
+    if (eps > 0)
+        for (auto& w : wide) w = rng.uniform() < eps;
     y.v = x.v;
     if (n == 0) {
         // k = 1 (camera → light): a symmetric film-point perturbation, the ray retraced
@@ -369,9 +398,11 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         singular_values(cx.L[j], l1, l2);
         if (l2 < cx.steps[j].s * (1 - 1e-9)) ++pc.capped;
     }
-    // proposal h′_j = h_j + L_j·g_j, then the walk from x
+    // proposal h′_j = h_j + L_j·g_j (the defensive mixture: L_broad,j with probability ε), then
+    // the walk from x
     std::vector<Vec2> target(n), h(n);
-    for (std::size_t j = 0; j < n; ++j) target[j] = cx.h[j] + cx.L[j].apply(g[j]);
+    for (std::size_t j = 0; j < n; ++j)
+        target[j] = cx.h[j] + scaled(wide[j] ? cx.L_broad[j] : cx.L[j], c.scale).apply(g[j]);
     std::vector<WalkSurface> geo(n);
     for (std::size_t j = 0; j < n; ++j) {
         geo[j] = walk_surface(s, x.v[j]);
@@ -468,14 +499,27 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     }
     log_ratio = std::log(fy) - std::log(fx);
     if (!c.opt.drop_determinant) log_ratio += cy.log_det - cx.log_det;
-    for (std::size_t j = 0; j < n; ++j) log_ratio += hs::log_proposal_ratio(cx.h[j], cy.h[j], cx.L[j], cy.L[j]);
+    const double k = c.scale;
+    for (std::size_t j = 0; j < n; ++j)
+        log_ratio +=
+            eps > 0 && !c.opt.drop_mixture_density
+                ? hs::log_mixture_density(cx.h[j], cy.h[j], scaled(cy.L[j], k), scaled(cy.L_broad[j], k), eps) -
+                      hs::log_mixture_density(cy.h[j], cx.h[j], scaled(cx.L[j], k), scaled(cx.L_broad[j], k), eps)
+                : hs::log_proposal_ratio(cx.h[j], cy.h[j], scaled(cx.L[j], k), scaled(cy.L[j], k));
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
 }
 
-SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch&, RenderStats& stats) {
+SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch& scratch,
+                                RenderStats& stats) {
     // the run's σ source at glossy vertices (mlt_state.hpp); the steps as the driver set them up
-    const HsltContext hc{c.s, c.opt.hslt, c.step, c.pixel_sigma,
-                         [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); }};
+    const HsltContext hc{
+        c.s,
+        c.opt.hslt,
+        c.step,
+        c.pixel_sigma,
+        [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); },
+        [&c](const Material& m) { return c.sigma_table.global[std::size_t(&m - c.s.materials.data())]; },
+        scratch.hslt_scale};
     SmallStepResult r;
     r.valid = hslt_step(hc, x.path, x.f, x.hslt, y.path, y.f, y.rgb, y.hslt, rng, r.log_ratio, stats.hslt);
     // every mode: the σ the forward step used at the glossy inner vertices (as the retrace move)

@@ -32,6 +32,12 @@ struct HsltContext {
     /// the material's BSDF frame: z is the normal facing x_{j−1}, or for a transmitting material
     /// its outside normal (Material::eval).
     std::function<double(const Material&, const V3& i, const V3& o)> sigma;
+    /// The material's global σ: the broad component of the defensive mixture and the other end
+    /// of the tempered σ (HsltOptions::defensive, temper).
+    std::function<double(const Material&)> global_sigma;
+    /// The chain's step factor (adapted during burn-in, RenderOptions::adapt_steps): every step
+    /// L_j of the proposal, both mixture components, is scale·L_j, at x and at y alike.
+    double scale = 1;
 };
 
 /// Whether the cache was computed for path p (film point and vertex positions equal).

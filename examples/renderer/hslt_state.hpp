@@ -19,8 +19,19 @@ struct HsltOptions {
     double tolerance = 1e-9;          ///< convergence: max_j |h_j − h′_j| (slope units)
     double reverse_tolerance = 1e-6;  ///< reverse walk lands on x: |Δx_j| ≤ this × |x_j − x_{j−1}|
     double diffuse_sigma = 1000;      ///< σ of a "diffuse" vertex (the authors' effective roughness)
-    bool drop_determinant = false;    ///< TESTS ONLY: leave out the determinant ratio (biased on purpose)
-    bool skip_reverse_walk = false;   ///< TESTS ONLY: no reversibility check (biased on purpose)
+    /// Defensive mixture (docs/renderer.md §5.10): with this probability, per glossy or diffuse
+    /// inner vertex, the step is the one the material's global σ would give (the same budget
+    /// split with every glossy σ replaced by its global value); the acceptance uses the mixture
+    /// density at both states. 0: the σ mode's step alone.
+    double defensive = 0;
+    /// Tempered σ at glossy vertices: σ_mode^β·σ_global^(1−β) (localsigma::hslt::tempered_sigma); 1: σ_mode.
+    double temper = 1;
+    /// Who shares the image-space budget (localsigma::hslt::BudgetSplit): the whole chain (the
+    /// authors' rule) or the glossy vertices among themselves, each diffuse vertex taking it whole.
+    localsigma::hslt::BudgetSplit split = localsigma::hslt::BudgetSplit::chain;
+    bool drop_mixture_density = false;  ///< TESTS ONLY: the ratio of the σ-mode component alone (biased on purpose)
+    bool drop_determinant = false;      ///< TESTS ONLY: leave out the determinant ratio (biased on purpose)
+    bool skip_reverse_walk = false;     ///< TESTS ONLY: no reversibility check (biased on purpose)
 };
 
 /// Counters of the HSLT move (summed over chains; docs/renderer.md §5.8).
@@ -53,6 +64,7 @@ struct HsltCache {
     std::vector<double> orient;  ///< +1 if the outside normal faces x_{j−1}, else −1
     std::vector<localsigma::Vec2<double>> h;
     std::vector<localsigma::hslt::Step2> L;
+    std::vector<localsigma::hslt::Step2> L_broad;  ///< the global-σ steps of the defensive mixture (defensive > 0)
     std::vector<localsigma::hslt::VertexStep> steps;
     std::vector<char> diffuse;
     double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|

@@ -124,7 +124,55 @@ struct ChainResult {
     Film film;
     std::uint64_t steps = 0;
     RenderStats stats;
+    MixingStats mixing;
 };
+
+/// |u(y) − u(x)|², the squared film-point jump (pixels²).
+double film_jump2(const State& x, const State& y) {
+    const double dx = y.path.x - x.path.x, dy = y.path.y - x.path.y;
+    return dx * dx + dy * dy;
+}
+
+/// The mixing counters of one small step x → y with acceptance probability a (0 if invalid):
+/// the expected squared jumps of the film point and, for the HSLT move, of every inner half
+/// vector by vertex class; and the step's acceptance, jump and time in the bin of the smallest
+/// σ the step used at a glossy inner vertex of x (mixing.hpp).
+void record_small_step(MixingStats& mx, const State& x, const State& y, bool valid, double a, bool hslt,
+                       double seconds) {
+    ++mx.small_steps;
+    const double jf = valid ? a * film_jump2(x, y) : 0.0;
+    mx.jump_film += jf;
+    double sigma_min = std::numeric_limits<double>::infinity();
+    if (hslt && x.hslt.ok && x.path.k() >= 2) {
+        const std::size_t n = x.hslt.steps.size();
+        const bool moved = valid && y.hslt.ok && y.hslt.h.size() == n;
+        for (std::size_t j = 0; j < n; ++j) {
+            const bool diffuse = x.hslt.diffuse[j] != 0;
+            MixingStats::PerClass& pc = diffuse ? mx.diffuse : mx.glossy;
+            ++pc.vertices;
+            const double sigma = x.hslt.steps[j].sigma;
+            if (!diffuse) sigma_min = std::min(sigma_min, sigma);
+            if (!moved) continue;
+            const localsigma::Vec2<double> d = y.hslt.h[j] - x.hslt.h[j];
+            const double d2 = d.x * d.x + d.y * d.y;
+            pc.jump_h += a * d2;
+            if (!diffuse && sigma > 0) pc.jump_h_rel += a * d2 / (sigma * sigma);
+        }
+    }
+    if (std::isfinite(sigma_min) && valid && y.hslt.ok && y.hslt.steps.size() == x.hslt.steps.size()) {
+        double sigma_y = std::numeric_limits<double>::infinity();
+        for (std::size_t j = 0; j < y.hslt.steps.size(); ++j)
+            if (!y.hslt.diffuse[j]) sigma_y = std::min(sigma_y, y.hslt.steps[j].sigma);
+        const auto k = std::size_t(MixingStats::ratio_class(sigma_y / sigma_min));
+        ++mx.ratio_proposals[k];
+        mx.ratio_accept[k] += a;
+    }
+    const auto bin = std::size_t(SigmaBinStats::bin_of(sigma_min));
+    ++mx.by_sigma.steps[bin];
+    mx.by_sigma.seconds[bin] += seconds;
+    mx.by_sigma.accept[bin] += a;
+    mx.by_sigma.jump_film[bin] += jf;
+}
 
 /// --sigma median: the local σ at the glossy vertices whose σ a small step uses (the eye-side
 /// chain 1 … b−1 and the light-side chain of the caustic move), on opt.median_probe_paths paths
@@ -222,7 +270,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
 
     // ---- chains: one per thread ----
     const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(run.pixels)));
-    std::vector<ChainResult> results(static_cast<std::size_t>(run.threads), ChainResult{Film(W, H), 0, {}});
+    std::vector<ChainResult> results(static_cast<std::size_t>(run.threads), ChainResult{Film(W, H), 0, {}, {}});
     std::atomic<std::uint64_t> done{0};
     Progress progress("mlt", total, opt.progress);
     auto chain = [&](int t) {
@@ -254,11 +302,19 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                                     (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(run.threads) ? 1 : 0);
         State y;
         MoveScratch scratch;
-        for (std::uint64_t n = 0; n < quota; ++n) {
-            if ((n & 255) == 0) {
+        MixingStats& mx = res.mixing;
+        const auto t_chain = Clock::now();
+        // burn-in: opt.adapt_steps small steps in which the HSLT step factor k adapts
+        // (Robbins–Monro on ln k towards opt.adapt_target), nothing is splatted or counted; then k
+        // stays fixed, so the chain that is splatted has one kernel (docs/renderer.md §5.10)
+        std::uint64_t burn = hslt ? opt.adapt_steps : 0, adapted = 0;
+        double log_k = 0;
+        for (std::uint64_t n = 0, it = 0; n < quota; ++it) {
+            if ((it & 255) == 0) {
                 if (out_of_time(opt, run.t0)) break;
                 if (t == 0) progress.update(double(done.load()));
             }
+            const bool burning = burn > 0;
             const bool large = rng.uniform() < opt.large_step_prob;
             double a = 0;
             bool valid = false, caustic = false;
@@ -277,6 +333,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             } else {
                 ++res.stats.small_steps;
+                const auto t_step = Clock::now();
                 const SmallStepResult r = small_step(ctx, x, y, rng, scratch, res.stats);
                 valid = r.valid;
                 caustic = r.caustic;
@@ -284,20 +341,42 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                     a = hs::acceptance(r.log_ratio);
                 else
                     ++res.stats.small_invalid;
+                if (burning) {
+                    ++adapted;
+                    --burn;
+                    log_k = std::clamp(log_k + std::pow(double(adapted), -0.6) * (a - opt.adapt_target), -12.0, 12.0);
+                    scratch.hslt_scale = std::exp(log_k);
+                } else {
+                    record_small_step(mx, x, y, valid, a, hslt, seconds_since(t_step));
+                }
             }
-            // expected-value splatting (Veach 1997, §11.5): current with 1 − a, proposal with a
-            splat(res.film, x, 1.0 - a);
-            if (valid) splat(res.film, y, a);
+            if (!burning) {
+                if (valid) mx.jump_film_all += a * film_jump2(x, y);
+                // expected-value splatting (Veach 1997, §11.5): current with 1 − a, proposal with a
+                splat(res.film, x, 1.0 - a);
+                if (valid) splat(res.film, y, a);
+            }
             if (valid && rng.uniform() < a) {
                 if (!large) y.pdf_ind = independent_pdf(ctx, y.path);
                 std::swap(x, y);
+                if (!burning) mx.end_hold();
                 ++(large ? res.stats.large_accepted : res.stats.small_accepted);
                 if (caustic) ++res.stats.caustic_accepted;
                 if (hslt && !large && x.path.k() >= 2) ++res.stats.hslt.accepted;
             }
+            if (burning) continue;
             ++res.steps;
+            ++mx.iterations;
+            ++mx.current_hold;
+            mx.film_x.add(x.path.x);
+            mx.film_y.add(x.path.y);
+            mx.luminance.add(x.f);
             if ((n & 255) == 255) done += 256;
+            ++n;
         }
+        mx.end_hold();
+        mx.step_scale = scratch.hslt_scale;
+        mx.seconds = seconds_since(t_chain);
     };
     run_threads(run.threads, chain);
     progress.finish();
@@ -305,8 +384,10 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     Film film(W, H);
     std::uint64_t steps = 0;
     stats.sigma.clear();
+    stats.mixing.clear();
     for (auto& r : results) {
         film.add(r.film);
+        stats.mixing.push_back(r.mixing);
         steps += r.steps;
         stats.large_steps += r.stats.large_steps;
         stats.large_accepted += r.stats.large_accepted;

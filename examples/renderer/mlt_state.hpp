@@ -59,6 +59,7 @@ struct State {
 /// Per-chain buffers a move may reuse from step to step (no allocation per step).
 struct MoveScratch {
     std::vector<localsigma::Vec2<double>> normals;  ///< Gaussian draws
+    double hslt_scale = 1;  ///< the chain's HSLT step factor (adapted during burn-in, then fixed)
 };
 
 /// What a small-step move returns to the driver.

@@ -163,6 +163,26 @@ int main(int argc, char** argv) {
     add_number(
         app, "--hslt-footprint", 1e-6, 10, [&](double v) { opt.hslt.footprint = v; },
         "hslt: image-space budget of a step, F·max(W, H) pixels [0.02]", "F");
+    add_choice(app, "--hslt-split", opt.hslt.split,
+               "hslt: who shares the image-space budget: the whole chain (w = σ_j/Σσ, the HSLT authors' rule) "
+               "or each class (the glossy vertices among themselves, a diffuse vertex the whole footprint; "
+               "docs/renderer.md §5.10) [chain]");
+    add_number(
+        app, "--hslt-defensive", 0, 1, [&](double v) { opt.hslt.defensive = v; },
+        "hslt: probability, per inner vertex, of the global-σ step in a defensive mixture with the σ mode's "
+        "step (docs/renderer.md §5.10) [0]",
+        "EPS");
+    add_number(
+        app, "--sigma-temper", 0, 1, [&](double v) { opt.hslt.temper = v; },
+        "hslt: tempered σ = σ_mode^β·σ_global^(1−β) at glossy vertices [1]", "BETA");
+    add_number(
+        app, "--adapt-steps", 0, 1e12, [&](double v) { opt.adapt_steps = std::uint64_t(v); },
+        "hslt: burn-in small steps per chain in which the step factor adapts towards --adapt-target, "
+        "not splatted (docs/renderer.md §5.10) [0]",
+        "N");
+    add_number(
+        app, "--adapt-target", 0.01, 0.99, [&](double v) { opt.adapt_target = v; },
+        "hslt: the small-step acceptance the burn-in adapts the step factor to [0.3]", "A");
     add_number(
         app, "--hslt-iterations", 1, 1000, [&](double v) { opt.hslt.max_iterations = int(v); },
         "hslt: Newton trial steps per walk [50]", "N");
@@ -188,6 +208,14 @@ int main(int argc, char** argv) {
     add_choice(app, "--slice", opt.sigma_options.slice, kSliceNames, "σ slice [incident]");
     add_choice(app, "--measure", opt.sigma_options.measure, kMeasureNames, "σ measure [slope]");
     add_choice(app, "--sigma-method", opt.sigma_method, kMethodNames, "σ estimator [analytic]");
+    app.add_flag("--sigma-fallback-max", opt.sigma_fallback_max,
+                 "a failed local σ estimate gives the step σ_max (the estimator's fallback) instead of the "
+                 "material's global σ; for measuring the trap it makes (docs/results.md)");
+    add_number(
+        app, "--sigma-fd-step", 0, 1, [&](double v) { opt.sigma_options.fd_step = v; },
+        "finite_difference: the step δ in θh; a wide δ gives σ over a neighbourhood, the secant Gaussian "
+        "through θh ± δ (docs/math.md §4.5) [0: the accurate tangent]",
+        "RAD");
     app.add_flag("--drop-proposal-ratio", opt.drop_proposal_ratio,
                  "TESTS ONLY: leave out T(y→x)/T(x→y); the result is biased");
 
@@ -304,6 +332,7 @@ int main(int argc, char** argv) {
             js["perturbed_vertices_per_small_step"] =
                 double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
             if (opt.small_step == lsr::SmallStep::hslt) js["hslt"] = lsr::hslt_stats_json(stats.hslt);
+            js["mixing"] = lsr::mixing_json(stats.mixing);
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];

@@ -4,6 +4,7 @@
 
 #include "enum_names.hpp"
 #include "hslt_state.hpp"
+#include "mixing.hpp"
 
 #include <localsigma/hslt.hpp>
 #include <localsigma/sigma/global.hpp>
@@ -47,6 +48,12 @@ struct EnumNames<SmallStep> {
     static constexpr NameTable<SmallStep, 2> values{{{SmallStep::retrace, "retrace"}, {SmallStep::hslt, "hslt"}}};
 };
 
+template <>
+struct EnumNames<localsigma::hslt::BudgetSplit> {
+    static constexpr NameTable<localsigma::hslt::BudgetSplit, 2> values{
+        {{localsigma::hslt::BudgetSplit::chain, "chain"}, {localsigma::hslt::BudgetSplit::per_class, "class"}}};
+};
+
 struct RenderOptions {
     Integrator integrator = Integrator::pt;
     SigmaSource sigma = SigmaSource::local;
@@ -61,12 +68,20 @@ struct RenderOptions {
     SmallStep small_step = SmallStep::hslt;
     HsltOptions hslt{};  ///< the HSLT move's settings (small_step = hslt)
     double large_step_prob = 0.3;
+    /// Burn-in of every chain (docs/renderer.md §5.10): this many small steps, not splatted, during
+    /// which the HSLT step factor k follows Robbins–Monro, ln k ← ln k + n^(−0.6)·(a_n − adapt_target)
+    /// with a_n the n-th small step's acceptance probability; then k is fixed. 0: no burn-in, k = 1.
+    std::uint64_t adapt_steps = 0;
+    double adapt_target = 0.3;
     std::size_t bootstrap = 100000;        ///< independent samples for the normalisation and seeds
     double pixel_step = 0.01;              ///< std. deviation of the film-point step, × max(W, H)
     double caustic_prob = 0.5;             ///< P(caustic move | small step, the path has a light-side chain)
     localsigma::hslt::StepOptions step{};  ///< s = clamp(scale·c·σ, s_min, s_max)
     localsigma::SigmaOptions sigma_options = localsigma::hslt::incident_slice();
     localsigma::Method sigma_method = localsigma::Method::analytic;
+    /// A failed local estimate gives the step the estimator's σ_max instead of the material's
+    /// global σ (localsigma::hslt::step_sigma): for measuring the trap it makes (docs/results.md).
+    bool sigma_fallback_max = false;
     /// --sigma global for materials without a scene "global_sigma" (docs/math.md §6.1).
     localsigma::GlobalFit global_fit = localsigma::GlobalFit::ndf_moment;
     std::size_t median_probe_paths = 4096;  ///< --sigma median: bootstrap paths resampled for the probe
@@ -98,8 +113,9 @@ struct RenderStats {
     double bootstrap_seconds = 0;                           ///< start-up: the bootstrap and (--sigma median) the probe
     double median_probe_seconds = 0;                        ///< the part of bootstrap_seconds spent on the median probe
     bool interrupted = false;
-    std::vector<SigmaStats> sigma;  ///< mlt, per material
-    HsltStats hslt;                 ///< mlt with small_step = hslt
+    std::vector<SigmaStats> sigma;    ///< mlt, per material
+    HsltStats hslt;                   ///< mlt with small_step = hslt
+    std::vector<MixingStats> mixing;  ///< mlt, one per chain (mixing.hpp)
 };
 
 }  // namespace lsr

@@ -68,6 +68,10 @@ double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene
         case SigmaSource::local:
             break;
     }
+    // a failed estimate: the material's global σ (hslt::step_sigma), or with --sigma-fallback max
+    // the estimator's own σ_max (the trap docs/results.md measures)
+    if (opt.sigma_fallback_max)
+        return ls::local_sigma(scene.materials[m].bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
     return hs::vertex_sigma(hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
                             opt.sigma_options);
 }

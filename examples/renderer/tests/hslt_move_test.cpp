@@ -72,8 +72,12 @@ double dense_log_abs_det(std::vector<std::vector<double>> a) {
 struct Fixture {
     lsr::Scene s = lsr::parse_scene(nlohmann::json::parse(kScene), ".");
     lsr::HsltOptions opt;
-    lsr::HsltContext ctx{s, opt, hs::StepOptions{}, 1.0,
-                         [](const lsr::Material&, const V3&, const V3&) { return 0.1; }};
+    lsr::HsltContext ctx{s,
+                         opt,
+                         hs::StepOptions{},
+                         1.0,
+                         [](const lsr::Material&, const V3&, const V3&) { return 0.1; },
+                         [](const lsr::Material&) { return 0.1; }};
     std::vector<const lsr::Geometry*> geo(const lsr::Path& p) const {
         std::vector<const lsr::Geometry*> g;
         for (std::size_t j = 0; j + 1 < p.v.size(); ++j) g.push_back(&s.shapes[std::size_t(p.v[j].shape)].geometry);

@@ -120,21 +120,27 @@ TEST_CASE("mlt converges to the pt reference on coated", "[renderer][statistical
 TEST_CASE("mlt converges to the pt reference on ctd", "[renderer][statistical]") { check_mlt_against_pt("ctd"); }
 TEST_CASE("mlt converges to the pt reference on null", "[renderer][statistical]") { check_mlt_against_pt("null"); }
 
-TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statistical]") {
-    // With a state-dependent step the ratio T(y→x)/T(x→y) ≠ 1; leaving it out changes the
-    // stationary distribution. A scene where local σ varies strongly within one path class:
-    // camera → glossy two-lobe floor (σ from 0.05 to 0.4) → disk light (max_depth 1). Same
-    // protocol, default settings: the chain with the ratio passes, the chain without it fails.
-    // (Measured when written: p = 0.59 with the ratio, p = 2e-34 without.)
-    const std::string text =
-        R"({"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "fov_y_deg": 50, "width": 16, "height": 16},
+namespace {
+
+/// A scene where local σ varies strongly within one path class: camera → glossy two-lobe floor
+/// (σ from 0.05 to 0.4) → disk light (max_depth 1).
+const char* kTwoLobeFloor =
+    R"({"camera": {"position": [0, 1.2, 2.5], "look_at": [0, 0, 0], "fov_y_deg": 50, "width": 16, "height": 16},
       "max_depth": 1,
       "materials": {"floor": {"bsdf": {"type": "mix", "lobes": [
           {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.05}},
           {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.4}}]}, "vertex": "glossy"}},
       "shapes": [{"type": "quad", "origin": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6], "material": "floor"},
                  {"type": "disk", "center": [0, 2.2, -2.6], "normal": [0, -0.5, 1], "radius": 0.5, "emission": 5}]})";
-    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
+
+}  // namespace
+
+TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statistical]") {
+    // With a state-dependent step the ratio T(y→x)/T(x→y) ≠ 1; leaving it out changes the
+    // stationary distribution. The two-lobe floor above; same protocol, default settings: the
+    // chain with the ratio passes, the chain without it fails.
+    // (Measured when written: p = 0.59 with the ratio, p = 2e-34 without.)
+    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(kTwoLobeFloor), ".");
     lsr::RenderOptions o = base_options();
     o.integrator = lsr::Integrator::pt;
     const BlockMeans ref = run(scene, o, 1000);
@@ -149,6 +155,38 @@ TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statist
     report("glossy floor, local, ratio dropped", without);
     CHECK(without.p < 1e-3);
     CHECK(without.relmse > 2 * without.relmse_noise);
+}
+
+TEST_CASE("the HSLT move's defensive mixture and tempered sigma keep the pt reference", "[renderer][statistical]") {
+    // The two-lobe floor with the HSLT move and local σ, the image budget wide enough (footprint
+    // 1 = 16 pixels) that the cap √(2/π)·σ sets the step: the defensive mixture (ε = 0.5, the
+    // floor's global σ as the broad component) and the tempered σ (β = 0.5) must pass the same
+    // test; the mixture whose ratio carries only the local component's density must fail it.
+    // (Measured when written: p = 0.25 with the mixture density, 6e-206 without; tempered 0.19.)
+    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(kTwoLobeFloor), ".");
+    lsr::RenderOptions o = base_options();
+    o.integrator = lsr::Integrator::pt;
+    const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+    o.integrator = lsr::Integrator::mlt;
+    o.small_step = lsr::SmallStep::hslt;
+    o.sigma = lsr::SigmaSource::local;
+    o.hslt.footprint = 1.0;
+    o.hslt.defensive = 0.5;
+    const Verdict mixture = compare(run(scene, o, 2000 + kSeedShift), ref);
+    report("two-lobe floor, hslt, defensive mixture", mixture);
+    CHECK(mixture.p > 1e-3);
+    CHECK(mixture.relmse <= 2 * mixture.relmse_noise);
+    o.hslt.drop_mixture_density = true;
+    const Verdict without = compare(run(scene, o, 2000 + kSeedShift), ref);
+    report("two-lobe floor, hslt, mixture density dropped", without);
+    CHECK(without.p < 1e-3);
+    o.hslt.drop_mixture_density = false;
+    o.hslt.defensive = 0;
+    o.hslt.temper = 0.5;
+    const Verdict tempered = compare(run(scene, o, 2000 + kSeedShift), ref);
+    report("two-lobe floor, hslt, tempered sigma", tempered);
+    CHECK(tempered.p > 1e-3);
+    CHECK(tempered.relmse <= 2 * tempered.relmse_noise);
 }
 
 TEST_CASE("the caustic move converges to the pt reference and its ratio is tested", "[renderer][statistical]") {
