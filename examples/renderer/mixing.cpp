@@ -189,8 +189,8 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
     nlohmann::json ratio = nlohmann::json::array();
     double valid = 0;
     for (auto n : t.ratio_proposals) valid += double(n);
-    constexpr std::array<const char*, MixingStats::ratio_classes> names{"below 1/4", "1/4 to 1/2", "1/2 to 2",
-                                                                        "2 to 4", "above 4"};
+    constexpr std::array<const char*, MixingStats::ratio_classes> names{"below 1/4", "1/4 to 1/2", "1/2 to 2", "2 to 4",
+                                                                        "above 4"};
     for (std::size_t k = 0; k < names.size(); ++k)
         ratio.push_back({{"sigma_ratio", names[k]},
                          {"proposal_share", per(double(t.ratio_proposals[k]), valid)},

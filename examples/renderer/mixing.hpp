@@ -45,7 +45,7 @@ private:
 
 /// Per σ bin of the state, what the small steps from it did (bins of log10 σ over [−5, 2)).
 struct SigmaBinStats {
-    static constexpr int bins = 140;  ///< 0.05 decades each
+    static constexpr int bins = 140;              ///< 0.05 decades each
     std::array<std::uint64_t, bins + 1> steps{};  ///< the last entry: states with no glossy inner vertex
     std::array<double, bins + 1> seconds{}, accept{}, jump_film{};
     static int bin_of(double sigma);  ///< `bins` for a non-finite or non-positive σ
@@ -54,7 +54,7 @@ struct SigmaBinStats {
 /// The mixing counters of one chain (RenderStats holds one per chain).
 struct MixingStats {
     std::uint64_t iterations = 0, small_steps = 0;
-    double jump_film = 0;     ///< Σ a·|Δu|² over small steps (pixels²; a the acceptance probability)
+    double jump_film = 0;      ///< Σ a·|Δu|² over small steps (pixels²; a the acceptance probability)
     double jump_film_all = 0;  ///< the same over every step, large ones included
     struct PerClass {
         std::uint64_t vertices = 0;  ///< inner-vertex visits of the HSLT move's proposals
