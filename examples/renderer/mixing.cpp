@@ -107,6 +107,7 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
         for (int k = 0; k <= SigmaBinStats::bins; ++k) {
             t.by_sigma.steps[std::size_t(k)] += c.by_sigma.steps[std::size_t(k)];
             t.by_sigma.seconds[std::size_t(k)] += c.by_sigma.seconds[std::size_t(k)];
+            t.by_sigma.timed[std::size_t(k)] += c.by_sigma.timed[std::size_t(k)];
             t.by_sigma.accept[std::size_t(k)] += c.by_sigma.accept[std::size_t(k)];
             t.by_sigma.jump_film[std::size_t(k)] += c.by_sigma.jump_film[std::size_t(k)];
         }
@@ -159,13 +160,14 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
     nlohmann::json deciles = nlohmann::json::array();
     double cum = 0;
     int start = -1;
-    double steps = 0, seconds = 0, accept = 0, jump = 0;
+    double steps = 0, seconds = 0, timed = 0, accept = 0, jump = 0;
     for (int k = 0; k < SigmaBinStats::bins; ++k) {
         const auto q = std::size_t(k);
         if (s.steps[q] == 0) continue;
         if (start < 0) start = k;
         steps += double(s.steps[q]);
         seconds += s.seconds[q];
+        timed += double(s.timed[q]);
         accept += s.accept[q];
         jump += s.jump_film[q];
         const double before = cum;
@@ -180,9 +182,9 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
                                {"time_share", per(seconds, total_seconds)},
                                {"acceptance", per(accept, steps)},
                                {"esjd_film", per(jump, steps)},
-                               {"microseconds_per_step", 1e6 * per(seconds, steps)}});
+                               {"microseconds_per_step", 1e6 * per(seconds, timed)}});
             start = -1;
-            steps = seconds = accept = jump = 0;
+            steps = seconds = timed = accept = jump = 0;
         }
     }
     j["sigma_deciles"] = deciles;

@@ -47,7 +47,12 @@ private:
 struct SigmaBinStats {
     static constexpr int bins = 140;              ///< 0.05 decades each
     std::array<std::uint64_t, bins + 1> steps{};  ///< the last entry: states with no glossy inner vertex
-    std::array<double, bins + 1> seconds{}, accept{}, jump_film{};
+    std::array<double, bins + 1> accept{}, jump_film{};
+    /// Wall time of every 16th small step (a clock read costs a sizeable part of a cheap step) and
+    /// how many were timed: shares and per-step times from this sample.
+    std::array<double, bins + 1> seconds{};
+    std::array<std::uint64_t, bins + 1> timed{};
+    static constexpr std::uint64_t time_every = 16;
     static int bin_of(double sigma);  ///< `bins` for a non-finite or non-positive σ
 };
 

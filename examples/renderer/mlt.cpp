@@ -136,7 +136,7 @@ double film_jump2(const State& x, const State& y) {
 /// The mixing counters of one small step x → y with acceptance probability a (0 if invalid):
 /// the expected squared jumps of the film point and, for the HSLT move, of every inner half
 /// vector by vertex class; and the step's acceptance, jump and time in the bin of the smallest
-/// σ the step used at a glossy inner vertex of x (mixing.hpp).
+/// σ the step used at a glossy inner vertex of x (mixing.hpp); `seconds` < 0: the step was not timed.
 void record_small_step(MixingStats& mx, const State& x, const State& y, bool valid, double a, bool hslt,
                        double seconds) {
     ++mx.small_steps;
@@ -169,7 +169,10 @@ void record_small_step(MixingStats& mx, const State& x, const State& y, bool val
     }
     const auto bin = std::size_t(SigmaBinStats::bin_of(sigma_min));
     ++mx.by_sigma.steps[bin];
-    mx.by_sigma.seconds[bin] += seconds;
+    if (seconds >= 0) {
+        mx.by_sigma.seconds[bin] += seconds;
+        ++mx.by_sigma.timed[bin];
+    }
     mx.by_sigma.accept[bin] += a;
     mx.by_sigma.jump_film[bin] += jf;
 }
@@ -333,7 +336,9 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 }
             } else {
                 ++res.stats.small_steps;
-                const auto t_step = Clock::now();
+                // every 16th small step is timed (mixing.hpp: a clock read is not free)
+                const bool timed = !burning && mx.small_steps % SigmaBinStats::time_every == 0;
+                const auto t_step = timed ? Clock::now() : Clock::time_point{};
                 const SmallStepResult r = small_step(ctx, x, y, rng, scratch, res.stats);
                 valid = r.valid;
                 caustic = r.caustic;
@@ -347,7 +352,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                     log_k = std::clamp(log_k + std::pow(double(adapted), -0.6) * (a - opt.adapt_target), -12.0, 12.0);
                     scratch.hslt_scale = std::exp(log_k);
                 } else {
-                    record_small_step(mx, x, y, valid, a, hslt, seconds_since(t_step));
+                    record_small_step(mx, x, y, valid, a, hslt, timed ? seconds_since(t_step) : -1.0);
                 }
             }
             if (!burning) {
