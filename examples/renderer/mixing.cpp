@@ -157,6 +157,9 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
     double total_steps = 0, total_seconds = 0;
     for (int k = 0; k <= SigmaBinStats::bins; ++k) total_seconds += s.seconds[std::size_t(k)];
     for (int k = 0; k < SigmaBinStats::bins; ++k) total_steps += double(s.steps[std::size_t(k)]);
+    int last_bin = -1;  // the last bin with a step
+    for (int k = 0; k < SigmaBinStats::bins; ++k)
+        if (s.steps[std::size_t(k)] > 0) last_bin = k;
     nlohmann::json deciles = nlohmann::json::array();
     double cum = 0;
     int start = -1;
@@ -173,9 +176,8 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
         const double before = cum;
         cum += double(s.steps[q]);
         // close the group when the cumulative share crosses the next tenth (or at the last bin)
-        bool last = true;
-        for (int r = k + 1; r < SigmaBinStats::bins; ++r) last = last && s.steps[std::size_t(r)] == 0;
-        if (std::floor(10 * cum / total_steps + 1e-12) > std::floor(10 * before / total_steps + 1e-12) || last) {
+        if (std::floor(10 * cum / total_steps + 1e-12) > std::floor(10 * before / total_steps + 1e-12) ||
+            k == last_bin) {
             deciles.push_back({{"sigma_from", bin_edge(start)},
                                {"sigma_to", bin_edge(k + 1)},
                                {"step_share", per(steps, total_steps)},
