@@ -12,8 +12,8 @@ reference-free error), and writes
 
   OUT/runs.csv        one row per render
   OUT/sigma.csv       per run and material: global σ, the median-mode constant, the σ quantiles used
-  OUT/speedup.csv     speed-up of local against each baseline at matched error, per
-                      scene/light/variant, with the seed spread
+  OUT/speedup.csv     speed-up of local against each baseline, per scene/light/variant and
+                      metric, with the seed spread, both fitted slopes and the equal-time ratio
   OUT/summary.md      the same tables as Markdown (pasted into docs/results.md)
   OUT/*.png           plots and equal-time image pairs
 
@@ -22,12 +22,30 @@ reference-free error), and writes
 Everything is computed from the CSV written by this run (or, with --analyse-only, a CSV of an
 earlier run); no number is typed in by hand.
 
-Speed-up at matched error: per mode the error E(t) is fitted by a straight line in log–log
-(least squares over the time budgets, t = measured wall seconds of the run); the matched error
-E* is the geometric mean of all errors of both modes in the cell, inside both ranges; the
-speed-up against baseline B is t_B(E*) / t_local(E*), computed for each baseline separately. Done per seed (ΔE, relMSE vs the reference) or per seed
-pair (reference-free relMSE(a, b)/2), giving the spread; the central value uses the seed-mean
-curves.
+Speed-up of local against each baseline B, per metric (ΔE and relMSE vs the reference, the
+reference-free relMSE(a, b)/2 when there are two or more seeds). Three figures are computed and
+all of them are reported side by side (speedup.csv, summary.md, stdout):
+
+  curve fit     per mode the error E(t) is fitted by a straight line in log–log (least squares
+                over the time budgets, t = measured wall seconds of the run); the matched error E*
+                is the geometric mean of all errors of both modes in the cell, inside both ranges;
+                the speed-up is t_B(E*) / t_local(E*)
+  slopes        the fitted log–log slopes of both curves (B and local)
+  equal-time    the error ratio E_B / E_local at the longest budget (seed means)
+
+The headline speed-up is the curve fit only if both slopes show 1/t convergence: relMSE and the
+reference-free relMSE within [-1.3, -0.7] (1/t is -1), the mean ΔE, which goes as sqrt(MSE), within
+[-0.65, -0.35] (SLOPE_BANDS; ±30 % of the ideal slope, about two standard errors of a clean curve's
+fitted slope with 3 budgets a factor 2 apart and 15 % scatter per budget). Otherwise the cell is
+flagged and the headline is the equal-time MSE ratio at the longest budget — the relMSE ratio, the
+square of the ΔE ratio — which needs no curve and, for 1/t convergence, is the speed-up in time:
+inverting a fitted line that barely falls turns a small error gap into a large, invented time
+ratio. Each headline says which figure it is ("fit" or "equal-time"); flagged ones are listed with
+their slopes. The spread is the same figure per seed (ΔE, relMSE) or per seed pair
+(reference-free); the central value uses the seed-mean curves. speedup.csv has, per metric M and
+baseline B, the headline M_vs_B with _min/_max, _source, _flagged, _slope_baseline, _slope_local,
+_equal_time_ratio and _curve_fit (the fitted speed-up whatever the slopes: a diagnostic, not a
+result, when flagged).
 """
 import argparse
 import csv
@@ -328,6 +346,21 @@ def gmean(xs):
 
 METRICS = (("mean_delta_e", "ΔE"), ("relmse", "relMSE"), ("ref_free_error", "ref-free relMSE"))
 
+# Convergence check before a fitted curve is inverted. An unbiased estimator's MSE falls as 1/t
+# (log–log slope -1), so relMSE and the reference-free relMSE must fall with slope ≈ -1 and the
+# mean ΔE, which goes as sqrt(MSE), with slope ≈ -1/2. The bands are ±30 % of those slopes: with
+# three budgets a factor 2 apart and a 15 % scatter of the seed-mean MSE per budget, the fitted
+# slope of a clean Monte Carlo curve has a standard error of about 0.15 (MSE) / 0.08 (ΔE), so a
+# clean curve stays inside at about 2 standard errors (four budgets: more); a curve outside is
+# dominated by something else — the reference's own noise or bias (ΔE and relMSE flatten on it), a
+# start-up transient (steeper than 1/t), a firefly in one budget — and the time at which it reaches
+# an error is then not a cost, so its fit gives no speed-up: inverting a nearly flat line turns a
+# small error gap into a large time ratio.
+SLOPE_BANDS = {"mean_delta_e": (-0.65, -0.35), "relmse": (-1.3, -0.7), "ref_free_error": (-1.3, -0.7)}
+# error ∝ MSE^(1/k): the equal-time error ratio to the power k is the equal-time MSE ratio, which
+# for 1/t convergence is the speed-up in time
+MSE_POWER = {"mean_delta_e": 2, "relmse": 1, "ref_free_error": 1}
+
 
 def mode_curve(rs, mode, metric, seed=None):
     """(seconds, error) of one mode: one seed's runs sorted by time, or (seed=None) the per-budget
@@ -342,6 +375,42 @@ def mode_curve(rs, mode, metric, seed=None):
             t.append(gmean([r["seconds"] for r in sel]))
             e.append(gmean([r[metric] for r in sel]))
     return t, e
+
+
+def in_band(slope, metric):
+    lo, hi = SLOPE_BANDS[metric]
+    return math.isfinite(slope) and lo <= slope <= hi
+
+
+def error_at(rs, mode, metric, budget, seed=None):
+    """The error of one mode at one time budget: one seed's, or the geometric mean over the seeds."""
+    return gmean([r[metric] for r in rs if r["mode"] == mode and r["time_budget"] == budget
+                  and (seed is None or r["seed"] == seed)])
+
+
+def estimate(rs, base, metric, seed=None):
+    """Local against baseline `base` on one metric, from the seed-mean curves (seed=None) or one
+    seed's. Returns the curve-fitted speed-up (`fit`), both fitted log–log slopes, the equal-time
+    error ratio base ÷ local at the longest budget (`ratio`), whether a slope is outside
+    SLOPE_BANDS (`flagged`; an unfittable curve counts as outside), and the headline: the fit if
+    both curves converge as 1/t, else the equal-time MSE ratio ratio**MSE_POWER (source
+    "equal-time"), which needs no curve and equals the speed-up in time for 1/t convergence."""
+    tb, eb = mode_curve(rs, base, metric, seed)
+    tl, el = mode_curve(rs, "local", metric, seed)
+    fb, fl = fit_loglog(tb, eb), fit_loglog(tl, el)
+    nan = float("nan")
+    sb, sl = (fb[1] if fb else nan), (fl[1] if fl else nan)
+    fit = speedup_from_curves(tb, eb, tl, el)
+    tmax = max(r["time_budget"] for r in rs)
+    eb_max, el_max = error_at(rs, base, metric, tmax, seed), error_at(rs, "local", metric, tmax, seed)
+    ratio = eb_max / el_max if el_max > 0 and math.isfinite(eb_max) and math.isfinite(el_max) else nan
+    flagged = not (in_band(sb, metric) and in_band(sl, metric))
+    if flagged or not math.isfinite(fit):
+        headline, source = ratio ** MSE_POWER[metric], "equal-time"
+    else:
+        headline, source = fit, "fit"
+    return dict(fit=fit, slope_base=sb, slope_local=sl, ratio=ratio, flagged=flagged, headline=headline,
+                source=source, longest_budget=tmax)
 
 
 def hslt_stats(row):
@@ -375,19 +444,29 @@ def analyse(rows, out):
         seeds = sorted({r["seed"] for r in rs})
         modes = [m for m in MODES if any(r["mode"] == m for r in rs)]
         res = dict(scene=scene, light=light, variant=variant, modes=" ".join(modes))
+        res["longest_budget"] = max(r["time_budget"] for r in rs)
         for base in [m for m in BASELINES if m in modes and "local" in modes]:
             for metric, _ in METRICS:
+                central = estimate(rs, base, metric)
                 per_seed = []
                 for s in seeds:
-                    per_seed.append(speedup_from_curves(*mode_curve(rs, base, metric, s),
-                                                        *mode_curve(rs, "local", metric, s)))
+                    e = estimate(rs, base, metric, s)
+                    # the range is over the central value's kind of figure, seed by seed
+                    per_seed.append(e["fit"] if central["source"] == "fit" else e["headline"])
                     if metric == "ref_free_error" and len(seeds) == 2:
                         break  # with two seeds both rows hold the same pair value
                 key = f"{metric}_vs_{base}"
-                res[key] = speedup_from_curves(*mode_curve(rs, base, metric), *mode_curve(rs, "local", metric))
+                res[key] = central["headline"]
                 fin = [x for x in per_seed if math.isfinite(x)]
                 res[key + "_min"] = min(fin) if fin else float("nan")
                 res[key + "_max"] = max(fin) if fin else float("nan")
+                res[key + "_source"] = central["source"]
+                res[key + "_flagged"] = int(central["flagged"])
+                res[key + "_slope_baseline"] = central["slope_base"]
+                res[key + "_slope_local"] = central["slope_local"]
+                res[key + "_equal_time_ratio"] = central["ratio"]
+                # the fitted speed-up whatever the slopes: a diagnostic, the headline only if not flagged
+                res[key + "_curve_fit"] = central["fit"]
         mps = {m: gmean([r["mutations_per_second"] for r in rs if r["mode"] == m]) for m in modes}
         for base in [m for m in BASELINES if m in modes and "local" in modes]:
             res[f"cost_ratio_vs_{base}"] = mps[base] / mps["local"]  # local cost per mutation / baseline's
@@ -427,19 +506,59 @@ def summary_md(table, sigma_path, out, scenes_order):
     def cell(r, key):
         return f"{fmt(r.get(key, nan))} ({fmt(r.get(key + '_min', nan))}–{fmt(r.get(key + '_max', nan))})"
 
+    def has(m):
+        return any(math.isfinite(r.get(f"{m}_vs_{b}_equal_time_ratio", nan)) for r in table for b in bases)
+
+    metrics = [m for m, _ in METRICS if has(m)]
+    names = dict(METRICS)
+    budgets = sorted({r["longest_budget"] for r in table if "longest_budget" in r})
+    tmax = " / ".join(f"{t:g}" for t in budgets) or "–"
     lines = []
-    for metrics, title in ((("mean_delta_e", "ref_free_error"), "Speed-up of local σ at matched error against each "
-                            "baseline: ΔE vs the reference and the reference-free relMSE (central value, seed or "
-                            "seed-pair range)"),
-                           (("relmse",), "Speed-up of local σ at matched relMSE vs the reference")):
-        lines.append(f"{title}:")
+    lines.append(
+        "Speed-up of local σ against each baseline, per metric: the headline figure (central value; in brackets "
+        "the range over the seeds, or the seed pairs for the reference-free relMSE) and which figure it is, the "
+        "fitted log–log slopes of error against time (baseline / local), and the equal-time error ratio "
+        f"baseline ÷ local at the longest budget ({tmax} s). \"fit\" = the time ratio at matched error on the "
+        "fitted curves, used only when both slopes are in the 1/t band (relMSE, reference-free relMSE: "
+        f"[{SLOPE_BANDS['relmse'][0]:g}, {SLOPE_BANDS['relmse'][1]:g}]; ΔE ≈ sqrt(MSE): "
+        f"[{SLOPE_BANDS['mean_delta_e'][0]:g}, {SLOPE_BANDS['mean_delta_e'][1]:g}]); otherwise (slopes marked "
+        "\"out\") the headline is \"equal-time\": the equal-time MSE ratio at the longest budget (the relMSE "
+        "ratio, the square of the ΔE ratio), which for 1/t convergence is the speed-up in time and needs no fit:")
+    lines.append("")
+    head = ["scene", "light", "variant", "vs"]
+    for m in metrics:
+        head += [f"{names[m]} speed-up", f"{names[m]} slopes", f"{names[m]} ratio at t_max"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
+    flagged = []
+    for r in table:
+        for b in bases:
+            if f"mean_delta_e_vs_{b}" not in r:
+                continue
+            cells = []
+            for m in metrics:
+                k = f"{m}_vs_{b}"
+                src = r.get(k + "_source", "fit")
+                mark = " out" if int(float(r.get(k + "_flagged", 0))) else ""
+                cells += [f"{cell(r, k)} {src}",
+                          f"{fmt(r.get(k + '_slope_baseline', nan))} / {fmt(r.get(k + '_slope_local', nan))}{mark}",
+                          fmt(r.get(k + "_equal_time_ratio", nan))]
+                if src != "fit":
+                    flagged.append((r, b, m))
+            lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | {b} | " + " | ".join(cells) + " |")
+    lines.append("")
+    if flagged:
+        lines.append("Headlines from the equal-time ratio, not the curve fit, and why:")
         lines.append("")
-        head = ["scene", "light", "variant"] + [f"{dict(METRICS)[m]} vs {b}" for m in metrics for b in bases]
-        lines.append("| " + " | ".join(head) + " |")
-        lines.append("|" + "---|" * len(head))
-        for r in table:
-            lines.append(f"| {r['scene']} | {r['light']} | {r['variant']} | " +
-                         " | ".join(cell(r, f"{m}_vs_{b}") for m in metrics for b in bases) + " |")
+        for r, b, m in flagged:
+            k = f"{m}_vs_{b}"
+            lo, hi = SLOPE_BANDS[m]
+            ratio = r.get(k + "_equal_time_ratio", nan)
+            what = (f"(ΔE ratio {fmt(ratio)})² = {fmt(r.get(k, nan))}" if MSE_POWER[m] == 2
+                    else f"{names[m]} ratio {fmt(ratio)}")
+            lines.append(f"- {r['scene']}/{r['light']}/{r['variant']}, {names[m]} vs {b}: slopes {b} "
+                         f"{fmt(r.get(k + '_slope_baseline', nan))}, local {fmt(r.get(k + '_slope_local', nan))} "
+                         f"(band [{lo:g}, {hi:g}]); headline = equal-time {what} at {r['longest_budget']:g} s")
         lines.append("")
     # cost and acceptance per mode
     abbrev = " / ".join(modes)
@@ -484,13 +603,17 @@ def summary_md(table, sigma_path, out, scenes_order):
         if not base:
             continue
         for b in bases:
-            for m, name in (("mean_delta_e", "ΔE vs reference"), ("ref_free_error", "reference-free relMSE")):
+            for m in metrics:
+                name = {"mean_delta_e": "ΔE vs reference", "relmse": "relMSE vs reference",
+                        "ref_free_error": "reference-free relMSE"}[m]
                 vals = [r.get(f"{m}_vs_{b}", nan) for r in base]
                 fin = [v for v in vals if math.isfinite(v)]
                 am = statistics.mean(fin) if fin else nan
+                neq = sum(1 for r in base if r.get(f"{m}_vs_{b}_source") == "equal-time")
                 lines.append(f"- {light} light, {name}, local vs {b}: mean speed-up over "
                              f"{', '.join(r['scene'] for r in base)} = {fmt(am)} (geometric mean {fmt(gmean(vals))}; "
-                             f"min {fmt(min(fin) if fin else nan)}, max {fmt(max(fin) if fin else nan)})")
+                             f"min {fmt(min(fin) if fin else nan)}, max {fmt(max(fin) if fin else nan)}; "
+                             f"{len(base) - neq} from the curve fit, {neq} equal-time ratios)")
     # σ per material and mode
     with open(sigma_path) as f:
         rows = list(csv.DictReader(f))

@@ -237,6 +237,19 @@ add_test(NAME header_layering_selftest
 set_tests_properties(header_layering header_layering_selftest PROPERTIES LABELS "packaging")
 
 # ---------------------------------------------------------------------------
+# The speed-up estimator of benchmarks/convergence.py on synthetic error curves
+# (benchmarks/test_convergence.py; python3's standard library only, well under a second).
+# ---------------------------------------------------------------------------
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME convergence_estimator_selftest
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/benchmarks/test_convergence.py)
+  set_tests_properties(convergence_estimator_selftest PROPERTIES LABELS "python" TIMEOUT 60)
+else()
+  message(STATUS "python3 not found: convergence_estimator_selftest not registered")
+endif()
+
+# ---------------------------------------------------------------------------
 # Header checks as a consumer compiles them (tests/packaging/header_check.cmake), with the
 # project's compiler and, when installed, the other of g++/clang++:
 #  - header_cxx17_<compiler>: below C++20 the only diagnostic is the library's one-line #error;
