@@ -66,6 +66,30 @@ def main():
             100 * mean(lambda m: m["time_in_runs"]["at_least_256"]), max(m["longest_run"] for m in mx),
             mean(lambda m: m["small_step_esjd_film"]), mean(lambda m: m["glossy"].get("esjd_h_over_sigma2", 0)),
             mean(extreme)))
+    breakup = {k: v for k, v in runs.items()
+               if "breakup" in json.load(open(next(iter(v.values())) + ".json")).get("hslt", {})}
+    if breakup:
+        print()
+        print("Break-up chains (means over the runs of the `breakup` object of --stats): the share of proposals that"
+              " walk the whole path, cut at a lens length 0 (b = 1) or 1, and inside the walked sub-chains the glossy"
+              " vertices' budget share and capped fraction (the budget, not √(2/π)·σ, sets the step), and the"
+              " acceptance of whole-path and cut proposals:")
+        print()
+        print("| scene | design | whole path | lens 0 | lens 1 | glossy share | glossy capped | acc. whole | acc. cut |"
+              " M mutations/s/core |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for (scene, design), by_seed in sorted(breakup.items()):
+            stats = [json.load(open(by_seed[s] + ".json")) for s in sorted(by_seed)]
+            bs = [j["hslt"]["breakup"] for j in stats]
+            m = lambda f: sum(f(b) for b in bs) / len(bs)
+            cut_acc = lambda b: (sum(x["steps"] * x["acceptance"] for x in b["lens_length"]) /
+                                 max(1, sum(x["steps"] for x in b["lens_length"])))
+            print("| %s | %s | %.2f | %.2f | %.2f | %.2f | %.2f | %.0f %% | %.0f %% | %.3f |" % (
+                scene, design, m(lambda b: b["whole_path"]["share"]), m(lambda b: b["lens_length"][0]["share"]),
+                m(lambda b: b["lens_length"][1]["share"]), m(lambda b: b["sub_chain_glossy"]["mean_budget_share"]),
+                m(lambda b: b["sub_chain_glossy"]["budget_capped_fraction"]),
+                100 * m(lambda b: b["whole_path"]["acceptance"]), 100 * m(cut_acc),
+                sum(j["mutations_per_second_per_thread"] for j in stats) / len(stats) / 1e6))
     print()
     print("Speed-up at equal time against `%s` (reference-free error ratio; in brackets the range over the seed"
           " pairs):" % a.baseline)

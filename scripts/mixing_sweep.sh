@@ -9,6 +9,7 @@
 #   DESIGNS="global=--sigma global;local=--sigma local" scripts/mixing_sweep.sh out 8 "ring ctd" 1 2 3 4
 #
 # A scene is a built-in name or a JSON file (its file name, which must not contain "_", names it).
+# LIGHT=full renders all light instead of indirect light only.
 # Runs whose JSON exists are skipped, so an interrupted sweep continues where it stopped.
 set -euo pipefail
 out=$1 seconds=$2 scenes=$3
@@ -16,6 +17,8 @@ shift 3
 render=${RENDER:-"$(dirname "$0")/../build/experiment/examples/renderer/localsigma-render"}
 [ -x "$render" ] || { echo "mixing_sweep.sh: no renderer at $render (cmake --preset experiment && cmake --build build/experiment)" >&2; exit 2; }
 : "${DESIGNS:?set DESIGNS to name=flags pairs separated by ;}"
+light=(--indirect-only)
+[ "${LIGHT:-indirect}" = full ] && light=()
 mkdir -p "$out"
 IFS=';' read -ra designs <<<"$DESIGNS"
 for scene in $scenes; do
@@ -25,7 +28,7 @@ for scene in $scenes; do
             read -ra flags <<<"${d#*=}"
             f="$out/$(basename "$scene")_${name}_s${seed}"
             [ -f "$f.json" ] && continue
-            "$render" --scene "$scene" --integrator mlt --indirect-only --width 128 --height 128 --time "$seconds" \
+            "$render" --scene "$scene" --integrator mlt "${light[@]}" --width 128 --height 128 --time "$seconds" \
                 --threads 2 --seed "$seed" "${flags[@]}" --no-progress --stats "$f.json" --out "$f" >/dev/null 2>&1 ||
                 echo "mixing_sweep.sh: FAILED $f" >&2
         done

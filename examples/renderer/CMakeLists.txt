@@ -90,7 +90,7 @@ add_custom_command(
   VERBATIM)
 add_library(lsr_render STATIC
   camera.cpp scene.cpp sampler.cpp path.cpp film.cpp render_options.cpp
-  pt.cpp mlt_state.cpp retrace_move.cpp hslt_move.cpp mlt.cpp mixing.cpp sigma_modes.cpp mesh.cpp mesh_accel.cpp
+  pt.cpp mlt_state.cpp retrace_move.cpp hslt_move.cpp hslt_breakup.cpp mlt.cpp mixing.cpp sigma_modes.cpp mesh.cpp mesh_accel.cpp
   scene_xml.cpp mesh_gen.cpp ${CMAKE_CURRENT_BINARY_DIR}/builtin_scenes.cpp)
 target_include_directories(lsr_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lsr_render

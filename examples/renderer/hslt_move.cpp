@@ -42,7 +42,20 @@ void HsltStats::add(const HsltStats& o) {
     iterations += o.iterations;
     reprojections += o.reprojections;
     refraction_vertices += o.refraction_vertices;
-    for (auto [a, b] : {std::pair{&glossy, &o.glossy}, std::pair{&diffuse, &o.diffuse}}) {
+    breakup.whole += o.breakup.whole;
+    breakup.whole_accepted += o.breakup.whole_accepted;
+    for (std::size_t i = 0; i < Breakup::bins; ++i) {
+        breakup.lens[i] += o.breakup.lens[i];
+        breakup.lens_accepted[i] += o.breakup.lens_accepted[i];
+        breakup.sub[i] += o.breakup.sub[i];
+        breakup.sub_accepted[i] += o.breakup.sub_accepted[i];
+    }
+    breakup.lens_failures += o.breakup.lens_failures;
+    breakup.light_failures += o.breakup.light_failures;
+    breakup.light_fixed += o.breakup.light_fixed;
+    for (auto [a, b] :
+         {std::pair{&glossy, &o.glossy}, std::pair{&diffuse, &o.diffuse}, std::pair{&breakup.glossy, &o.breakup.glossy},
+          std::pair{&breakup.diffuse, &o.breakup.diffuse}}) {
         a->vertices += b->vertices;
         a->capped += b->capped;
         a->share += b->share;
@@ -90,6 +103,33 @@ WalkSurface walk_surface(const Scene& s, const Vertex& v) {
     return WalkSurface{&sh.geometry, nullptr, -1};
 }
 
+void step_singular_values(const hs::Step2& L, double& l1, double& l2) {
+    const double f2 = L.a * L.a + L.b * L.b + L.c * L.c + L.d * L.d, det = std::abs(L.det());
+    const double disc = std::sqrt(std::max(0.0, f2 * f2 - 4 * det * det));
+    l1 = std::sqrt(0.5 * (f2 + disc));
+    l2 = l1 > 0 ? det / l1 : 0.0;
+}
+
+bool sides_kept(const Scene& s, const HsltCache& cx, const Path& y, std::size_t from) {
+    const std::size_t n = cx.sv.size();
+    for (std::size_t j = from; j < n; ++j) {
+        const V3 prev = j == 0 ? s.camera.position : y.v[j - 1].p, p = y.v[j].p, next = y.v[j + 1].p;
+        const V3 ns = shading_normal(y.v[j]) * cx.orient[j], ng = y.v[j].n * cx.orient[j];
+        // the path arrives from the same side (n was oriented by x)
+        if (!(glm::dot(ns, prev - p) > 0) || !(glm::dot(ng, prev - p) > 0)) return false;
+        // at a transmitting material it also leaves to the same side as in x: a reflection stays
+        // one and a refraction stays one (the constraint's type is x's; the reverse walk uses y's,
+        // so the pair is rejected in both directions)
+        const Material* m = material_of(s, y.v[j].shape);
+        if (m && m->transmissive()) {
+            const double sg = glm::dot(ng, next - p), ss = glm::dot(ns, next - p);
+            const bool through = cx.sv[j].type.interaction == hs::Interaction::refraction;
+            if (!(through ? sg < 0 && ss < 0 : sg > 0 && ss > 0)) return false;
+        }
+    }
+    return true;
+}
+
 hs::Mat2 film_map(const Camera& cam, const V3& p, const V3& s, const V3& t) {
     // film point (Camera::film_point): X = W/2 + F·(e·r)/(e·f), Y = H/2 − F·(e·up)/(e·f), e = p − c
     const V3 e = p - cam.position;
@@ -111,14 +151,6 @@ double max_error(const std::vector<Vec2>& h, const std::vector<Vec2>& target) {
     double e = 0;
     for (std::size_t i = 0; i < h.size(); ++i) e = std::max(e, glm::length(h[i] - target[i]));
     return std::isfinite(e) ? e : std::numeric_limits<double>::infinity();
-}
-
-/// Singular values of a 2×2 matrix (λ₁ ≥ λ₂ ≥ 0) from |det| and the Frobenius norm.
-void singular_values(const hs::Step2& L, double& l1, double& l2) {
-    const double f2 = L.a * L.a + L.b * L.b + L.c * L.c + L.d * L.d, det = std::abs(L.det());
-    const double disc = std::sqrt(std::max(0.0, f2 * f2 - 4 * det * det));
-    l1 = std::sqrt(0.5 * (f2 + disc));
-    l2 = l1 > 0 ? det / l1 : 0.0;
 }
 
 }  // namespace
@@ -248,6 +280,7 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     cache.L.resize(n);
     cache.steps.resize(n);
     cache.diffuse.resize(n);
+    cache.log_c.assign(n, 0.0);
     cache.log_det = 0;
     if (n == 0) {
         cache.ok = p.v.size() == 1;
@@ -265,7 +298,8 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
             cache.prim[j] = p.v[j].prim;
             cache.uv[j] = chart_uv(triangle_frame(mi, std::uint32_t(p.v[j].prim)), p.v[j].p);
             cache.sv[j] = mesh_surface_vertex(mi, std::uint32_t(p.v[j].prim), cache.uv[j], cache.orient[j]);
-            if (j > 0) log_shading += std::log(std::abs(glm::dot(cache.sv[j].n, p.v[j].n)));
+            cache.log_c[j] = std::log(std::abs(glm::dot(cache.sv[j].n, p.v[j].n)));
+            if (j > 0) log_shading += cache.log_c[j];
         } else {
             const Geometry& g = sh.geometry;
             cache.uv[j] = surface_uv(g, p.v[j].p);
@@ -328,11 +362,14 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
         if (cache.diffuse[j]) cache.steps[j].kind = broad[j].kind = hs::VertexClass::diffuse;
     }
     // the image-space budget: film[j] = ∂u/∂h_j = (∂u/∂x_1)·[J⁻¹]_{1,j}
-    std::vector<hs::Mat2> row(n), film(n);
+    std::vector<hs::Mat2> row(n);
+    std::vector<hs::Mat2>& film = cache.film;
+    film.resize(n);
     lu.inverse_row(0, row);
     for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
     const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
     hs::budget_steps(cache.steps, film, footprint, cache.L, c.opt.split);
+    if (c.opt.chain == HsltChain::breakup && !breakup_prepare(c, p, broad, cache)) return false;
     for (const auto& L : cache.L)
         if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
     if (mixture) {
@@ -344,13 +381,6 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     cache.ok = true;
     return true;
 }
-
-namespace {
-
-/// k·L (k = 1 returns L itself: the chains without adaptation are bit-identical to before).
-hs::Step2 scaled(const hs::Step2& L, double k) { return k == 1 ? L : hs::Step2{k * L.a, k * L.b, k * L.c, k * L.d}; }
-
-}  // namespace
 
 bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Path& y, double& fy, Rgb& rgb_y,
                HsltCache& cy, Rng& rng, double& log_ratio, HsltStats& st) {
@@ -366,6 +396,15 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     wide.assign(n, 0);
     if (eps > 0)
         for (auto& w : wide) w = rng.uniform() < eps;
+    // break-up chains: the cut, the film and the light steps (no draw without them)
+    const bool breakup = c.opt.chain == HsltChain::breakup && n > 0;
+    double u_cut = 0;
+    BreakupDraws dr{g, wide};
+    if (breakup) {
+        u_cut = rng.uniform();
+        dr.film = hs::standard_normal2(rng.uniform(), rng.uniform());
+        dr.light = hs::standard_normal2(rng.uniform(), rng.uniform());
+    }
     y.v = x.v;
     if (n == 0) {
         // k = 1 (camera → light): a symmetric film-point perturbation, the ray retraced
@@ -382,10 +421,24 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         return true;
     }
     ++st.steps;
+    st.last_lens = st.last_sub = -2;
     if (!hslt_cache_matches(cx, x)) hslt_prepare(c, x, cx);
     if (!cx.ok) {
         ++st.state_failures;
         return false;
+    }
+    if (breakup) {
+        const std::size_t cut = sample_breakup(cx.pmf, u_cut);
+        if (cut < n) {  // a cut at x_b, b = cut + 1
+            const auto bin = [](std::size_t v) { return std::min(v, HsltStats::Breakup::bins - 1); };
+            st.last_lens = int(bin(cut));
+            st.last_sub = int(bin(n - 1 - cut));
+            ++st.breakup.lens[bin(cut)];
+            ++st.breakup.sub[bin(n - 1 - cut)];
+            return hslt_breakup_step(c, x, fx, cx, cut + 1, dr, y, fy, rgb_y, cy, log_ratio, st);
+        }
+        ++st.breakup.whole;
+        st.last_lens = st.last_sub = -1;
     }
     for (std::size_t j = 0; j < n; ++j) {
         auto& pc = cx.diffuse[j] ? st.diffuse : st.glossy;
@@ -395,14 +448,14 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         for (const auto& v : cx.steps) total += v.sigma;
         pc.share += cx.steps[j].sigma / total;
         double l1 = 0, l2 = 0;
-        singular_values(cx.L[j], l1, l2);
+        step_singular_values(cx.L[j], l1, l2);
         if (l2 < cx.steps[j].s * (1 - 1e-9)) ++pc.capped;
     }
     // proposal h′_j = h_j + L_j·g_j (the defensive mixture: L_broad,j with probability ε), then
     // the walk from x
     std::vector<Vec2> target(n), h(n);
     for (std::size_t j = 0; j < n; ++j)
-        target[j] = cx.h[j] + scaled(wide[j] ? cx.L_broad[j] : cx.L[j], c.scale).apply(g[j]);
+        target[j] = cx.h[j] + scaled_step(wide[j] ? cx.L_broad[j] : cx.L[j], c.scale).apply(g[j]);
     std::vector<WalkSurface> geo(n);
     for (std::size_t j = 0; j < n; ++j) {
         geo[j] = walk_surface(s, x.v[j]);
@@ -439,26 +492,10 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         ++st.film_failures;
         return false;
     }
-    // the path must arrive from the same side at every vertex (n was oriented by x)
-    for (std::size_t j = 0; j < n; ++j) {
-        const V3 prev = j == 0 ? cam : sv[j - 1].p;
-        if (!(glm::dot(sv[j].n, prev - sv[j].p) > 0) || !(glm::dot(y.v[j].n * cx.orient[j], prev - sv[j].p) > 0)) {
-            ++st.side_failures;
-            return false;
-        }
-        // at a transmitting material the path must also leave to the same side as in x: a
-        // reflection stays one and a refraction stays one (the constraint's type is x's; the
-        // reverse walk uses y's, so the pair is rejected in both directions)
-        const Material* m = material_at(s, x.v[j].shape);
-        if (m && m->transmissive()) {
-            const V3 next = j + 1 == n ? last : sv[j + 1].p;
-            const double sg = glm::dot(y.v[j].n * cx.orient[j], next - sv[j].p), ss = glm::dot(sv[j].n, next - sv[j].p);
-            const bool through = cx.sv[j].type.interaction == hs::Interaction::refraction;
-            if (!(through ? sg < 0 && ss < 0 : sg > 0 && ss > 0)) {
-                ++st.side_failures;
-                return false;
-            }
-        }
+    // the same side of arrival, and of departure at a transmitting material, at every vertex
+    if (!sides_kept(s, cx, y, 0)) {
+        ++st.side_failures;
+        return false;
     }
     fy = path_contribution(s, y, rgb_y);
     if (!(fy > 0)) {
@@ -499,13 +536,21 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     }
     log_ratio = std::log(fy) - std::log(fx);
     if (!c.opt.drop_determinant) log_ratio += cy.log_det - cx.log_det;
+    if (breakup && !c.opt.drop_breakup_pmf) {  // the whole-path entry of the break-up pmf at y and at x
+        if (!(cy.pmf[n] > 0)) {
+            ++st.state_failures;
+            return false;
+        }
+        log_ratio += std::log(cy.pmf[n]) - std::log(cx.pmf[n]);
+    }
     const double k = c.scale;
     for (std::size_t j = 0; j < n; ++j)
-        log_ratio +=
-            eps > 0 && !c.opt.drop_mixture_density
-                ? hs::log_mixture_density(cx.h[j], cy.h[j], scaled(cy.L[j], k), scaled(cy.L_broad[j], k), eps) -
-                      hs::log_mixture_density(cy.h[j], cx.h[j], scaled(cx.L[j], k), scaled(cx.L_broad[j], k), eps)
-                : hs::log_proposal_ratio(cx.h[j], cy.h[j], scaled(cx.L[j], k), scaled(cy.L[j], k));
+        log_ratio += eps > 0 && !c.opt.drop_mixture_density
+                         ? hs::log_mixture_density(cx.h[j], cy.h[j], scaled_step(cy.L[j], k),
+                                                   scaled_step(cy.L_broad[j], k), eps) -
+                               hs::log_mixture_density(cy.h[j], cx.h[j], scaled_step(cx.L[j], k),
+                                                       scaled_step(cx.L_broad[j], k), eps)
+                         : hs::log_proposal_ratio(cx.h[j], cy.h[j], scaled_step(cx.L[j], k), scaled_step(cy.L[j], k));
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
 }
 
@@ -548,10 +593,38 @@ nlohmann::json hslt_stats_json(const HsltStats& st) {
     j["mean_iterations"] = per(double(st.iterations), double(st.walks));
     j["mesh_reprojections"] = st.reprojections;
     j["refraction_vertices"] = st.refraction_vertices;
-    for (auto [name, pc] : {std::pair{"glossy", &st.glossy}, std::pair{"diffuse", &st.diffuse}}) {
-        j[name] = {{"vertices", pc->vertices},
-                   {"mean_budget_share", per(pc->share, double(pc->vertices))},
-                   {"budget_capped_fraction", per(double(pc->capped), double(pc->vertices))}};
+    const auto per_class = [&](const HsltStats::PerClass& pc) {
+        return nlohmann::json{{"vertices", pc.vertices},
+                              {"mean_budget_share", per(pc.share, double(pc.vertices))},
+                              {"budget_capped_fraction", per(double(pc.capped), double(pc.vertices))}};
+    };
+    j["glossy"] = per_class(st.glossy);
+    j["diffuse"] = per_class(st.diffuse);
+    const auto& b = st.breakup;
+    std::uint64_t cuts = 0;
+    for (const auto v : b.lens) cuts += v;
+    if (cuts + b.whole > 0) {
+        nlohmann::json bj;
+        bj["whole_path"] = {{"steps", b.whole},
+                            {"share", per(double(b.whole), double(cuts + b.whole))},
+                            {"acceptance", per(double(b.whole_accepted), double(b.whole))}};
+        const auto hist = [&](const auto& steps, const auto& acc) {
+            nlohmann::json h = nlohmann::json::array();
+            for (std::size_t i = 0; i < HsltStats::Breakup::bins; ++i)
+                h.push_back({{"length", i},
+                             {"steps", steps[i]},
+                             {"share", per(double(steps[i]), double(cuts + b.whole))},
+                             {"acceptance", per(double(acc[i]), double(steps[i]))}});
+            return h;
+        };
+        bj["lens_length"] = hist(b.lens, b.lens_accepted);
+        bj["sub_chain_length"] = hist(b.sub, b.sub_accepted);
+        bj["lens_failures"] = b.lens_failures;
+        bj["light_failures"] = b.light_failures;
+        bj["light_held"] = b.light_fixed;
+        bj["sub_chain_glossy"] = per_class(b.glossy);
+        bj["sub_chain_diffuse"] = per_class(b.diffuse);
+        j["breakup"] = bj;
     }
     return j;
 }

@@ -48,6 +48,19 @@ bool hslt_cache_matches(const HsltCache& c, const Path& p);
 SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch& scratch,
                                 RenderStats& stats);
 
+/// k·L (k = 1 returns L itself: the chains without adaptation are bit-identical to before).
+inline localsigma::hslt::Step2 scaled_step(const localsigma::hslt::Step2& L, double k) {
+    return k == 1 ? L : localsigma::hslt::Step2{k * L.a, k * L.b, k * L.c, k * L.d};
+}
+
+/// Singular values λ₁ ≥ λ₂ ≥ 0 of a step matrix (from |det| and the Frobenius norm).
+void step_singular_values(const localsigma::hslt::Step2& L, double& l1, double& l2);
+
+/// Whether proposal y keeps x's side of arrival at inner vertices from … k−2 (0-based), and its
+/// side of departure at a transmitting material (reflection stays reflection, refraction stays
+/// refraction); the normals of y's vertices are those the walk set.
+bool sides_kept(const Scene& s, const HsltCache& cx, const Path& y, std::size_t from);
+
 /// Fills the cache of path p (f(p) > 0). false (and cache.ok = false) if p is not walkable.
 bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache);
 
@@ -60,6 +73,44 @@ localsigma::hslt::Mat2 film_map(const Camera& cam, const V3& p, const V3& s, con
 /// ln[f(y)·T(y→x) / (f(x)·T(x→y))] for min(1, e^{log_ratio}).
 bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Path& y, double& fy, Rgb& rgb_y,
                HsltCache& cy, Rng& rng, double& log_ratio, HsltStats& st);
+
+/// The random numbers of one HSLT proposal, drawn up front: the stream does not depend on where
+/// a proposal fails, nor on the cut.
+struct BreakupDraws {
+    const std::vector<localsigma::Vec2<double>>& g;  ///< standard normal step per inner vertex
+    const std::vector<char>& wide;                   ///< defensive mixture: the broad component
+    localsigma::Vec2<double> film{0.0}, light{0.0};  ///< standard normal film and light steps
+};
+
+/// The break-up data of a prepared state (HsltChain::breakup; hslt_prepare calls it): the lens
+/// half vectors, types and re-trace Jacobians, the defensive mixture's global-σ steps (`broad`),
+/// and the break-up pmf. false if p has no material at an inner vertex.
+bool breakup_prepare(const HsltContext& c, const Path& p, const std::vector<localsigma::hslt::VertexStep>& broad,
+                     HsltCache& cache);
+
+/// The light vertex's move of a break-up proposal: z ~ N(0, I₂) scaled to σ = √(A/(2π))/λ on an
+/// emitter of area A is a displacement δ in the tangent frame (s, t) of ∂p/∂u at x, mapped to the
+/// parameters by du = D⁻¹·δ (D = ∂(s, t)/∂(u, v), as in the manifold walk) and onto the shape by
+/// p(uv + du). Density in area measure at y: q(y | x) = N(δ; σ)·|det D(x)|/|∂p/∂u × ∂p/∂v|(y);
+/// the reverse step is −du, q(x | y) = N(D(y)·(−du); σ)·|det D(y)|/|∂p/∂u × ∂p/∂v|(x). Steps with
+/// |du| > π/2 on an axis are rejected (both ways), so that on periodic parameters no other
+/// preimage of y contributes; so are steps that leave the shape's domain (ok = false).
+struct LightStep {
+    bool ok = false;
+    V3 p{0}, n{0};  ///< the new point and its outside normal
+    localsigma::Vec2<double> du{0.0};
+    double log_forward = 0, log_reverse = 0;  ///< ln q(y | x), ln q(x | y)
+};
+LightStep light_step(const Geometry& g, const V3& x, const localsigma::Vec2<double>& z, double lambda);
+
+/// The entry of a pmf that a uniform u ∈ [0, 1) selects (entries ≤ 0 are never selected).
+std::size_t sample_breakup(const std::vector<double>& pmf, double u);
+
+/// The break-up proposal with the cut at inner vertex x_b (1 ≤ b ≤ k−1; hslt_breakup.cpp,
+/// docs/renderer.md §5.11); as hslt_step.
+bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, std::size_t b,
+                       const BreakupDraws& dr, Path& y, double& fy, Rgb& rgb_y, HsltCache& cy, double& log_ratio,
+                       HsltStats& st);
 
 enum class WalkResult { converged, not_converged, singular, left_domain };
 

@@ -7,10 +7,18 @@
 
 #include <localsigma/hslt/manifold.hpp>
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
 namespace lsr {
+
+/// What the HSLT move walks (docs/renderer.md §5.11): the whole path between the fixed camera and
+/// light vertices, or, as the HSLT authors' renderer does, a break-up of the path at an inner
+/// vertex x_b drawn from the break-up pmf (localsigma::hslt::breakup_pmf): a lens sub-path
+/// camera … x_b re-traced from a perturbed film point with its half vectors kept, and the
+/// sub-chain x_b … light walked on the manifold with the light vertex perturbed on the emitter.
+enum class HsltChain { whole, breakup };
 
 /// Settings of the HSLT move (the defaults are the HSLT authors' where they have one).
 struct HsltOptions {
@@ -29,9 +37,17 @@ struct HsltOptions {
     /// Who shares the image-space budget (localsigma::hslt::BudgetSplit): the whole chain (the
     /// authors' rule) or the glossy vertices among themselves, each diffuse vertex taking it whole.
     localsigma::hslt::BudgetSplit split = localsigma::hslt::BudgetSplit::chain;
+    HsltChain chain = HsltChain::whole;
+    /// Break-up chains: the film point and the light vertex move by isotropic Gaussians whose peak
+    /// density is λ² × the uniform density (the HSLT authors' "probFactor", 50): σ_film =
+    /// √(W·H/(2π))/λ pixels, σ_light = √(A/(2π))/λ on an emitter of area A.
+    double lambda = 50;
     bool drop_mixture_density = false;  ///< TESTS ONLY: the ratio of the σ-mode component alone (biased on purpose)
     bool drop_determinant = false;      ///< TESTS ONLY: leave out the determinant ratio (biased on purpose)
     bool skip_reverse_walk = false;     ///< TESTS ONLY: no reversibility check (biased on purpose)
+    bool drop_breakup_pmf = false;      ///< TESTS ONLY: leave out P_b(y)/P_b(x) (biased on purpose)
+    bool drop_lens_density = false;     ///< TESTS ONLY: leave out the lens re-trace Jacobians (biased on purpose)
+    bool drop_light_density = false;  ///< TESTS ONLY: leave out the light perturbation's densities (biased on purpose)
 };
 
 /// Counters of the HSLT move (summed over chains; docs/renderer.md §5.8).
@@ -49,6 +65,21 @@ struct HsltStats {
         std::uint64_t vertices = 0, capped = 0;  ///< capped: the step is below s_j on an axis
         double share = 0;                        ///< Σ w_j = σ_j/Σσ
     } glossy, diffuse;
+    /// Break-up chains (HsltChain::breakup): the distribution of the cut and what it did.
+    struct Breakup {
+        static constexpr std::size_t bins = 8;        ///< lengths ≥ bins − 1 share the last bin
+        std::uint64_t whole = 0, whole_accepted = 0;  ///< proposals that walked the whole path
+        /// by the lens sub-path's length b − 1 (vertices re-traced before x_b) and by the walked
+        /// sub-chain's interior length k − 1 − b
+        std::array<std::uint64_t, bins> lens{}, lens_accepted{}, sub{}, sub_accepted{};
+        std::uint64_t lens_failures = 0;   ///< re-trace left the film, missed a shape or changed a type
+        std::uint64_t light_failures = 0;  ///< the light vertex left its emitter's domain
+        std::uint64_t light_fixed = 0;     ///< cuts with the light vertex held (a mesh emitter)
+        PerClass glossy, diffuse;          ///< budget share and cap inside the walked sub-chain
+    } breakup;
+    /// The class of the last proposal, for the caller's acceptance count: −1 the whole path, else
+    /// the lens length b − 1 and the sub-chain length (−2: no HSLT proposal).
+    int last_lens = -2, last_sub = -2;
     void add(const HsltStats& o);
 };
 
@@ -67,7 +98,15 @@ struct HsltCache {
     std::vector<localsigma::hslt::Step2> L_broad;  ///< the global-σ steps of the defensive mixture (defensive > 0)
     std::vector<localsigma::hslt::VertexStep> steps;
     std::vector<char> diffuse;
-    double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
+    std::vector<localsigma::hslt::Mat2> film;  ///< ∂u/∂h_j with camera and light fixed (the image budget)
+    std::vector<double> log_c;                 ///< ln|n_s·n_g| at a mesh vertex (0 on analytic shapes)
+    // break-up chains (HsltChain::breakup only)
+    std::vector<localsigma::hslt::VertexStep> steps_broad;  ///< the defensive mixture's global-σ steps
+    std::vector<localsigma::Vec2<double>> lens_h;           ///< half-vector slope in the frame facing x_{j−1}
+    std::vector<localsigma::hslt::VertexType> lens_type;
+    std::vector<double> lens_log_jac;  ///< ln|∂x_{j+1}/∂h_j| (area per unit slope, x_j held)
+    std::vector<double> pmf;           ///< break-up pmf: cut at inner vertex j, last entry the whole path
+    double log_det = 0;                ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
 };
 
 }  // namespace lsr

@@ -367,7 +367,15 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                 if (!burning) mx.end_hold();
                 ++(large ? res.stats.large_accepted : res.stats.small_accepted);
                 if (caustic) ++res.stats.caustic_accepted;
-                if (hslt && !large && x.path.k() >= 2) ++res.stats.hslt.accepted;
+                if (hslt && !large && x.path.k() >= 2) {
+                    HsltStats& hst = res.stats.hslt;
+                    ++hst.accepted;
+                    if (hst.last_lens == -1) ++hst.breakup.whole_accepted;
+                    if (hst.last_lens >= 0) {
+                        ++hst.breakup.lens_accepted[std::size_t(hst.last_lens)];
+                        ++hst.breakup.sub_accepted[std::size_t(hst.last_sub)];
+                    }
+                }
             }
             if (burning) continue;
             ++res.steps;

@@ -167,6 +167,13 @@ int main(int argc, char** argv) {
                "hslt: who shares the image-space budget: the whole chain (w = σ_j/Σσ, the HSLT authors' rule) "
                "or each class (the glossy vertices among themselves, a diffuse vertex the whole footprint; "
                "docs/renderer.md §5.10) [chain]");
+    add_choice(app, "--chain", opt.hslt.chain,
+               "hslt: walk the whole path between camera and light, or break it up at an inner vertex drawn "
+               "from the HSLT authors' pmf: lens sub-path re-traced, sub-chain walked, light vertex perturbed "
+               "(docs/renderer.md §5.11) [whole]");
+    add_number(
+        app, "--hslt-lambda", 1e-3, 1e6, [&](double v) { opt.hslt.lambda = v; },
+        "hslt break-up: film and light steps with peak density λ² × the uniform one [50]", "LAMBDA");
     add_number(
         app, "--hslt-defensive", 0, 1, [&](double v) { opt.hslt.defensive = v; },
         "hslt: probability, per inner vertex, of the global-σ step in a defensive mixture with the σ mode's "

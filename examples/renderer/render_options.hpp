@@ -53,6 +53,10 @@ struct EnumNames<localsigma::hslt::BudgetSplit> {
     static constexpr NameTable<localsigma::hslt::BudgetSplit, 2> values{
         {{localsigma::hslt::BudgetSplit::chain, "chain"}, {localsigma::hslt::BudgetSplit::per_class, "class"}}};
 };
+template <>
+struct EnumNames<HsltChain> {
+    static constexpr NameTable<HsltChain, 2> values{{{HsltChain::whole, "whole"}, {HsltChain::breakup, "breakup"}}};
+};
 
 struct RenderOptions {
     Integrator integrator = Integrator::pt;

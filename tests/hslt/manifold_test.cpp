@@ -866,3 +866,67 @@ TEST_CASE("neighbour_jacobian and inverse_row carry a held end's motion through 
     }
     CHECK(transfers >= 20);
 }
+
+TEST_CASE("breakup_weight: the authors' rule in closed form", "[hslt][breakup]") {
+    // film = R·diag(a, b): a unit slope change moves the film point by a or b pixels along the
+    // principal axes, so d = f·√(1/a² + 1/b²) and a unit disc of h sweeps π·a·b pixels².
+    const double a = 40, b = 10, f = 2.56, area = 128.0 * 128.0;
+    const double d = f * std::sqrt(1 / (a * a) + 1 / (b * b));
+    const double F = std::numbers::pi * a * b / area;  // 0.077
+    for (const double angle : {0.0, 0.7, 2.1}) {
+        const double c = std::cos(angle), s = std::sin(angle);
+        const Mat2 R(c, s, -s, c);
+        const Mat2 film = R * Mat2(a, 0, 0, b);
+        for (const double t : {0.0, 0.3, 1.2})
+            for (const double sigma : {0.02, 0.1, 0.5, 3.0}) {
+                const double g = std::exp(-((t + d) * (t + d) - t * t) / (sigma * sigma));
+                CHECK(breakup_weight(t, sigma, film, f, area) == Approx(std::max(1 - F, g)).epsilon(1e-12));
+                // a film map that sweeps more than the image leaves g alone
+                const Mat2 wide = film * 40.0;
+                const double dw = d / 40, gw = std::exp(-((t + dw) * (t + dw) - t * t) / (sigma * sigma));
+                CHECK(breakup_weight(t, sigma, wide, f, area) == Approx(gw).epsilon(1e-12));
+            }
+    }
+    // a diffuse vertex (σ = 1000) is almost surely a cut; a specular one only where F < 1
+    CHECK(breakup_weight(0.5, 1000, Mat2(4000, 0, 0, 4000), 2.56, area) > 0.999);
+    CHECK(breakup_weight(0.5, 0, Mat2(a, 0, 0, b), f, area) == Approx(1 - F));
+    CHECK(breakup_weight(0.5, std::numeric_limits<double>::infinity(), Mat2(4000, 0, 0, 4000), f, area) == 1.0);
+    // a singular film map: an unbounded slope change (g = 0), no swept area (F = 0)
+    CHECK(breakup_weight(0.5, 0.1, Mat2(0.0), f, area) == 1.0);
+    // unknown data: no cut
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    CHECK(breakup_weight(nan, 0.1, Mat2(a, 0, 0, b), f, area) == 0.0);
+    CHECK(breakup_weight(0.5, nan, Mat2(a, 0, 0, b), f, area) == 0.0);
+    CHECK(breakup_weight(0.5, 0.1, Mat2(nan, 0, 0, b), f, area) == 0.0);
+    CHECK(breakup_weight(0.5, 0.1, Mat2(a, 0, 0, b), f, 0.0) == 0.0);
+}
+
+TEST_CASE("breakup_pmf: weights to a normalised pmf with the whole-path entry", "[hslt][breakup]") {
+    // p = (1, 0.5, 0): S = 1.5, whole = (0·1 + 0.5·0.5 + 1·0)/1.5 = 1/6
+    const std::vector<double> p{1.0, 0.5, 0.0};
+    std::vector<double> out(4);
+    breakup_pmf(p, out);
+    CHECK(out[3] == Approx(1.0 / 6));
+    CHECK(out[0] == Approx((5.0 / 6) / 1.5));
+    CHECK(out[1] == Approx((5.0 / 6) * 0.5 / 1.5));
+    CHECK(out[2] == 0.0);
+    CHECK(out[0] + out[1] + out[2] + out[3] == Approx(1.0));
+    // one vertex of weight g: a cut with probability g, the whole path with 1 − g
+    for (const double g : {0.05, 0.5, 0.9}) {
+        std::vector<double> one{g}, o2(2);
+        breakup_pmf(one, o2);
+        CHECK(o2[0] == Approx(g));
+        CHECK(o2[1] == Approx(1 - g));
+    }
+    // no weight anywhere (or NaN, clamped to 0): the whole path; weights above 1 count as 1
+    std::vector<double> none{0.0, std::numeric_limits<double>::quiet_NaN()}, o3(3);
+    breakup_pmf(none, o3);
+    CHECK(o3[2] == 1.0);
+    CHECK(o3[0] + o3[1] == 0.0);
+    std::vector<double> big{7.0, 1.0}, o4(3);
+    breakup_pmf(big, o4);
+    CHECK(o4[0] == Approx(0.5));
+    CHECK(o4[2] == 0.0);
+    std::vector<double> wrong(2);
+    CHECK_THROWS_AS(breakup_pmf(p, wrong), std::invalid_argument);
+}

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <numbers>
+#include <optional>
 #include <vector>
 
 namespace {
@@ -216,4 +218,100 @@ TEST_CASE("hslt: |d(u, x2 ... x_{k-1})/dh| against finite differences through th
         CHECK(dense_log_abs_det(A) == Approx(c.log_det).margin(2e-4));
     }
     CHECK(checked >= int(paths.size()) - 2);
+}
+
+namespace {
+
+/// The point where the ray from x_j leaves with half-vector slope h (frame facing x_{j−1}, type
+/// ty) first hits the scene; NaN if it misses.
+V3 trace_from(const lsr::Scene& s, const lsr::Path& p, int j, const Vec2& h, const hs::VertexType& ty) {
+    const lsr::Vertex& v = p.v[std::size_t(j - 1)];
+    const V3 prev = j == 1 ? s.camera.position : p.v[std::size_t(j - 2)].p;
+    const V3 wi = glm::normalize(prev - v.p);
+    const lsr::Frame fr = lsr::facing_frame(v, wi);
+    const auto inv = hs::outgoing_from_slope(fr.to_local(wi), h, ty);
+    const auto hit = inv.ok() ? s.intersect(lsr::Ray{v.p, fr.to_world(inv.o)}) : std::nullopt;
+    return hit ? hit->p : V3(NAN);
+}
+
+}  // namespace
+
+TEST_CASE("hslt break-up: the lens re-trace Jacobian against finite differences", "[renderer][hslt]") {
+    // |∂x_{j+1}/∂h_j| with x_j and its incoming direction held (the lens sub-path's factor of
+    // the acceptance, hslt_breakup.cpp) against the area of the parallelogram spanned by central
+    // differences of the traced hit point in the two slope axes.
+    Fixture f;
+    f.ctx.opt.chain = lsr::HsltChain::breakup;
+    int checked = 0;
+    for (const lsr::Path& p : test_paths(f.s)) {
+        lsr::HsltCache c;
+        REQUIRE(lsr::hslt_prepare(f.ctx, p, c));
+        REQUIRE(c.pmf.size() == c.h.size() + 1);
+        double total = 0;
+        for (const double q : c.pmf) total += q;
+        CHECK(total == Approx(1.0));
+        for (std::size_t j = 1; j < c.h.size(); ++j) {
+            const double e = 1e-6;
+            const Vec2 h = c.lens_h[j - 1];
+            // the kept half vector reproduces the path
+            CHECK(glm::length(trace_from(f.s, p, int(j), h, c.lens_type[j - 1]) - p.v[j].p) < 1e-9);
+            V3 d[2];
+            for (int a = 0; a < 2; ++a) {
+                Vec2 hp = h, hm = h;
+                hp[a] += e;
+                hm[a] -= e;
+                d[a] = (trace_from(f.s, p, int(j), hp, c.lens_type[j - 1]) -
+                        trace_from(f.s, p, int(j), hm, c.lens_type[j - 1])) /
+                       (2 * e);
+            }
+            const double fd = glm::length(glm::cross(d[0], d[1]));
+            if (!std::isfinite(fd)) continue;
+            ++checked;
+            INFO("vertex " << j << " of " << c.h.size());
+            CHECK(std::log(fd) == Approx(c.lens_log_jac[j - 1]).margin(1e-5));
+        }
+    }
+    CHECK(checked >= 4);
+}
+
+TEST_CASE("hslt break-up: the light step's densities against finite differences", "[renderer][hslt]") {
+    // On a sphere emitter (a chart that is not area-preserving) and a disk: the forward density
+    // in area measure is N(z)/|∂y/∂z₁ × ∂y/∂z₂| for z ~ N(0, I₂) (central differences of the
+    // mapped point), and the reverse density is the forward density of the step from y that
+    // lands on x.
+    const lsr::Geometry shapes[] = {lsr::Sphere{V3(0.3, 1.0, -0.2), 0.6},
+                                    lsr::Disk{V3(0, 2, 0), glm::normalize(V3(0.2, -1, 0.1)), 0.5}};
+    const V3 starts[] = {V3(0.3, 1.0, -0.2) + glm::normalize(V3(0.3, 0.8, 0.5)) * 0.6, V3(0, 2, 0)};
+    for (int k = 0; k < 2; ++k) {
+        const lsr::Geometry& g = shapes[k];
+        const V3 x = k == 0 ? starts[0] : lsr::surface_point(std::get<lsr::Disk>(g), V2(0.1, -0.2));
+        for (const double lambda : {2.0, 8.0})
+            for (const Vec2 z : {Vec2(0.3, -0.8), Vec2(-1.1, 0.4), Vec2(0.05, 0.02)}) {
+                const lsr::LightStep st = lsr::light_step(g, x, z, lambda);
+                REQUIRE(st.ok);
+                const double e = 1e-6;
+                V3 d[2];
+                for (int a = 0; a < 2; ++a) {
+                    Vec2 zp = z, zm = z;
+                    zp[a] += e;
+                    zm[a] -= e;
+                    d[a] = (lsr::light_step(g, x, zp, lambda).p - lsr::light_step(g, x, zm, lambda).p) / (2 * e);
+                }
+                const double log_pz = -glm::dot(z, z) / 2 - std::log(2 * std::numbers::pi);
+                INFO("shape " << k << " lambda " << lambda);
+                CHECK(st.log_forward == Approx(log_pz - std::log(glm::length(glm::cross(d[0], d[1])))).margin(1e-5));
+                // the reverse step: from y, the standard normal that lands on x
+                const double sl = std::sqrt(lsr::area(g) / (2 * std::numbers::pi)) / lambda;
+                const auto F = hs::tangent_frame(lsr::surface_vertex(g, lsr::surface_uv(g, st.p), 1.0));
+                const auto sv = lsr::surface_vertex(g, lsr::surface_uv(g, st.p), 1.0);
+                const hs::Mat2 D(glm::dot(F.s, sv.dpdu), glm::dot(F.t, sv.dpdu), glm::dot(F.s, sv.dpdv),
+                                 glm::dot(F.t, sv.dpdv));
+                const Vec2 z_back = D * (-st.du) / sl;
+                const lsr::LightStep back = lsr::light_step(g, st.p, z_back, lambda);
+                REQUIRE(back.ok);
+                CHECK(glm::length(back.p - x) < 1e-9);
+                CHECK(back.log_forward == Approx(st.log_reverse).margin(1e-9));
+                CHECK(back.log_reverse == Approx(st.log_forward).margin(1e-9));
+            }
+    }
 }

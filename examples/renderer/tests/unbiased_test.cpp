@@ -349,3 +349,120 @@ TEST_CASE("mlt with the HSLT move converges to the pt reference on a mesh scene"
     CHECK(v.p > 1e-3);
     CHECK(v.relmse <= 2 * v.relmse_noise);
 }
+
+namespace {
+
+/// MLT with break-up chains (docs/renderer.md §5.11), local σ, against the pt reference `ref` of
+/// the same scene and options; at least `min_cut` of the proposals must cut the path.
+void check_breakup_against_pt(const std::string& name, const lsr::Scene& scene, lsr::RenderOptions o,
+                              const BlockMeans& ref, double min_cut = 0.5) {
+    o.integrator = lsr::Integrator::mlt;
+    o.small_step = lsr::SmallStep::hslt;
+    o.sigma = lsr::SigmaSource::local;
+    o.hslt.chain = lsr::HsltChain::breakup;
+    const BlockMeans m = run(scene, o, 4000 + kSeedShift);
+    const lsr::HsltStats& hs = m.first_stats.hslt;
+    std::uint64_t cuts = 0;
+    for (const auto v : hs.breakup.lens) cuts += v;
+    std::printf("%s, break-up: %llu steps, %.2f accepted, %.2f cut, %.2f whole path\n", name.c_str(),
+                (unsigned long long)hs.steps, double(hs.accepted) / double(std::max<std::uint64_t>(1, hs.steps)),
+                double(cuts) / double(std::max<std::uint64_t>(1, hs.steps)),
+                double(hs.breakup.whole) / double(std::max<std::uint64_t>(1, hs.steps)));
+    CHECK(hs.accepted > hs.steps / 10);
+    CHECK(double(cuts) > min_cut * double(hs.steps));  // the pmf does cut
+    const Verdict v = compare(m, ref);
+    report((name + " break-up local").c_str(), v);
+    CHECK(v.p > 1e-3);
+    CHECK(v.relmse <= 2 * v.relmse_noise);
+}
+
+void check_breakup_on(const std::string& name) {
+    lsr::Scene scene = small_scene(name);
+    lsr::RenderOptions o = base_options();
+    // Indirect light (every path has two or more inner vertices, so every proposal can be cut
+    // inside it), except on null: there its only indirect paths are the chrome caustic through a
+    // small light, whose run means are too skewed for the normal approximation with either HSLT
+    // chain (whole path, 2048 mutations per pixel: p = 7e-5 when written; break-up 0.0015), so null
+    // is tested with full light, as the whole-path move is. Its dim caustic blocks also need
+    // longer chains (check_mlt_against_pt).
+    o.indirect_only = name != "null";
+    if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
+    o.integrator = lsr::Integrator::pt;
+    const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+    check_breakup_against_pt(name, scene, o, ref);
+}
+
+}  // namespace
+
+TEST_CASE("break-up chains converge to the pt reference on ring", "[renderer][statistical]") {
+    check_breakup_on("ring");
+}
+TEST_CASE("break-up chains converge to the pt reference on coated", "[renderer][statistical]") {
+    check_breakup_on("coated");
+}
+TEST_CASE("break-up chains converge to the pt reference on ctd", "[renderer][statistical]") { check_breakup_on("ctd"); }
+TEST_CASE("break-up chains converge to the pt reference on null", "[renderer][statistical]") {
+    check_breakup_on("null");
+}
+TEST_CASE("break-up chains converge to the pt reference on car", "[renderer][statistical]") { check_breakup_on("car"); }
+TEST_CASE("break-up chains converge to the pt reference on ring_mesh", "[renderer][statistical][mesh]") {
+    check_breakup_on("ring_mesh");
+}
+TEST_CASE("break-up chains converge to the pt reference on coated_mesh", "[renderer][statistical][mesh]") {
+    check_breakup_on("coated_mesh");
+}
+
+TEST_CASE("break-up chains detect a dropped pmf ratio or lens density or light density", "[renderer][statistical]") {
+    // Camera → glossy two-lobe sphere (σ from 0.05 to 0.4) and a diffuse floor → a large sphere
+    // light, indirect light, max_depth 2. λ = 4 makes the film and light steps wide (σ_light =
+    // 0.35 R), so the light kernel's density ratio (the sphere's chart is not area-preserving)
+    // and the re-trace Jacobians at x and at y differ by far more than noise: the chain without
+    // either must fail the test that the complete chain passes. (Measured when written: complete
+    // p = 0.60, lens density dropped 4e-38, light density dropped 4e-5; the pmf ratio dropped
+    // 0.54, too small a change here, hence the floor below.)
+    const std::string text =
+        R"({"camera": {"position": [0, 1.4, 3.0], "look_at": [0, 0.4, 0], "fov_y_deg": 40, "width": 16, "height": 16},
+      "max_depth": 2,
+      "materials": {"ball": {"bsdf": {"type": "mix", "lobes": [
+                        {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.05}},
+                        {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.4}}]}, "vertex": "glossy"},
+                    "floor": {"type": "lambert", "reflectance": [0.7, 0.7, 0.7]}},
+      "shapes": [{"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "ball"},
+                 {"type": "quad", "origin": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6], "material": "floor"},
+                 {"type": "sphere", "center": [-1.2, 2.0, -0.6], "radius": 0.6, "emission": 4}]})";
+    const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
+    lsr::RenderOptions o = base_options();
+    o.indirect_only = true;
+    o.hslt.lambda = 4;
+    o.integrator = lsr::Integrator::pt;
+    const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+    check_breakup_against_pt("sphere light", scene, o, ref);
+    o.integrator = lsr::Integrator::mlt;
+    o.small_step = lsr::SmallStep::hslt;
+    o.sigma = lsr::SigmaSource::local;
+    o.hslt.chain = lsr::HsltChain::breakup;
+    for (const bool lens : {true, false}) {
+        lsr::RenderOptions d = o;
+        d.hslt.drop_lens_density = lens;
+        d.hslt.drop_light_density = !lens;
+        const Verdict v = compare(run(scene, d, 4000 + kSeedShift), ref);
+        report(lens ? "sphere light, lens density dropped" : "sphere light, light density dropped", v);
+        CHECK(v.p < 1e-3);
+    }
+    // The two-lobe floor (one inner vertex): the pmf is P(cut) = g, P(whole) = 1 − g with
+    // g = exp(−((t + d)² − t²)/σ²), which local σ (0.05 … 0.4) moves over most of [0, 1].
+    // (Measured when written: complete p = 0.94, pmf ratio dropped 1e-11.)
+    const lsr::Scene floor = lsr::parse_scene(nlohmann::json::parse(kTwoLobeFloor), ".");
+    lsr::RenderOptions f = base_options();
+    f.integrator = lsr::Integrator::pt;
+    const BlockMeans floor_ref = run(floor, f, 1000 + kSeedShift);
+    check_breakup_against_pt("two-lobe floor", floor, f, floor_ref, 0.2);
+    f.integrator = lsr::Integrator::mlt;
+    f.small_step = lsr::SmallStep::hslt;
+    f.sigma = lsr::SigmaSource::local;
+    f.hslt.chain = lsr::HsltChain::breakup;
+    f.hslt.drop_breakup_pmf = true;
+    const Verdict v = compare(run(floor, f, 4000 + kSeedShift), floor_ref);
+    report("two-lobe floor, pmf ratio dropped", v);
+    CHECK(v.p < 1e-3);
+}

@@ -474,6 +474,61 @@ inline void budget_steps(std::span<const VertexStep> steps, std::span<const Mat2
     }
 }
 
+/// Break-up weight of an inner vertex, the HSLT authors' rule for where a path is cut into a
+/// walked sub-chain and a re-traced lens sub-path (docs/hslt.md §7):
+///   p = max(1 − clamp(F, 0, 1), exp(−((t + d)² − t²)/σ²)),
+/// t = |h| the vertex's half-vector slope length, σ its roughness (local or global σ; the large
+/// effective σ of a diffuse vertex gives p ≈ 1), d = footprint_px·‖film⁻¹‖_F the slope change the
+/// image budget allows (film = ∂u/∂h in pixels per unit slope), and F = π·|det film|/image_area
+/// the fraction of the image swept by a unit disc of h. A cut is likely where a glossy lobe would
+/// barely change over the step (g ≈ 1) or where h hardly moves the image (F ≪ 1). The authors'
+/// F carries a resolution-dependent factor (docs/hslt.md §7); here it is the fraction of the image.
+/// σ ≤ 0 (specular) leaves 1 − clamp(F, 0, 1); σ = ∞ gives 1; a NaN anywhere, or a non-finite
+/// film map, gives 0: no cut at a vertex whose data is unknown.
+inline double breakup_weight(double t, double sigma, const Mat2& film, double footprint_px, double image_area) {
+    if (std::isnan(t) || std::isnan(sigma) || std::isnan(footprint_px) || !(image_area > 0) ||
+        !std::isfinite(film[0][0] + film[0][1] + film[1][0] + film[1][1]))
+        return 0.0;
+    const detail::Svd2 sv = detail::svd2(film);
+    const double area = std::numbers::pi * sv.l1 * sv.l2 / image_area;
+    const double open = 1 - std::clamp(area, 0.0, 1.0);
+    if (!(sigma > 0)) return open;
+    if (std::isinf(sigma)) return 1.0;
+    // ‖film⁻¹‖_F = √(1/λ₁² + 1/λ₂²); a singular film map allows an unbounded slope change (g = 0)
+    const double d = sv.l2 > 0 ? std::max(footprint_px, 0.0) * std::sqrt(1 / (sv.l1 * sv.l1) + 1 / (sv.l2 * sv.l2))
+                               : std::numeric_limits<double>::infinity();
+    const double ta = std::abs(t);
+    const double g = std::isfinite(d) ? std::exp(-((ta + d) * (ta + d) - ta * ta) / (sigma * sigma)) : 0.0;
+    return std::max(open, g);
+}
+
+/// The break-up pmf from the weights p_0 … p_{n−1} of the inner vertices (breakup_weight):
+/// out[j] = (1 − w)·p_j/S for a cut at vertex j and out[n] = w for the whole path walked, with
+/// S = Σp_j and w = Σ(1 − p_j)·p_j/S, the weight-averaged chance that a chosen vertex is a poor
+/// cut (the HSLT authors' quantity; their code renormalises it to w(S + w)/(S + S·w + w²), here
+/// it is the probability itself). S = 0 gives the whole path with probability 1. Weights are
+/// clamped to [0, 1] (a NaN counts as 0). out has n + 1 entries summing to 1; throws
+/// std::invalid_argument otherwise.
+inline void breakup_pmf(std::span<const double> p, std::span<double> out) {
+    if (out.size() != p.size() + 1)
+        throw std::invalid_argument("localsigma::hslt::breakup_pmf: out must have one entry more than p");
+    const auto w = [&](std::size_t j) { return std::isnan(p[j]) ? 0.0 : std::clamp(p[j], 0.0, 1.0); };
+    double S = 0, poor = 0;
+    for (std::size_t j = 0; j < p.size(); ++j) {
+        S += w(j);
+        poor += (1 - w(j)) * w(j);
+    }
+    const std::size_t n = p.size();
+    if (!(S > 0)) {
+        for (std::size_t j = 0; j < n; ++j) out[j] = 0;
+        out[n] = 1;
+        return;
+    }
+    const double whole = poor / S;
+    for (std::size_t j = 0; j < n; ++j) out[j] = (1 - whole) * w(j) / S;
+    out[n] = whole;
+}
+
 }  // namespace localsigma::hslt
 
 #endif  // LOCALSIGMA_CXX20
