@@ -22,6 +22,7 @@
 
 #include "sigma/global.hpp"
 #include "sigma/lobe.hpp"
+#include "sigma/lobes.hpp"
 #include "sigma/local_sigma.hpp"
 #include "sigma/options.hpp"
 

@@ -5,6 +5,8 @@
 // density and the tempered σ against their closed forms.
 #include <catch2/catch.hpp>
 
+#include <array>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -65,7 +67,18 @@ double ks_p_value(std::vector<double> x, const auto& cdf) {
 /// The kernels under test: the state-dependent step with and without its reverse-step
 /// correction; the defensive mixture (with probability ε a fixed broad step, else the local one)
 /// with its mixture density, and with the local component's density alone.
-enum class Kernel { corrected, uncorrected, mixture, mixture_local_density_only };
+enum class Kernel { corrected, uncorrected, mixture, mixture_local_density_only, lobes, lobes_drawn_density_only };
+
+/// A state-dependent two-lobe view (as local_lobes gives one): a narrow lobe whose weight and σ
+/// move with h, and a broad one.
+struct Lobes2 {
+    std::array<Step2, 2> steps;
+    std::array<double, 2> weights;
+};
+Lobes2 lobes_at(const Vec2<double>& h) {
+    const double w = 0.5 + 0.4 * std::tanh(3 * h.x);
+    return {{Step2::isotropic(0.05 * (1 + 2 * std::sqrt(h.x * h.x + h.y * h.y))), Step2::isotropic(0.5)}, {w, 1 - w}};
+}
 
 constexpr double kBroadStep = 0.4, kEps = 0.3;
 
@@ -79,13 +92,17 @@ std::vector<Vec2<double>> run(Kernel kernel, int chains, int steps, std::uint64_
     std::vector<Vec2<double>> out;
     out.reserve(chains);
     const bool mixture = kernel == Kernel::mixture || kernel == Kernel::mixture_local_density_only;
+    const bool lobes = kernel == Kernel::lobes || kernel == Kernel::lobes_drawn_density_only;
     const Step2 broad = Step2::isotropic(kBroadStep);
     for (int c = 0; c < chains; ++c) {
         Vec2<double> h = target.sample(rng);
         for (int s = 0; s < steps; ++s) {
             const double sx = local_step(h);
             const bool wide = mixture && u(rng) < kEps;
-            const Vec2<double> y = perturb(h, wide ? kBroadStep : sx, u(rng), u(rng));
+            const Lobes2 lx = lobes_at(h);
+            const int drawn = lobes && u(rng) >= lx.weights[0] ? 1 : 0;
+            const Vec2<double> y = lobes ? perturb(h, lx.steps[std::size_t(drawn)], u(rng), u(rng))
+                                         : perturb(h, wide ? kBroadStep : sx, u(rng), u(rng));
             const double sy = local_step(y);  // the reverse step, evaluated at the proposal
             double log_a = target.log_density(y) - target.log_density(h);
             switch (kernel) {
@@ -99,6 +116,17 @@ std::vector<Vec2<double>> run(Kernel kernel, int chains, int steps, std::uint64_
                     log_a += log_mixture_density(h, y, Step2::isotropic(sy), broad, kEps) -
                              log_mixture_density(y, h, Step2::isotropic(sx), broad, kEps);
                     break;
+                case Kernel::lobes: {
+                    const Lobes2 ly = lobes_at(y);
+                    log_a += log_lobe_mixture_density(h, y, ly.steps, ly.weights) -
+                             log_lobe_mixture_density(y, h, lx.steps, lx.weights);
+                    break;
+                }
+                case Kernel::lobes_drawn_density_only: {  // the drawn lobe's Gaussian at both states
+                    const Lobes2 ly = lobes_at(y);
+                    log_a += log_proposal_ratio(h, y, lx.steps[std::size_t(drawn)], ly.steps[std::size_t(drawn)]);
+                    break;
+                }
             }
             if (u(rng) < acceptance(log_a)) h = y;
         }
@@ -146,6 +174,43 @@ TEST_CASE("the mixture with the local component's density alone is biased", "[hs
     // The broad draws are then weighed as if the local step had made them.
     const auto states = run(Kernel::mixture_local_density_only, 20000, 40, 1);
     CHECK(min_p_over_projections(states) < 1e-6);
+}
+
+TEST_CASE("a step whose sigma is drawn from a lobe view keeps the target with the lobe mixture density", "[hslt][mh]") {
+    // Same protocol and significance: the lobe drawn with state-dependent weights, its σ
+    // state-dependent too; the mixture over both lobes at both states in the ratio.
+    const auto states = run(Kernel::lobes, 20000, 40, 1);
+    CHECK(min_p_over_projections(states) > 0.001);
+}
+
+TEST_CASE("the lobe draw weighed by the drawn lobe's density alone is biased", "[hslt][mh]") {
+    const auto states = run(Kernel::lobes_drawn_density_only, 20000, 40, 1);
+    CHECK(min_p_over_projections(states) < 1e-6);
+}
+
+TEST_CASE("log_lobe_mixture_density: the K-component sum, weights normalised, and its limits", "[hslt][proposal]") {
+    const std::array<Step2, 3> L{Step2::anisotropic(0.3, 0.05, 0.02), Step2::isotropic(0.4), Step2::isotropic(0.01)};
+    const Vec2<double> from{0.1, -0.2};
+    for (const Vec2<double> to : {Vec2<double>{0.12, -0.21}, Vec2<double>{0.9, 0.4}, Vec2<double>{3.0, 3.0}}) {
+        const std::array<double, 3> w{2.0, 1.0, 1.0};
+        double direct = 0;
+        for (int k = 0; k < 3; ++k)
+            direct += w[std::size_t(k)] / 4 * std::exp(log_proposal_density(to, from, L[std::size_t(k)]));
+        if (direct > 0) CHECK(log_lobe_mixture_density(to, from, L, w) == Approx(std::log(direct)).epsilon(1e-12));
+        // two components: the defensive mixture's formula
+        const std::array<double, 2> w2{0.75, 0.25};
+        CHECK(log_lobe_mixture_density(to, from, std::span(L).first(2), w2) ==
+              Approx(log_mixture_density(to, from, L[0], L[1], 0.25)).epsilon(1e-12));
+        // one component, NaN and negative weights ignored
+        const std::array<double, 3> one{std::nan(""), -1.0, 5.0};
+        CHECK(log_lobe_mixture_density(to, from, L, one) ==
+              Approx(log_proposal_density(to, from, L[2])).epsilon(1e-12));
+    }
+    const std::array<double, 2> none{0.0, -1.0};
+    CHECK(log_lobe_mixture_density(from, from, std::span(L).first(2), none) ==
+          -std::numeric_limits<double>::infinity());
+    const std::array<double, 3> w3{1.0, 1.0, 1.0};
+    CHECK(log_lobe_mixture_density(from, from, std::span(L).first(2), w3) == -std::numeric_limits<double>::infinity());
 }
 
 TEST_CASE("log_mixture_density: the two-component formula, its limits and its normalisation", "[hslt][proposal]") {

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <span>
 
 #include "../core/vector.hpp"
 
@@ -103,6 +104,33 @@ LOCALSIGMA_HOST_DEVICE inline double log_mixture_density(const Vec2<double>& to,
     const double hi = std::max(la, lb);
     if (hi == -std::numeric_limits<double>::infinity()) return hi;
     return hi + std::log1p(std::exp(std::min(la, lb) - hi));
+}
+
+/// ln q for a K-component mixture of Gaussian steps from `from`, Σ_k w_k·q(to | from; L_k), by
+/// log-sum-exp: the density of a step whose σ is drawn from a lobe view (sigma/lobes.hpp,
+/// `local_lobes`: component k with probability w_k, then the step L_k its σ gives). As for
+/// log_mixture_density, the ratio of a move drawn from it evaluates the mixture at both states:
+/// log_lobe_mixture_density(x, y; L(y), w(y)) − log_lobe_mixture_density(y, x; L(x), w(x)),
+/// every component, whichever drew the step. Weights need not be normalised (they are divided
+/// by their sum); negative or NaN weights count as 0; no positive weight, or fewer steps than
+/// weights, gives −inf.
+LOCALSIGMA_HOST_DEVICE inline double log_lobe_mixture_density(const Vec2<double>& to, const Vec2<double>& from,
+                                                              std::span<const Step2> steps,
+                                                              std::span<const double> weights) {
+    const double ninf = -std::numeric_limits<double>::infinity();
+    if (steps.size() < weights.size()) return ninf;
+    double total = 0, hi = ninf;
+    for (std::size_t k = 0; k < weights.size(); ++k)
+        if (weights[k] > 0 && std::isfinite(weights[k])) {
+            total += weights[k];
+            hi = std::max(hi, std::log(weights[k]) + log_proposal_density(to, from, steps[k]));
+        }
+    if (!(total > 0) || hi == ninf) return ninf;
+    double sum = 0;
+    for (std::size_t k = 0; k < weights.size(); ++k)
+        if (weights[k] > 0 && std::isfinite(weights[k]))
+            sum += std::exp(std::log(weights[k]) + log_proposal_density(to, from, steps[k]) - hi);
+    return hi + std::log(sum) - std::log(total);
 }
 
 /// Metropolis–Hastings acceptance probability min(1, exp(log_ratio)), 0 for NaN or −inf.
