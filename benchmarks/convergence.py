@@ -87,6 +87,11 @@ ABLATIONS = {
     # the HSLT move's image-space budget (docs/renderer.md §5.8): 10 % of max(W, H) instead of 2 %,
     # so that more glossy steps are capped by √(2/π)·σ instead of by the budget
     "footprint_0.1": ["--hslt-footprint", "0.1"],
+    # the HSLT chain (docs/renderer.md §5.11): the whole path walked, or broken up at a vertex drawn
+    # from the authors' pmf (lens sub-path re-traced, sub-chain walked, light vertex perturbed).
+    # Both settings × the four σ modes: --ablations-everywhere chain_whole chain_breakup
+    "chain_whole": ["--chain", "whole"],
+    "chain_breakup": ["--chain", "breakup"],
 }
 # None by default: the four σ modes already quadruple the cost of a cell (and the "median" mode
 # supersedes the global_median ablation). Run them with --ablations NAME... (and --ablation-modes).

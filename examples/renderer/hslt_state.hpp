@@ -37,7 +37,9 @@ struct HsltOptions {
     /// Who shares the image-space budget (localsigma::hslt::BudgetSplit): the whole chain (the
     /// authors' rule) or the glossy vertices among themselves, each diffuse vertex taking it whole.
     localsigma::hslt::BudgetSplit split = localsigma::hslt::BudgetSplit::chain;
-    HsltChain chain = HsltChain::whole;
+    /// Break-up by default: with local σ it beats the whole-path chain on ring, coated, the ring on
+    /// a glossy floor and null, level on ctd (docs/results.md).
+    HsltChain chain = HsltChain::breakup;
     /// Break-up chains: the film point and the light vertex move by isotropic Gaussians whose peak
     /// density is λ² × the uniform density (the HSLT authors' "probFactor", 50): σ_film =
     /// √(W·H/(2π))/λ pixels, σ_light = √(A/(2π))/λ on an emitter of area A.

@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
     add_choice(app, "--chain", opt.hslt.chain,
                "hslt: walk the whole path between camera and light, or break it up at an inner vertex drawn "
                "from the HSLT authors' pmf: lens sub-path re-traced, sub-chain walked, light vertex perturbed "
-               "(docs/renderer.md §5.11) [whole]");
+               "(docs/renderer.md §5.11) [breakup]");
     add_number(
         app, "--hslt-lambda", 1e-3, 1e6, [&](double v) { opt.hslt.lambda = v; },
         "hslt break-up: film and light steps with peak density λ² × the uniform one [50]", "LAMBDA");

@@ -177,6 +177,7 @@ TEST_CASE("mlt through rough glass converges to the pt reference (retrace and HS
     o.sigma = lsr::SigmaSource::local;
     const BlockMeans ref = run(scene, o, 1000);
     o.integrator = lsr::Integrator::mlt;
+    o.hslt.chain = lsr::HsltChain::whole;  // every inner vertex walked: through the glass on every step
     for (const auto move : {lsr::SmallStep::retrace, lsr::SmallStep::hslt}) {
         o.small_step = move;
         const BlockMeans m = run(scene, o, 2000);

@@ -91,6 +91,7 @@ void check_mlt_against_pt(const std::string& name) {
             // ratio and without the reverse walk must fail the same test.
             if (!indirect || name == "ring" || std::getenv("LSR_TEST_HSLT_ALL")) {
                 o.small_step = lsr::SmallStep::hslt;
+                o.hslt.chain = lsr::HsltChain::whole;  // the break-up chains: the test cases below
                 o.sigma = lsr::SigmaSource::local;
                 const BlockMeans m = run(scene, o, 3000 + kSeedShift);
                 const lsr::HsltStats& hs = m.first_stats.hslt;
@@ -169,6 +170,7 @@ TEST_CASE("the HSLT move's defensive mixture and tempered sigma keep the pt refe
     const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
     o.integrator = lsr::Integrator::mlt;
     o.small_step = lsr::SmallStep::hslt;
+    o.hslt.chain = lsr::HsltChain::whole;
     o.sigma = lsr::SigmaSource::local;
     o.hslt.footprint = 1.0;
     o.hslt.defensive = 0.5;
@@ -332,6 +334,7 @@ TEST_CASE("mlt with the HSLT move converges to the pt reference on a mesh scene"
     const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
     o.integrator = lsr::Integrator::mlt;
     o.small_step = lsr::SmallStep::hslt;
+    o.hslt.chain = lsr::HsltChain::whole;  // the walk over the whole path crosses the most triangle edges
     o.sigma = lsr::SigmaSource::local;
     const BlockMeans m = run(scene, o, 3000 + kSeedShift);
     const lsr::HsltStats& hs = m.first_stats.hslt;
