@@ -264,14 +264,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
         int it = 0;
         const WalkResult wr =
             manifold_walk(c.opt, first_y, last_y, geo, orient, sv, uv, prim, target, h, it, &st.reprojections);
-        ++st.walks;
-        st.iterations += std::uint64_t(it);
-        if (wr != WalkResult::converged) {
-            ++st.newton_failures;
-            if (wr == WalkResult::left_domain) ++st.domain_failures;
-            if (wr == WalkResult::singular) ++st.singular_failures;
-            return false;
-        }
+        if (!walk_converged(wr, it, st)) return false;
         for (std::size_t q = 0; q < m; ++q) {
             const std::size_t j = b + q;
             y.v[j].p = sv[q].p;
@@ -301,24 +294,9 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
         }
     // reversibility of the walk: from y, with x's ends, back to h(x) must land on x
     if (m > 0 && !c.opt.skip_reverse_walk) {
-        thread_local std::vector<hs::SurfaceVertex> sv_back;
-        thread_local std::vector<V2> uv_back;
-        thread_local std::vector<int> prim_back;
-        thread_local std::vector<Vec2> h_back;
-        sv_back = sv;
-        uv_back = uv;
-        prim_back = prim;
-        h_back.resize(m);
-        int it_back = 0;
-        const WalkResult back = manifold_walk(c.opt, x.v[b - 1].p, x.v[n].p, geo, orient, sv_back, uv_back, prim_back,
-                                              h_x, h_back, it_back);
-        bool home = back == WalkResult::converged;
-        for (std::size_t q = 0; q < m && home; ++q) {
-            const std::size_t j = b + q;
-            home = glm::length(sv_back[q].p - cx.sv[j].p) <=
-                   c.opt.reverse_tolerance * glm::length(cx.sv[j].p - x.v[j - 1].p);
-        }
-        if (!home) {
+        thread_local std::vector<hs::SurfaceVertex> home;
+        home.assign(cx.sv.begin() + std::ptrdiff_t(b), cx.sv.end());
+        if (!walks_back(c.opt, x.v[b - 1].p, x.v[n].p, geo, orient, sv, uv, prim, h_x, home)) {
             ++st.reverse_failures;
             return false;
         }
@@ -352,14 +330,9 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     if (!c.opt.drop_determinant)
         log_ratio += sub_log_det(cy, b, first_y, last_y) - sub_log_det(cx, b, x.v[b - 1].p, x.v[n].p);
     const double k = c.scale, eps = c.opt.defensive;
-    for (std::size_t q = 0; q < m; ++q) {
-        const std::size_t j = b + q;
-        log_ratio +=
-            mixture && !c.opt.drop_mixture_density
-                ? hs::log_mixture_density(cx.h[j], cy.h[j], scaled_step(Ly[q], k), scaled_step(Lby[q], k), eps) -
-                      hs::log_mixture_density(cy.h[j], cx.h[j], scaled_step(Lx[q], k), scaled_step(Lbx[q], k), eps)
-                : hs::log_proposal_ratio(cx.h[j], cy.h[j], scaled_step(Lx[q], k), scaled_step(Ly[q], k));
-    }
+    for (std::size_t q = 0; q < m; ++q)
+        log_ratio += vertex_step_log_ratio(cx.h[b + q], cy.h[b + q], Lx[q], mixture ? Lbx[q] : Lx[q], Ly[q],
+                                           mixture ? Lby[q] : Ly[q], eps, k, c.opt.drop_mixture_density);
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
 }
 

@@ -468,14 +468,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     int it = 0;
     const WalkResult wr =
         manifold_walk(c.opt, cam, last, geo, cx.orient, sv, uv, prim, target, h, it, &st.reprojections);
-    ++st.walks;
-    st.iterations += std::uint64_t(it);
-    if (wr != WalkResult::converged) {
-        ++st.newton_failures;
-        if (wr == WalkResult::left_domain) ++st.domain_failures;
-        if (wr == WalkResult::singular) ++st.singular_failures;
-        return false;
-    }
+    if (!walk_converged(wr, it, st)) return false;
     // the new path; the film point follows x_1
     for (std::size_t j = 0; j < n; ++j) {
         y.v[j].p = sv[j].p;
@@ -511,23 +504,9 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         }
     }
     // reversibility (Kaplanyan et al. 2014, §5): the walk from y back to h(x) must land on x
-    if (!c.opt.skip_reverse_walk) {
-        std::vector<hs::SurfaceVertex> sv_back = sv;
-        std::vector<V2> uv_back = uv;
-        std::vector<int> prim_back = prim;
-        std::vector<Vec2> h_back(n);
-        int it_back = 0;
-        const WalkResult back =
-            manifold_walk(c.opt, cam, last, geo, cx.orient, sv_back, uv_back, prim_back, cx.h, h_back, it_back);
-        bool home = back == WalkResult::converged;
-        for (std::size_t j = 0; j < n && home; ++j) {
-            const V3 prev = j == 0 ? cam : cx.sv[j - 1].p;
-            home = glm::length(sv_back[j].p - cx.sv[j].p) <= c.opt.reverse_tolerance * glm::length(cx.sv[j].p - prev);
-        }
-        if (!home) {
-            ++st.reverse_failures;
-            return false;
-        }
+    if (!c.opt.skip_reverse_walk && !walks_back(c.opt, cam, last, geo, cx.orient, sv, uv, prim, cx.h, cx.sv)) {
+        ++st.reverse_failures;
+        return false;
     }
     // the reverse step, σ and the determinant at the proposal
     if (!hslt_prepare(c, y, cy)) {
@@ -544,13 +523,11 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         log_ratio += std::log(cy.pmf[n]) - std::log(cx.pmf[n]);
     }
     const double k = c.scale;
-    for (std::size_t j = 0; j < n; ++j)
-        log_ratio += eps > 0 && !c.opt.drop_mixture_density
-                         ? hs::log_mixture_density(cx.h[j], cy.h[j], scaled_step(cy.L[j], k),
-                                                   scaled_step(cy.L_broad[j], k), eps) -
-                               hs::log_mixture_density(cy.h[j], cx.h[j], scaled_step(cx.L[j], k),
-                                                       scaled_step(cx.L_broad[j], k), eps)
-                         : hs::log_proposal_ratio(cx.h[j], cy.h[j], scaled_step(cx.L[j], k), scaled_step(cy.L[j], k));
+    for (std::size_t j = 0; j < n; ++j) {
+        const bool mix = eps > 0;
+        log_ratio += vertex_step_log_ratio(cx.h[j], cy.h[j], cx.L[j], mix ? cx.L_broad[j] : cx.L[j], cy.L[j],
+                                           mix ? cy.L_broad[j] : cy.L[j], eps, k, c.opt.drop_mixture_density);
+    }
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
 }
 
@@ -572,6 +549,48 @@ SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rn
         for (std::size_t j = 0; j < x.hslt.steps.size(); ++j)
             if (!x.hslt.diffuse[j]) record_vertex_sigma(c.s, x.path.v[j].shape, x.hslt.steps[j].sigma, stats);
     return r;
+}
+
+bool walk_converged(WalkResult wr, int iterations, HsltStats& st) {
+    ++st.walks;
+    st.iterations += std::uint64_t(iterations);
+    if (wr == WalkResult::converged) return true;
+    ++st.newton_failures;
+    if (wr == WalkResult::left_domain) ++st.domain_failures;
+    if (wr == WalkResult::singular) ++st.singular_failures;
+    return false;
+}
+
+bool walks_back(const HsltOptions& o, const V3& first, const V3& last, const std::vector<WalkSurface>& surf,
+                const std::vector<double>& orient, const std::vector<hs::SurfaceVertex>& sv, const std::vector<V2>& uv,
+                const std::vector<int>& prim, const std::vector<Vec2>& h_x,
+                const std::vector<hs::SurfaceVertex>& home) {
+    thread_local std::vector<hs::SurfaceVertex> sv_back;
+    thread_local std::vector<V2> uv_back;
+    thread_local std::vector<int> prim_back;
+    thread_local std::vector<Vec2> h_back;
+    sv_back = sv;
+    uv_back = uv;
+    prim_back = prim;
+    h_back.resize(sv.size());
+    int it = 0;
+    if (manifold_walk(o, first, last, surf, orient, sv_back, uv_back, prim_back, h_x, h_back, it) !=
+        WalkResult::converged)
+        return false;
+    for (std::size_t j = 0; j < sv.size(); ++j) {
+        const V3 prev = j == 0 ? first : home[j - 1].p;
+        if (!(glm::length(sv_back[j].p - home[j].p) <= o.reverse_tolerance * glm::length(home[j].p - prev)))
+            return false;
+    }
+    return true;
+}
+
+double vertex_step_log_ratio(const Vec2& h_x, const Vec2& h_y, const hs::Step2& L_x, const hs::Step2& Lb_x,
+                             const hs::Step2& L_y, const hs::Step2& Lb_y, double eps, double k, bool drop_mixture) {
+    if (eps > 0 && !drop_mixture)
+        return hs::log_mixture_density(h_x, h_y, scaled_step(L_y, k), scaled_step(Lb_y, k), eps) -
+               hs::log_mixture_density(h_y, h_x, scaled_step(L_x, k), scaled_step(Lb_x, k), eps);
+    return hs::log_proposal_ratio(h_x, h_y, scaled_step(L_x, k), scaled_step(L_y, k));
 }
 
 nlohmann::json hslt_stats_json(const HsltStats& st) {

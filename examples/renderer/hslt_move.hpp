@@ -150,6 +150,25 @@ localsigma::hslt::SurfaceVertex surface_vertex(const Geometry& g, V2 uv, double 
 /// its derivatives on the side `orient`, second derivatives of p zero.
 localsigma::hslt::SurfaceVertex mesh_surface_vertex(const MeshInstance& m, std::uint32_t prim, V2 uv, double orient);
 
+/// Counts a forward walk and its iterations; false (with the failure counted by kind) unless it converged.
+bool walk_converged(WalkResult wr, int iterations, HsltStats& st);
+
+/// The reverse walk (Kaplanyan et al. 2014, §5): from the proposal's vertices `sv`, `uv`, `prim`
+/// (copied) with the ends `first`, `last` of x, to x's half vectors `h_x`; true if it lands on
+/// `home` (x's vertices): |Δx_j| ≤ reverse_tolerance × |x_j − x_{j−1}|, x_{−1} = `first`.
+bool walks_back(const HsltOptions& o, const V3& first, const V3& last, const std::vector<WalkSurface>& surf,
+                const std::vector<double>& orient, const std::vector<localsigma::hslt::SurfaceVertex>& sv,
+                const std::vector<V2>& uv, const std::vector<int>& prim,
+                const std::vector<localsigma::Vec2<double>>& h_x,
+                const std::vector<localsigma::hslt::SurfaceVertex>& home);
+
+/// ln q(h_x | h_y; y's steps) − ln q(h_y | h_x; x's steps) of one vertex, the steps scaled by k:
+/// the defensive mixture's density (L, L_broad, ε > 0) unless drop_mixture, else L's Gaussian.
+double vertex_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsigma::Vec2<double>& h_y,
+                             const localsigma::hslt::Step2& L_x, const localsigma::hslt::Step2& Lb_x,
+                             const localsigma::hslt::Step2& L_y, const localsigma::hslt::Step2& Lb_y, double eps,
+                             double k, bool drop_mixture);
+
 /// The counters as the JSON object written by --stats (docs/renderer.md §5.8).
 nlohmann::json hslt_stats_json(const HsltStats& st);
 

@@ -186,6 +186,34 @@ void lobe_candidates(const RoughDielectric<T>& m, const Vec3<T>& i, const Vec3<T
     ch.offer(lobe_reduce(comp, fr, opt), opt.diffuse);
 }
 
+/// A coat's base seen from outside at (i, o): the refracted pair (i′, o′), the layer's
+/// transmission per channel, (f − f_coat)/f_base (Layered::eval: exact, and it needs no access to
+/// the layer's absorption), and the refracted-lobe roughness factor
+/// η(cos θi′ + cos θo′)/(cos θi + cos θo) (docs/layered.md §2: tan θh′ = tan θh·(cos θi + cos θo)/
+/// (η(cos θi′ + cos θo′))); η where that is not finite and positive.
+template <class T>
+struct SeenThroughCoat {
+    Vec3<T> ip, op;
+    Rgb<double> transmission{0.0, 0.0, 0.0};
+    double roughness_factor = 1;
+};
+template <class T, class Base>
+SeenThroughCoat<T> seen_through_coat(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>& o,
+                                     const Rgb<T>& coat) {
+    SeenThroughCoat<T> v;
+    v.ip = m.refract_in(i);
+    v.op = m.refract_in(o);
+    const Rgb<double> total = to_double_rgb(m.eval(i, o)), base = to_double_rgb(m.base().eval(v.ip, v.op));
+    const Rgb<double> through_coat = total - to_double_rgb(coat);
+    for (int c = 0; c < 3; ++c) {
+        const double t = base[c] > 0 ? through_coat[c] / base[c] : 0.0;
+        v.transmission[c] = std::isfinite(t) && t > 0 ? t : 0.0;
+    }
+    const double k = double(m.eta()) * double(v.ip.z + v.op.z) / double(i.z + o.z);
+    v.roughness_factor = std::isfinite(k) && k > 0 ? k : double(m.eta());
+    return v;
+}
+
 template <class T, class Base>
 void lobe_candidates(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>& o, const LobeFrame& fr,
                      const LobeRoughnessOptions& opt, LobeChoice& ch) {
@@ -193,20 +221,11 @@ void lobe_candidates(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>&
     const double coat_alpha = std::visit(
         [](const auto& c) { return 0.5 * double(c.distribution.alpha_x + c.distribution.alpha_y); }, m.coat());
     ch.offer(lobe_reduce(to_double_rgb(coat), fr, opt), fr.roughness_factor * coat_alpha);
-    const Vec3<T> ip = m.refract_in(i), op = m.refract_in(o);
-    // The layer's transmission per channel, (f − f_coat)/f_base (Layered::eval): exact, and it
-    // needs no access to the layer's absorption.
-    const Rgb<double> total = to_double_rgb(m.eval(i, o)), base = to_double_rgb(m.base().eval(ip, op));
-    const Rgb<double> through_coat = total - to_double_rgb(coat);
+    const SeenThroughCoat<T> v = seen_through_coat(m, i, o, coat);
     LobeFrame f = fr;
-    for (int c = 0; c < 3; ++c) {
-        const double t = base[c] > 0 ? through_coat[c] / base[c] : 0.0;
-        f.scale[c] = fr.scale[c] * (std::isfinite(t) && t > 0 ? t : 0.0);
-    }
-    // docs/layered.md §2: tan θh′ = tan θh·(cos θi + cos θo)/(η(cos θi′ + cos θo′)).
-    const double k = double(m.eta()) * double(ip.z + op.z) / double(i.z + o.z);
-    f.roughness_factor = fr.roughness_factor * (std::isfinite(k) && k > 0 ? k : double(m.eta()));
-    lobe_candidates(m.base(), ip, op, f, opt, ch);
+    for (int c = 0; c < 3; ++c) f.scale[c] = fr.scale[c] * v.transmission[c];
+    f.roughness_factor = fr.roughness_factor * v.roughness_factor;
+    lobe_candidates(m.base(), v.ip, v.op, f, opt, ch);
 }
 
 template <class T>

@@ -430,17 +430,11 @@ void lobes_of(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>& o, con
         },
         m.coat());
     const Rgb<T> coat = std::visit([&](const auto& c) { return c.eval(i, o); }, m.coat());
-    const Vec3<T> ip = m.refract_in(i), op = m.refract_in(o);
-    const Rgb<double> total = to_double_rgb(m.eval(i, o)), base = to_double_rgb(m.base().eval(ip, op));
-    const Rgb<double> through_coat = total - to_double_rgb(coat);
+    const SeenThroughCoat<T> v = seen_through_coat(m, i, o, coat);  // (lobe.hpp)
     LobesFrame f = fr;
-    for (int c = 0; c < 3; ++c) {
-        const double t = base[c] > 0 ? through_coat[c] / base[c] : 0.0;
-        f.scale[c] = fr.scale[c] * (std::isfinite(t) && t > 0 ? t : 0.0);
-    }
-    const double k = double(m.eta()) * double(ip.z + op.z) / double(i.z + o.z);
-    f.sigma_factor = fr.sigma_factor * (std::isfinite(k) && k > 0 ? k : double(m.eta()));
-    lobes_of(m.base(), ip, op, f, opt, ch);
+    for (int c = 0; c < 3; ++c) f.scale[c] = fr.scale[c] * v.transmission[c];
+    f.sigma_factor = fr.sigma_factor * v.roughness_factor;
+    lobes_of(m.base(), v.ip, v.op, f, opt, ch);
 }
 
 template <class T>
