@@ -133,24 +133,29 @@ void lobe_candidates(const EpdNdfLobe<T>& m, const Vec3<T>& i, const Vec3<T>& o,
     ch.offer(lobe_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.roughness_factor * a);
 }
 
+/// The Beckmann α of a CTD's diffraction halo at its peak: ln Ŝ ≈ const − ((c + 1)/2)·b′²·f̂²
+/// near f̂ = 0, f̂ ≈ 2t, is the Gaussian exp(−t²/σ²) with 1/σ² = 2(c + 1)·b′², b′ = b/λ per
+/// channel; the mean over the channels weighted by `w`.
+template <class T>
+double ctd_halo_alpha(const CtdParams<T>& p, const Rgb<double>& w) {
+    double s = 0, ws = 0;
+    for (int c = 0; c < 3; ++c) {
+        const double bp = double(p.corr_b) / double(p.wavelength[c]);
+        s += w[c] / (bp * std::sqrt(2 * (double(p.corr_c) + 1)));
+        ws += w[c];
+    }
+    return s / ws;
+}
+
 template <class T>
 void lobe_candidates(const Ctd<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobeFrame& fr,
                      const LobeRoughnessOptions& opt, LobeChoice& ch) {
     const auto& p = m.params();
     ch.offer(lobe_reduce(to_double_rgb(m.specular_term(i, o)), fr, opt),
              fr.roughness_factor * epd_moment_alpha(double(p.beta), double(p.p)));
-    if (p.sigma_s > 0) {
-        // ln Ŝ ≈ const − ((c + 1)/2)·b′²·f̂² near f̂ = 0, f̂ ≈ 2t: the Gaussian exp(−t²/σ²) with
-        // 1/σ² = 2(c + 1)·b′².
-        const auto& w = opt.channel_weights;
-        double s = 0, ws = 0;
-        for (int c = 0; c < 3; ++c) {
-            const double bp = double(p.corr_b) / double(p.wavelength[c]);
-            s += w[c] / (bp * std::sqrt(2 * (double(p.corr_c) + 1)));
-            ws += w[c];
-        }
-        ch.offer(lobe_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt), fr.roughness_factor * s / ws);
-    }
+    if (p.sigma_s > 0)
+        ch.offer(lobe_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt),
+                 fr.roughness_factor * ctd_halo_alpha(p, opt.channel_weights));
     ch.offer(lobe_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
 }
 

@@ -333,17 +333,9 @@ void lobes_of(const Ctd<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFr
     ch.offer(lobes_reduce(to_double_rgb(m.specular_term(i, o)), fr, opt),
              fr.sigma_factor *
                  component_sigma(core, vec_cast<double>(i), vec_cast<double>(o), epd_moment_alpha(beta, shape), opt));
-    if (p.sigma_s > 0) {
-        // the halo's Gaussian width at its peak (lobe.hpp: 1/σ² = 2(c + 1)·b′², b′ = b/λ)
-        const auto& w = opt.channel_weights;
-        double s = 0, ws = 0;
-        for (int c = 0; c < 3; ++c) {
-            const double bp = double(p.corr_b) / double(p.wavelength[c]);
-            s += w[c] / (bp * std::sqrt(2 * (double(p.corr_c) + 1)));
-            ws += w[c];
-        }
-        ch.offer(lobes_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt), fr.sigma_factor * s / ws);
-    }
+    if (p.sigma_s > 0)  // the halo's Gaussian width at its peak (lobe.hpp)
+        ch.offer(lobes_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt),
+                 fr.sigma_factor * ctd_halo_alpha(p, opt.channel_weights));
     ch.offer(lobes_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
 }
 
