@@ -48,11 +48,10 @@ struct ChartPoint {
 };
 ChartPoint chart_point_at(const Geometry& g, V2 uv) {
     const hs::SurfaceVertex sv = surface_vertex(g, uv, 1.0);
-    const auto F = hs::tangent_frame(sv);
     ChartPoint c;
     c.p = sv.p;
     c.n = sv.n;
-    c.D = hs::Mat2(glm::dot(F.s, sv.dpdu), glm::dot(F.t, sv.dpdu), glm::dot(F.s, sv.dpdv), glm::dot(F.t, sv.dpdv));
+    c.D = tangent_chart_map(sv);
     c.area_jacobian = glm::length(glm::cross(sv.dpdu, sv.dpdv));
     return c;
 }
@@ -114,27 +113,21 @@ bool breakup_prepare(const HsltContext& c, const Path& p, const std::vector<hs::
     // x_j, no cut beyond x_j
     std::size_t traceable = n;
     for (std::size_t j = 1; j < n; ++j) {
-        const Vertex& v = p.v[j - 1];
-        const VertexLocal L = vertex_local(s, p, int(j));
-        const Material* m = material_of(s, v.shape);
-        if (!m) return false;
-        const hs::VertexType ty = scattering_type(*m, v.n, L.frame.to_world(L.i), L.wo);
-        const auto slope = hs::half_vector_slope(L.i, L.o, ty);
-        const double jac = slope ? hs::jacobian_solid_angle(L.i, L.o, ty) * L.d2 / std::abs(glm::dot(p.v[j].n, L.wo))
-                                 : std::numeric_limits<double>::quiet_NaN();
-        if (!slope || !(jac > 0) || !std::isfinite(jac)) {
+        if (!material_of(s, p.v[j - 1].shape)) return false;
+        const auto rv = retrace_vertex(s, p, int(j));
+        if (!rv) {
             traceable = j;
             break;
         }
-        cache.lens_h[j - 1] = *slope;
-        cache.lens_type[j - 1] = ty;
-        cache.lens_log_jac[j - 1] = std::log(jac);
+        cache.lens_h[j - 1] = rv->h;
+        cache.lens_type[j - 1] = rv->type;
+        cache.lens_log_jac[j - 1] = std::log(rv->jacobian);
     }
     // the pmf: a weight per inner vertex (localsigma::hslt::breakup_weight), σ_j the mode's (a
     // diffuse vertex: the large effective σ), t_j = |h_j|, film_j = ∂u/∂h_j; then breakup_pmf
     thread_local std::vector<double> w;
     w.assign(n, 0.0);
-    const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
+    const double footprint = footprint_px(c);
     const double image_area = double(s.camera.width) * double(s.camera.height);
     for (std::size_t q = 0; q < n && q + 1 <= traceable; ++q)
         w[q] = hs::breakup_weight(glm::length(cache.h[q]), cache.steps[q].sigma, cache.film[q], footprint, image_area);
@@ -209,7 +202,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     }
     // the walked sub-chain x_{b+1} … x_n between the new x_b and the new light vertex
     const std::size_t m = n - b;
-    const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
+    const double footprint = footprint_px(c);
     const bool mixture = c.opt.defensive > 0;
     thread_local std::vector<hs::Step2> Lx, Lbx, Ly, Lby;
     const auto sub_steps = [&](const HsltCache& h, std::vector<hs::Step2>& L, std::vector<hs::Step2>& Lb) {

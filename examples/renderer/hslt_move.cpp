@@ -130,6 +130,15 @@ bool sides_kept(const Scene& s, const HsltCache& cx, const Path& y, std::size_t 
     return true;
 }
 
+hs::Mat2 tangent_chart_map(const hs::SurfaceVertex& v) {
+    const auto F = hs::tangent_frame(v);
+    return hs::Mat2(glm::dot(F.s, v.dpdu), glm::dot(F.t, v.dpdu), glm::dot(F.s, v.dpdv), glm::dot(F.t, v.dpdv));
+}
+
+double footprint_px(const HsltContext& c) {
+    return c.opt.footprint * double(std::max(c.s.camera.width, c.s.camera.height));
+}
+
 hs::Mat2 film_map(const Camera& cam, const V3& p, const V3& s, const V3& t) {
     // film point (Camera::film_point): X = W/2 + F·(e·r)/(e·f), Y = H/2 − F·(e·up)/(e·f), e = p − c
     const V3 e = p - cam.position;
@@ -220,11 +229,9 @@ WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, 
         lu.solve(rhs, delta);
         bool inside = true;
         for (std::size_t i = 0; i < n && inside; ++i) {
-            // tangent displacement (a, b) along the frame (s, t) → (du, dv): D = [s·∂p/∂u s·∂p/∂v;
-            // t·∂p/∂u t·∂p/∂v], then re-evaluate p(u, v) on the same shape (the re-projection)
-            const auto F = hs::tangent_frame(sv[i]);
-            const hs::Mat2 D(glm::dot(F.s, sv[i].dpdu), glm::dot(F.t, sv[i].dpdu), glm::dot(F.s, sv[i].dpdv),
-                             glm::dot(F.t, sv[i].dpdv));
+            // tangent displacement (a, b) along the frame (s, t) → (du, dv) by D⁻¹, then
+            // re-evaluate p(u, v) on the same shape (the re-projection)
+            const hs::Mat2 D = tangent_chart_map(sv[i]);
             const double det = glm::determinant(D);
             if (!(std::abs(det) > 0)) return WalkResult::singular;
             const Vec2 duv = glm::inverse(D) * delta[i];
@@ -367,7 +374,7 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     film.resize(n);
     lu.inverse_row(0, row);
     for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
-    const double footprint = c.opt.footprint * double(std::max(s.camera.width, s.camera.height));
+    const double footprint = footprint_px(c);
     hs::budget_steps(cache.steps, film, footprint, cache.L, c.opt.split);
     if (c.opt.chain == HsltChain::breakup && !breakup_prepare(c, p, broad, cache)) return false;
     for (const auto& L : cache.L)

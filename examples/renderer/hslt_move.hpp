@@ -144,6 +144,14 @@ WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, 
                          std::vector<V2>& uv, const std::vector<localsigma::Vec2<double>>& target,
                          std::vector<localsigma::Vec2<double>>& h, int& iterations);
 
+/// D = ∂(a, b)/∂(u, v) at a vertex: the tangent coordinates (a, b) along the frame (s, t) of
+/// hs::tangent_frame(v) per unit parameter, [s·∂p/∂u s·∂p/∂v; t·∂p/∂u t·∂p/∂v] (the walk maps a
+/// tangent displacement to (du, dv) by D⁻¹).
+localsigma::hslt::Mat2 tangent_chart_map(const localsigma::hslt::SurfaceVertex& v);
+
+/// The image-space budget in pixels: footprint × max(W, H).
+double footprint_px(const HsltContext& c);
+
 /// The SurfaceVertex at (u, v) of a shape, its normal on the side `orient` (±1 × the outside).
 localsigma::hslt::SurfaceVertex surface_vertex(const Geometry& g, V2 uv, double orient);
 /// The SurfaceVertex at chart coordinates uv of a mesh triangle (mesh.hpp): the shading normal and

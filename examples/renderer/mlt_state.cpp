@@ -80,6 +80,21 @@ void annotate_light(const MltContext& c, State& st) {
 
 }  // namespace
 
+std::optional<RetraceVertex> retrace_vertex(const Scene& s, const Path& p, int j) {
+    const Vertex& x = p.v[std::size_t(j - 1)];
+    const Material* m = material_of(s, x.shape);
+    if (!m) return std::nullopt;
+    const VertexLocal L = vertex_local(s, p, j);
+    RetraceVertex r;
+    r.type = scattering_type(*m, x.n, L.frame.to_world(L.i), L.wo);
+    const auto slope = hs::half_vector_slope(L.i, L.o, r.type);
+    if (!slope) return std::nullopt;
+    r.h = *slope;
+    r.jacobian = hs::jacobian_solid_angle(L.i, L.o, r.type) * L.d2 / std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo));
+    if (!(r.jacobian > 0) || !std::isfinite(r.jacobian)) return std::nullopt;
+    return r;
+}
+
 bool annotate(const MltContext& c, State& st) {
     const Scene& s = c.s;
     st.b = first_break(s, st.path);
@@ -88,17 +103,11 @@ bool annotate(const MltContext& c, State& st) {
     st.log_jacobian = 0;
     st.sigma_eye = false;
     for (int j = 1; j < st.b; ++j) {
-        const Vertex& x = st.path.v[std::size_t(j - 1)];
-        const Vertex& xn = st.path.v[std::size_t(j)];
-        const VertexLocal L = vertex_local(s, st.path, j);
-        const hs::VertexType ty = scattering_type(*material_of(s, x.shape), x.n, L.frame.to_world(L.i), L.wo);
-        const auto hslope = hs::half_vector_slope(L.i, L.o, ty);
-        if (!hslope) return false;
-        const double jac = hs::jacobian_solid_angle(L.i, L.o, ty) * L.d2 / std::abs(glm::dot(xn.n, L.wo));
-        if (!(jac > 0) || !std::isfinite(jac)) return false;
-        st.h.push_back(V3(hslope->x, hslope->y, 0));
-        st.ht.push_back(ty);
-        st.log_jacobian += std::log(jac);
+        const auto rv = retrace_vertex(s, st.path, j);
+        if (!rv) return false;
+        st.h.push_back(V3(rv->h.x, rv->h.y, 0));
+        st.ht.push_back(rv->type);
+        st.log_jacobian += std::log(rv->jacobian);
     }
     annotate_light(c, st);
     return true;

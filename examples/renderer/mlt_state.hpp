@@ -13,6 +13,7 @@
 
 #include <localsigma/hslt.hpp>
 
+#include <optional>
 #include <vector>
 
 #include "sigma_modes.hpp"
@@ -80,6 +81,18 @@ double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V
 
 /// Whether two lists of vertex types are equal (a move keeps each vertex's type; docs/renderer.md §5.2).
 bool same_types(const std::vector<localsigma::hslt::VertexType>& a, const std::vector<localsigma::hslt::VertexType>& b);
+
+/// What a re-trace from x_{j−1} through inner vertex j of p keeps and pays (1 ≤ j ≤ k−1; the
+/// eye-side move and the break-up chains' lens sub-path): the slope of the half vector in the
+/// shading frame facing x_{j−1}, the vertex's type, and |∂x_{j+1}/∂h_j| = |∂ω_o/∂h|·d²/|cos θ_{j+1}|
+/// with x_j and its incoming direction held (area per unit slope). nullopt where the slope or the
+/// Jacobian is not finite and positive (or x_j has no material).
+struct RetraceVertex {
+    localsigma::Vec2<double> h{0.0};
+    localsigma::hslt::VertexType type{};
+    double jacobian = 0;
+};
+std::optional<RetraceVertex> retrace_vertex(const Scene& s, const Path& p, int j);
 
 /// Fills b, h and the Jacobians of both chains of a state whose path and f are set (σ and the
 /// steps come from ensure_sigma, when a move needs them); false if invalid.

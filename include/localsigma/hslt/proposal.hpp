@@ -119,17 +119,21 @@ LOCALSIGMA_HOST_DEVICE inline double log_lobe_mixture_density(const Vec2<double>
                                                               std::span<const double> weights) {
     const double ninf = -std::numeric_limits<double>::infinity();
     if (steps.size() < weights.size()) return ninf;
-    double total = 0, hi = ninf;
-    for (std::size_t k = 0; k < weights.size(); ++k)
-        if (weights[k] > 0 && std::isfinite(weights[k])) {
-            total += weights[k];
-            hi = std::max(hi, std::log(weights[k]) + log_proposal_density(to, from, steps[k]));
+    // one pass of log-sum-exp: hi the largest term so far, sum = Σ exp(term − hi)
+    double total = 0, hi = ninf, sum = 0;
+    for (std::size_t k = 0; k < weights.size(); ++k) {
+        if (!(weights[k] > 0) || !std::isfinite(weights[k])) continue;
+        total += weights[k];
+        const double term = std::log(weights[k]) + log_proposal_density(to, from, steps[k]);
+        if (term == ninf) continue;
+        if (term > hi) {
+            sum = sum * std::exp(hi - term) + 1;
+            hi = term;
+        } else {
+            sum += std::exp(term - hi);
         }
+    }
     if (!(total > 0) || hi == ninf) return ninf;
-    double sum = 0;
-    for (std::size_t k = 0; k < weights.size(); ++k)
-        if (weights[k] > 0 && std::isfinite(weights[k]))
-            sum += std::exp(std::log(weights[k]) + log_proposal_density(to, from, steps[k]) - hi);
     return hi + std::log(sum) - std::log(total);
 }
 

@@ -184,7 +184,7 @@ inline TwoGaussians fit_two_gaussians(std::span<const double> t, std::span<const
     std::array<std::array<double, grid>, grid> m_pq{};
     double gg = 0;
     {
-        std::array<double, 256 * grid> e{};
+        std::array<double, 256 * grid> e;  // (filled below for the n samples)
         const std::size_t n = t.size();
         for (int p = 0; p < grid; ++p) {
             const double sp = std::exp(lo + (hi - lo) * p / (grid - 1));
@@ -230,17 +230,14 @@ inline TwoGaussians fit_two_gaussians(std::span<const double> t, std::span<const
                 l2 = lo + (hi - lo) * q / (grid - 1);
             }
         }
-    best = std::numeric_limits<double>::infinity();  // the refinement compares direct residuals
-    {
-        double a1 = 0, a2 = 0;
-        best = two_gaussian_amplitudes(ts, gs, w, std::exp(l1), std::exp(l2), a1, a2);
-    }
-    // refine each width by golden section within one grid step either side, twice in turn
+    // refine each width by golden section within one grid step either side, twice in turn (on
+    // direct residuals)
     const double h = (hi - lo) / (grid - 1);
     const auto residual = [&](double x1, double x2) {
         double a1 = 0, a2 = 0;
         return two_gaussian_amplitudes(ts, gs, w, std::exp(x1), std::exp(x2), a1, a2);
     };
+    best = residual(l1, l2);
     for (int round = 0; round < 2; ++round)
         for (int which = 0; which < 2; ++which) {
             double a = (which == 0 ? l1 : l2) - h, b = (which == 0 ? l1 : l2) + h;
@@ -281,11 +278,6 @@ struct LobesFrame {
     double sigma_factor = 1;
 };
 
-struct LobesCollector {
-    LocalLobes lobes;
-    void offer(double contribution, double sigma) { lobes.add(contribution, sigma); }
-};
-
 inline double lobes_reduce(const Rgb<double>& f, const LobesFrame& fr, const LocalLobesOptions& opt) {
     const auto& w = opt.channel_weights;
     return f.x * fr.scale.x * w.x + f.y * fr.scale.y * w.y + f.z * fr.scale.z * w.z;
@@ -302,46 +294,46 @@ double component_sigma(const M& m, const Vec3<double>& i, const Vec3<double>& o,
 
 template <class T>
 void lobes_of(const Lambert<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
-    ch.offer(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), opt.diffuse);
+              const LocalLobesOptions& opt, LocalLobes& ch) {
+    ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), opt.diffuse);
 }
 template <class T, template <class> class D>
 void lobes_of(const MicrofacetReflection<T, D>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     const double a = 0.5 * double(m.distribution.alpha_x + m.distribution.alpha_y);
-    ch.offer(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
+    ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
 }
 template <class T, template <class> class D>
 void lobes_of(const NdfLobe<T, D>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     const double a = 0.5 * double(m.distribution.alpha_x + m.distribution.alpha_y);
-    ch.offer(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
+    ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
 }
 template <class T>
 void lobes_of(const EpdNdfLobe<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     const double a = epd_moment_alpha(double(m.distribution.beta), double(m.distribution.p));
-    ch.offer(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
+    ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt), fr.sigma_factor * component_sigma(m, i, o, a, opt));
 }
 
 template <class T>
 void lobes_of(const Ctd<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr, const LocalLobesOptions& opt,
-              LobesCollector& ch) {
+              LocalLobes& ch) {
     const auto& p = m.params();
     const double beta = double(p.beta), shape = double(p.p);
     const EpdNdfLobe<double> core(beta, shape);
-    ch.offer(lobes_reduce(to_double_rgb(m.specular_term(i, o)), fr, opt),
-             fr.sigma_factor *
-                 component_sigma(core, vec_cast<double>(i), vec_cast<double>(o), epd_moment_alpha(beta, shape), opt));
+    ch.add(lobes_reduce(to_double_rgb(m.specular_term(i, o)), fr, opt),
+           fr.sigma_factor *
+               component_sigma(core, vec_cast<double>(i), vec_cast<double>(o), epd_moment_alpha(beta, shape), opt));
     if (p.sigma_s > 0)  // the halo's Gaussian width at its peak (lobe.hpp)
-        ch.offer(lobes_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt),
-                 fr.sigma_factor * ctd_halo_alpha(p, opt.channel_weights));
-    ch.offer(lobes_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
+        ch.add(lobes_reduce(to_double_rgb(m.diffraction_term(i, o)), fr, opt),
+               fr.sigma_factor * ctd_halo_alpha(p, opt.channel_weights));
+    ch.add(lobes_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
 }
 
 template <class T>
 void lobes_of(const Mixture<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     for (const auto& c : m.components()) {
         LobesFrame f = fr;
         f.scale = f.scale * double(c.weight);
@@ -351,21 +343,21 @@ void lobes_of(const Mixture<T>& m, const Vec3<T>& i, const Vec3<T>& o, const Lob
 
 template <class T>
 void lobes_of(const RoughDielectric<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     const Rgb<double> comp = to_double_rgb(m.eval_compensation(i, o));
     const double a = 0.5 * double(m.alpha_x() + m.alpha_y());
-    ch.offer(lobes_reduce(to_double_rgb(m.eval(i, o)) - comp, fr, opt),
-             fr.sigma_factor * component_sigma(m, vec_cast<double>(i), vec_cast<double>(o), a, opt));
-    ch.offer(lobes_reduce(comp, fr, opt), opt.diffuse);
+    ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)) - comp, fr, opt),
+           fr.sigma_factor * component_sigma(m, vec_cast<double>(i), vec_cast<double>(o), a, opt));
+    ch.add(lobes_reduce(comp, fr, opt), opt.diffuse);
 }
 
 /// The slope-space density f·cos⁴θh along the σ slice through (i, o), fitted by two Gaussians.
 template <class T>
 void lobes_of(const MerlBsdf<T>& m, const Vec3<double>& i, const Vec3<double>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     const double f0 = lobes_reduce(to_double_rgb(m.eval(i, o)), fr, opt);
     if (!(f0 > 0) || !std::isfinite(f0)) {
-        ch.offer(0, opt.diffuse);  // (no contribution: local_lobes falls back to lobe_roughness)
+        ch.add(0, opt.diffuse);  // (no contribution: local_lobes falls back to lobe_roughness)
         return;
     }
     // where the fit fails: the table's one local σ (finite differences), else its global fit
@@ -392,7 +384,7 @@ void lobes_of(const MerlBsdf<T>& m, const Vec3<double>& i, const Vec3<double>& o
     const TwoGaussians fit = fit_two_gaussians(std::span<const double>(ts.data(), std::size_t(n)),
                                                std::span<const double>(gs.data(), std::size_t(n)));
     if (!fit.ok) {
-        ch.offer(f0, nominal_sigma());
+        ch.add(f0, nominal_sigma());
         return;
     }
     // each Gaussian's share of f at the configuration
@@ -400,28 +392,29 @@ void lobes_of(const MerlBsdf<T>& m, const Vec3<double>& i, const Vec3<double>& o
     const double c1 = fit.a1 * std::exp(-t0 * t0 / (fit.s1 * fit.s1)),
                  c2 = fit.a2 * std::exp(-t0 * t0 / (fit.s2 * fit.s2));
     if (!(c1 + c2 > 0)) {
-        ch.offer(f0, nominal_sigma());
+        ch.add(f0, nominal_sigma());
         return;
     }
-    ch.offer(f0 * c1 / (c1 + c2), fr.sigma_factor * fit.s1);
-    ch.offer(f0 * c2 / (c1 + c2), fr.sigma_factor * fit.s2);
+    ch.add(f0 * c1 / (c1 + c2), fr.sigma_factor * fit.s1);
+    ch.add(f0 * c2 / (c1 + c2), fr.sigma_factor * fit.s2);
 }
 
 template <class T>
 void lobes_of(const AnyBsdf<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch);
+              const LocalLobesOptions& opt, LocalLobes& ch);
 
 template <class T, class Base>
 void lobes_of(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
-    std::visit(
+              const LocalLobesOptions& opt, LocalLobes& ch) {
+    const Rgb<T> coat = std::visit(
         [&](const auto& c) {
+            const Rgb<T> f_coat = c.eval(i, o);
             const double a = 0.5 * double(c.distribution.alpha_x + c.distribution.alpha_y);
-            ch.offer(lobes_reduce(to_double_rgb(c.eval(i, o)), fr, opt),
-                     fr.sigma_factor * component_sigma(c, vec_cast<double>(i), vec_cast<double>(o), a, opt));
+            ch.add(lobes_reduce(to_double_rgb(f_coat), fr, opt),
+                   fr.sigma_factor * component_sigma(c, vec_cast<double>(i), vec_cast<double>(o), a, opt));
+            return f_coat;
         },
         m.coat());
-    const Rgb<T> coat = std::visit([&](const auto& c) { return c.eval(i, o); }, m.coat());
     const SeenThroughCoat<T> v = seen_through_coat(m, i, o, coat);  // (lobe.hpp)
     LobesFrame f = fr;
     for (int c = 0; c < 3; ++c) f.scale[c] = fr.scale[c] * v.transmission[c];
@@ -431,7 +424,7 @@ void lobes_of(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>& o, con
 
 template <class T>
 void lobes_of(const AnyBsdf<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
-              const LocalLobesOptions& opt, LobesCollector& ch) {
+              const LocalLobesOptions& opt, LocalLobes& ch) {
     std::visit([&](const auto& x) { lobes_of(x, i, o, fr, opt, ch); }, m.variant());
 }
 
@@ -443,13 +436,12 @@ void lobes_of(const AnyBsdf<T>& m, const Vec3<T>& i, const Vec3<T>& o, const Lob
 template <class M>
 LocalLobes local_lobes(const M& model, const Vec3<double>& i, const Vec3<double>& o,
                        const LocalLobesOptions& opt = {}) {
-    detail::LobesCollector ch;
-    if (std::isfinite(i.x + i.y + i.z + o.x + o.y + o.z)) detail::lobes_of(model, i, o, detail::LobesFrame{}, opt, ch);
-    if (ch.lobes.size() == 0)  // no contribution (or NaN input): the first component's nominal roughness, weight 1
-        ch.lobes.normalise(lobe_roughness(model, i, o));
-    else
-        ch.lobes.normalise(1.0);
-    return ch.lobes;
+    LocalLobes lobes;
+    if (std::isfinite(i.x + i.y + i.z + o.x + o.y + o.z))
+        detail::lobes_of(model, i, o, detail::LobesFrame{}, opt, lobes);
+    // no contribution (or NaN input): one lobe of weight 1, the model's nominal roughness
+    lobes.normalise(lobes.size() == 0 ? lobe_roughness(model, i, o) : 1.0);
+    return lobes;
 }
 
 }  // namespace localsigma
