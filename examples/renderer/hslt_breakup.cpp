@@ -204,10 +204,14 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     const std::size_t m = n - b;
     const double footprint = footprint_px(c);
     const bool mixture = c.opt.defensive > 0;
-    thread_local std::vector<hs::Step2> Lx, Lbx, Ly, Lby;
-    const auto sub_steps = [&](const HsltCache& h, std::vector<hs::Step2>& L, std::vector<hs::Step2>& Lb) {
+    thread_local std::vector<hs::Step2> Lx, Lbx, Ly, Lby, LLx, LLy;
+    const auto sub_steps = [&](const HsltCache& h, std::vector<hs::Step2>& L, std::vector<hs::Step2>& Lb,
+                               std::vector<hs::Step2>& LL) {
         L.resize(m);
         hs::budget_steps(std::span(h.steps).subspan(b), std::span(h.film).subspan(b), footprint, L, c.opt.split);
+        if (c.opt.lobes && !lobe_steps(c, std::span(h.steps).subspan(b), std::span(h.lobes).subspan(b),
+                                       std::span(h.film).subspan(b), LL))
+            return false;
         if (mixture) {
             Lb.resize(m);
             hs::budget_steps(std::span(h.steps_broad).subspan(b), std::span(h.film).subspan(b), footprint, Lb,
@@ -217,7 +221,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
             if (!(std::abs(L[q].det()) > 0) || (mixture && !(std::abs(Lb[q].det()) > 0))) return false;
         return true;
     };
-    if (!sub_steps(cx, Lx, Lbx)) {
+    if (!sub_steps(cx, Lx, Lbx, LLx)) {
         ++st.state_failures;
         return false;
     }
@@ -246,11 +250,19 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     prim.assign(cx.prim.begin() + std::ptrdiff_t(b), cx.prim.end());
     orient.assign(cx.orient.begin() + std::ptrdiff_t(b), cx.orient.end());
     h_x.assign(cx.h.begin() + std::ptrdiff_t(b), cx.h.end());
+    constexpr std::size_t K = ls::LocalLobes::capacity;
+    thread_local std::vector<int> drawn;
+    drawn.assign(m, -1);
     for (std::size_t q = 0; q < m; ++q) {
         const std::size_t j = b + q;
         geo[q] = walk_surface(s, x.v[j]);
         geo[q].type = cx.sv[j].type;
-        target[q] = cx.h[j] + scaled_step(dr.wide[j] ? Lbx[q] : Lx[q], c.scale).apply(dr.g[j]);
+        const hs::Step2* L = dr.wide[j] ? &Lbx[q] : &Lx[q];
+        if (c.opt.lobes && !dr.wide[j]) {  // the lobe draw: lobe k of x_j with probability w_k
+            drawn[q] = int(pick_lobe(cx.lobes[j], dr.lobe_u[j]));
+            L = &LLx[q * K + std::size_t(drawn[q])];
+        }
+        target[q] = cx.h[j] + scaled_step(*L, c.scale).apply(dr.g[j]);
     }
     const V3 first_y = y.v[b - 1].p, last_y = y.v[n].p;
     if (m > 0) {
@@ -311,7 +323,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
         ++st.state_failures;
         return false;
     }
-    if (!sub_steps(cy, Ly, Lby)) {
+    if (!sub_steps(cy, Ly, Lby, LLy)) {
         ++st.state_failures;
         return false;
     }
@@ -323,9 +335,16 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     if (!c.opt.drop_determinant)
         log_ratio += sub_log_det(cy, b, first_y, last_y) - sub_log_det(cx, b, x.v[b - 1].p, x.v[n].p);
     const double k = c.scale, eps = c.opt.defensive;
-    for (std::size_t q = 0; q < m; ++q)
+    for (std::size_t q = 0; q < m; ++q) {
+        if (c.opt.lobes) {
+            log_ratio += lobe_step_log_ratio(cx.h[b + q], cy.h[b + q], cx.lobes[b + q], &LLx[q * K],
+                                             mixture ? Lbx[q] : Lx[q], cy.lobes[b + q], &LLy[q * K],
+                                             mixture ? Lby[q] : Ly[q], eps, k, drawn[q], c.opt.drop_mixture_density);
+            continue;
+        }
         log_ratio += vertex_step_log_ratio(cx.h[b + q], cy.h[b + q], Lx[q], mixture ? Lbx[q] : Lx[q], Ly[q],
                                            mixture ? Lby[q] : Ly[q], eps, k, c.opt.drop_mixture_density);
+    }
     return std::isfinite(log_ratio) || log_ratio == -std::numeric_limits<double>::infinity();
 }
 

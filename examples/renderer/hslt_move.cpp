@@ -16,6 +16,7 @@
 #include "mesh_accel.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -348,6 +349,7 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     const bool mixture = c.opt.defensive > 0;
     thread_local std::vector<hs::VertexStep> broad;
     broad.resize(n);
+    if (c.opt.lobes) cache.lobes.resize(n);
     for (std::size_t j = 0; j < n; ++j) {
         const Material* m = material_at(s, p.v[j].shape);
         if (!m) return false;
@@ -358,13 +360,20 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
             const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);
             // in the BSDF's frame: a transmitting material seen from inside is mirrored (Material::eval)
             const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
-            sigma = c.sigma(*m, Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in),
-                            Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in));
+            const V3 wi = Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in);
+            const V3 wo = Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in);
+            sigma = c.sigma(*m, wi, wo);
+            if (c.opt.lobes) cache.lobes[j] = c.lobes(*m, wi, wo);
             if (mixture || c.opt.temper != 1) sigma_broad = c.global_sigma(*m);
             if (c.opt.temper != 1) sigma = hs::tempered_sigma(sigma, sigma_broad, c.opt.temper);
         }
         cache.steps[j] = hs::step_from_sigma(sigma, c.step);
         broad[j] = hs::step_from_sigma(sigma_broad, c.step);
+        if (c.opt.lobes && cache.diffuse[j]) {  // a diffuse vertex: one lobe, its own σ
+            cache.lobes[j] = ls::LocalLobes{};
+            cache.lobes[j].add(1, sigma);
+            cache.lobes[j].normalise(sigma);
+        }
         // the material decides the class (the renderer's StepOptions classify nothing by σ)
         if (cache.diffuse[j]) cache.steps[j].kind = broad[j].kind = hs::VertexClass::diffuse;
     }
@@ -376,6 +385,7 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
     for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
     const double footprint = footprint_px(c);
     hs::budget_steps(cache.steps, film, footprint, cache.L, c.opt.split);
+    if (c.opt.lobes && !lobe_steps(c, cache.steps, cache.lobes, film, cache.L_lobes)) return false;
     if (c.opt.chain == HsltChain::breakup && !breakup_prepare(c, p, broad, cache)) return false;
     for (const auto& L : cache.L)
         if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
@@ -403,10 +413,15 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     wide.assign(n, 0);
     if (eps > 0)
         for (auto& w : wide) w = rng.uniform() < eps;
+    // the lobe draw's uniform per vertex (none without it)
+    thread_local std::vector<double> lobe_u;
+    lobe_u.assign(n, 0.0);
+    if (c.opt.lobes)
+        for (auto& u : lobe_u) u = rng.uniform();
     // break-up chains: the cut, the film and the light steps (no draw without them)
     const bool breakup = c.opt.chain == HsltChain::breakup && n > 0;
     double u_cut = 0;
-    BreakupDraws dr{g, wide};
+    BreakupDraws dr{g, wide, lobe_u};
     if (breakup) {
         u_cut = rng.uniform();
         dr.film = hs::standard_normal2(rng.uniform(), rng.uniform());
@@ -460,9 +475,18 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
     }
     // proposal h′_j = h_j + L_j·g_j (the defensive mixture: L_broad,j with probability ε), then
     // the walk from x
+    // (the lobe draw: lobe k of x_j with probability w_k, unless the broad step was drawn)
     std::vector<Vec2> target(n), h(n);
-    for (std::size_t j = 0; j < n; ++j)
-        target[j] = cx.h[j] + scaled_step(wide[j] ? cx.L_broad[j] : cx.L[j], c.scale).apply(g[j]);
+    thread_local std::vector<int> drawn;
+    drawn.assign(n, -1);
+    for (std::size_t j = 0; j < n; ++j) {
+        const hs::Step2* L = wide[j] ? &cx.L_broad[j] : &cx.L[j];
+        if (c.opt.lobes && !wide[j]) {
+            drawn[j] = int(pick_lobe(cx.lobes[j], lobe_u[j]));
+            L = &cx.L_lobes[j * ls::LocalLobes::capacity + std::size_t(drawn[j])];
+        }
+        target[j] = cx.h[j] + scaled_step(*L, c.scale).apply(g[j]);
+    }
     std::vector<WalkSurface> geo(n);
     for (std::size_t j = 0; j < n; ++j) {
         geo[j] = walk_surface(s, x.v[j]);
@@ -530,8 +554,15 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         log_ratio += std::log(cy.pmf[n]) - std::log(cx.pmf[n]);
     }
     const double k = c.scale;
+    constexpr std::size_t K = ls::LocalLobes::capacity;
     for (std::size_t j = 0; j < n; ++j) {
         const bool mix = eps > 0;
+        if (c.opt.lobes) {
+            log_ratio += lobe_step_log_ratio(
+                cx.h[j], cy.h[j], cx.lobes[j], &cx.L_lobes[j * K], mix ? cx.L_broad[j] : cx.L[j], cy.lobes[j],
+                &cy.L_lobes[j * K], mix ? cy.L_broad[j] : cy.L[j], eps, k, drawn[j], c.opt.drop_mixture_density);
+            continue;
+        }
         log_ratio += vertex_step_log_ratio(cx.h[j], cy.h[j], cx.L[j], mix ? cx.L_broad[j] : cx.L[j], cy.L[j],
                                            mix ? cy.L_broad[j] : cy.L[j], eps, k, c.opt.drop_mixture_density);
     }
@@ -548,6 +579,9 @@ SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rn
         c.pixel_sigma,
         [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); },
         [&c](const Material& m) { return c.sigma_table.global[std::size_t(&m - c.s.materials.data())]; },
+        [&c](const Material& m, const V3& i, const V3& o) {
+            return mode_lobes(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
+        },
         scratch.hslt_scale};
     SmallStepResult r;
     r.valid = hslt_step(hc, x.path, x.f, x.hslt, y.path, y.f, y.rgb, y.hslt, rng, r.log_ratio, stats.hslt);
@@ -598,6 +632,59 @@ double vertex_step_log_ratio(const Vec2& h_x, const Vec2& h_y, const hs::Step2& 
         return hs::log_mixture_density(h_x, h_y, scaled_step(L_y, k), scaled_step(Lb_y, k), eps) -
                hs::log_mixture_density(h_y, h_x, scaled_step(L_x, k), scaled_step(Lb_x, k), eps);
     return hs::log_proposal_ratio(h_x, h_y, scaled_step(L_x, k), scaled_step(L_y, k));
+}
+
+bool lobe_steps(const HsltContext& c, std::span<const hs::VertexStep> steps, std::span<const ls::LocalLobes> lobes,
+                std::span<const hs::Mat2> film, std::vector<hs::Step2>& out) {
+    constexpr std::size_t K = ls::LocalLobes::capacity;
+    const double footprint = footprint_px(c);
+    out.assign(steps.size() * K, hs::Step2{});
+    for (std::size_t q = 0; q < steps.size(); ++q)
+        for (std::size_t k = 0; k < lobes[q].size(); ++k) {
+            hs::VertexStep own = steps[q];
+            if (own.kind != hs::VertexClass::diffuse) {
+                own = hs::step_from_sigma(lobes[q][k].sigma, c.step);
+                own.kind = steps[q].kind;  // the material decides the class, as for the σ-mode step
+            }
+            hs::Step2& L = out[q * K + k];
+            L = hs::budget_step(steps, q, own, film[q], footprint, c.opt.split);
+            if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
+        }
+    return true;
+}
+
+std::size_t pick_lobe(const ls::LocalLobes& l, double u) {
+    double acc = 0;
+    for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+        acc += l[k].weight;
+        if (u < acc) return k;
+    }
+    return l.size() - 1;
+}
+
+double lobe_step_log_ratio(const Vec2& h_x, const Vec2& h_y, const ls::LocalLobes& w_x, const hs::Step2* L_x,
+                           const hs::Step2& Lb_x, const ls::LocalLobes& w_y, const hs::Step2* L_y,
+                           const hs::Step2& Lb_y, double eps, double k, int drawn, bool drop_mixture) {
+    if (drop_mixture) {  // the drawn component's Gaussian at both states (biased on purpose)
+        if (drawn < 0) return hs::log_proposal_ratio(h_x, h_y, scaled_step(Lb_x, k), scaled_step(Lb_y, k));
+        const std::size_t kx = std::size_t(drawn), ky = std::min(kx, w_y.size() - 1);
+        return hs::log_proposal_ratio(h_x, h_y, scaled_step(L_x[kx], k), scaled_step(L_y[ky], k));
+    }
+    // ln Σ_k W_k·N(to − from; S_k) with the lobes' (1 − ε)·w_k and the broad step's ε
+    const auto log_q = [&](const Vec2& to, const Vec2& from, const ls::LocalLobes& w, const hs::Step2* L,
+                           const hs::Step2& Lb) {
+        std::array<hs::Step2, ls::LocalLobes::capacity + 1> S{};
+        std::array<double, ls::LocalLobes::capacity + 1> W{};
+        for (std::size_t q = 0; q < w.size(); ++q) {
+            S[q] = scaled_step(L[q], k);
+            W[q] = (1 - eps) * w[q].weight;
+        }
+        S[w.size()] = scaled_step(Lb, k);
+        W[w.size()] = eps;
+        return hs::log_lobe_mixture_density(to, from, std::span<const hs::Step2>(S.data(), w.size() + 1),
+                                            std::span<const double>(W.data(), w.size() + 1));
+    };
+    return log_q(h_x, h_y, w_y, L_y, Lb_y) - log_q(h_y, h_x, w_x, L_x, Lb_x);
 }
 
 nlohmann::json hslt_stats_json(const HsltStats& st) {

@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <vector>
 
 namespace lsr {
@@ -35,6 +36,8 @@ struct HsltContext {
     /// The material's global σ: the broad component of the defensive mixture and the other end
     /// of the tempered σ (HsltOptions::defensive, temper).
     std::function<double(const Material&)> global_sigma;
+    /// The lobe view at a glossy vertex (HsltOptions::lobes), directions as for `sigma`.
+    std::function<localsigma::LocalLobes(const Material&, const V3& i, const V3& o)> lobes;
     /// The chain's step factor (adapted during burn-in, RenderOptions::adapt_steps): every step
     /// L_j of the proposal, both mixture components, is scale·L_j, at x and at y alike.
     double scale = 1;
@@ -79,6 +82,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
 struct BreakupDraws {
     const std::vector<localsigma::Vec2<double>>& g;  ///< standard normal step per inner vertex
     const std::vector<char>& wide;                   ///< defensive mixture: the broad component
+    const std::vector<double>& lobe_u;               ///< lobe draw: a uniform per inner vertex
     localsigma::Vec2<double> film{0.0}, light{0.0};  ///< standard normal film and light steps
 };
 
@@ -176,6 +180,27 @@ double vertex_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsig
                              const localsigma::hslt::Step2& L_x, const localsigma::hslt::Step2& Lb_x,
                              const localsigma::hslt::Step2& L_y, const localsigma::hslt::Step2& Lb_y, double eps,
                              double k, bool drop_mixture);
+
+/// The lobe draw's steps of vertices steps[0 …] (HsltOptions::lobes): out[q·K + k], K =
+/// LocalLobes::capacity, the budget step of vertex q with lobe k's σ (localsigma::hslt::budget_step:
+/// its share against the others' σ-mode σ, its cap √(2/π)·σ_k); a diffuse vertex keeps its step.
+/// false if a step of an existing lobe is singular.
+bool lobe_steps(const HsltContext& c, std::span<const localsigma::hslt::VertexStep> steps,
+                std::span<const localsigma::LocalLobes> lobes, std::span<const localsigma::hslt::Mat2> film,
+                std::vector<localsigma::hslt::Step2>& out);
+
+/// The lobe a uniform u ∈ [0, 1) selects by the weights (the last one within rounding of 1).
+std::size_t pick_lobe(const localsigma::LocalLobes& l, double u);
+
+/// As vertex_step_log_ratio for the lobe draw: the density Σ_k (1 − ε)·w_k·N(k·L_k) + ε·N(k·L_broad)
+/// at both states (L_x, L_y: K = LocalLobes::capacity steps per vertex, lobe k at [k]). With
+/// drop_mixture (tests only) the Gaussian of the drawn component alone (`drawn`, −1 for the broad
+/// step; at y the same index, or y's last lobe).
+double lobe_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsigma::Vec2<double>& h_y,
+                           const localsigma::LocalLobes& w_x, const localsigma::hslt::Step2* L_x,
+                           const localsigma::hslt::Step2& Lb_x, const localsigma::LocalLobes& w_y,
+                           const localsigma::hslt::Step2* L_y, const localsigma::hslt::Step2& Lb_y, double eps,
+                           double k, int drawn, bool drop_mixture);
 
 /// The counters as the JSON object written by --stats (docs/renderer.md §5.8).
 nlohmann::json hslt_stats_json(const HsltStats& st);

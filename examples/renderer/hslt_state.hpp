@@ -6,6 +6,7 @@
 #include "surface_param.hpp"
 
 #include <localsigma/hslt/manifold.hpp>
+#include <localsigma/sigma/lobes.hpp>
 
 #include <array>
 #include <cstdint>
@@ -32,6 +33,12 @@ struct HsltOptions {
     /// split with every glossy σ replaced by its global value); the acceptance uses the mixture
     /// density at both states. 0: the σ mode's step alone.
     double defensive = 0;
+    /// The lobe draw (docs/renderer.md §5.10): at each glossy inner vertex the step's σ is one
+    /// component of the lobe view (localsigma::local_lobes), drawn with its weight; its share of
+    /// the budget is taken against the other vertices' σ-mode σ (localsigma::hslt::budget_step)
+    /// and its cap is √(2/π)·σ_k. The acceptance uses the mixture density Σ_k w_k·N(L_k) at both
+    /// states (with the defensive mixture's broad step as one more component of weight ε).
+    bool lobes = false;
     /// Tempered σ at glossy vertices: σ_mode^β·σ_global^(1−β) (localsigma::hslt::tempered_sigma); 1: σ_mode.
     double temper = 1;
     /// Who shares the image-space budget (localsigma::hslt::BudgetSplit): the whole chain (the
@@ -108,7 +115,10 @@ struct HsltCache {
     std::vector<localsigma::hslt::VertexType> lens_type;
     std::vector<double> lens_log_jac;  ///< ln|∂x_{j+1}/∂h_j| (area per unit slope, x_j held)
     std::vector<double> pmf;           ///< break-up pmf: cut at inner vertex j, last entry the whole path
-    double log_det = 0;                ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
+    // the lobe draw (HsltOptions::lobes only)
+    std::vector<localsigma::LocalLobes> lobes;     ///< the lobe view per inner vertex (a diffuse one: its own σ)
+    std::vector<localsigma::hslt::Step2> L_lobes;  ///< whole-path steps, L_lobes[j·capacity + k] for lobe k of x_j
+    double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
 };
 
 }  // namespace lsr

@@ -179,6 +179,9 @@ int main(int argc, char** argv) {
         "hslt: probability, per inner vertex, of the global-σ step in a defensive mixture with the σ mode's "
         "step (docs/renderer.md §5.10) [0]",
         "EPS");
+    app.add_flag("--hslt-lobes", opt.hslt.lobes,
+                 "hslt: draw each glossy vertex's step σ from the lobe view (localsigma::local_lobes) by its "
+                 "weights; the mixture density in the acceptance (docs/renderer.md §5.10)");
     add_number(
         app, "--sigma-temper", 0, 1, [&](double v) { opt.hslt.temper = v; },
         "hslt: tempered σ = σ_mode^β·σ_global^(1−β) at glossy vertices [1]", "BETA");

@@ -15,17 +15,24 @@
 #include "scene.hpp"
 
 #include <localsigma/sigma/global.hpp>
+#include <localsigma/sigma/lobes.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "geometry.hpp"
 
 namespace lsr {
 
+/// The lobe views of MERL tables, fitted per bin of the configuration (mode_lobes); shared by
+/// the render's threads.
+class TableLobeCache;
+
 /// Per material, what the modes need, resolved once per render.
 struct SigmaModeTable {
-    std::vector<double> global;  ///< σ of --sigma global
+    std::shared_ptr<TableLobeCache> table_lobes;  ///< mode_lobes' fits (created by resolve_sigma_modes)
+    std::vector<double> global;                   ///< σ of --sigma global
     /// --sigma lobe: the roughness of the (first) MERL table inside the material: the material's
     /// global σ when the material is the table itself, else the table's own fit; NaN: no table.
     std::vector<double> table;
@@ -40,6 +47,16 @@ SigmaModeTable resolve_sigma_modes(const Scene& scene, localsigma::GlobalFit fit
 /// σ at a vertex of material `material` (index into scene.materials) with local directions i, o.
 double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
                   const V3& o);
+
+/// The lobe view at a vertex of material `material` with local directions i, o (the HSLT move's
+/// lobe draw, HsltOptions::lobes): localsigma::local_lobes with the run's σ method and options,
+/// a diffuse component at HsltOptions::diffuse_sigma. A material that is a MERL table itself is
+/// fitted once per bin of (θi, the half vector's azimuth from i's, θh) — 32 × 32 × 8 bins, the
+/// fit of the bin's centre — and the two Gaussians' weights are then evaluated at this
+/// configuration's tan θh: a deterministic function of (i, o), as the Metropolis ratio needs, at
+/// the price of one fit (about 0.1 ms) per bin visited.
+localsigma::LocalLobes mode_lobes(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,
+                                  const V3& i, const V3& o);
 
 /// Fills t.median from the probe's local σ values per material: the lower median (element
 /// ⌊(n − 1)/2⌋ of the sorted values); a material without samples falls back to its global σ.

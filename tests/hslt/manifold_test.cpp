@@ -623,6 +623,48 @@ TEST_CASE("budget_steps: film displacement within the share, caps, specular, spl
     CHECK_THROWS_AS(budget_steps(steps, film, 5.0, short_out), std::invalid_argument);
 }
 
+TEST_CASE("budget_step: one vertex with its own sigma against the others' in closed form", "[hslt][manifold]") {
+    // Diagonal film maps diag(λ₁, λ₂): the step of vertex j with σ′ (cap √(2/π)·σ′) along axis k
+    // is min(σ′/(σ′ + Σ_{i≠j} σ_i)·F/λ_k, √(2/π)·σ′), written out here; per_class: the sum over
+    // the glossy vertices only, a diffuse vertex the whole footprint. own = steps[j] reproduces
+    // budget_steps.
+    const double c = std::sqrt(2 / std::numbers::pi), F = 4.0;
+    std::vector<VertexStep> steps = {step_from_sigma(0.05), step_from_sigma(0.3), step_from_sigma(1000)};
+    steps[2].kind = VertexClass::diffuse;
+    const Mat2 film0(200.0, 0.0, 0.0, 20.0);  // λ = 200 along e_x, 20 along e_y (column-major)
+    for (const double s_own : {0.02, 0.05, 0.3, 1.0}) {
+        const Step2 L = budget_step(steps, 0, step_from_sigma(s_own), film0, F);
+        const double w = s_own / (s_own + 0.3 + 1000);
+        CHECK(std::abs(L.a) == Approx(std::min(w * F / 200, c * s_own)).epsilon(1e-12));
+        CHECK(std::abs(L.d) == Approx(std::min(w * F / 20, c * s_own)).epsilon(1e-12));
+        CHECK(L.b == 0);
+        CHECK(L.c == 0);
+        const Step2 P = budget_step(steps, 0, step_from_sigma(s_own), film0, F, BudgetSplit::per_class);
+        const double wp = s_own / (s_own + 0.3);
+        CHECK(std::abs(P.a) == Approx(std::min(wp * F / 200, c * s_own)).epsilon(1e-12));
+        CHECK(std::abs(P.d) == Approx(std::min(wp * F / 20, c * s_own)).epsilon(1e-12));
+    }
+    // a diffuse vertex under per_class takes the whole footprint whatever the others' σ
+    VertexStep d = step_from_sigma(1000);
+    d.kind = VertexClass::diffuse;
+    const Step2 D = budget_step(steps, 2, d, Mat2(100.0), F, BudgetSplit::per_class);
+    CHECK(std::abs(D.a) == Approx(std::min(F / 100, d.s)).epsilon(1e-12));
+    // own = steps[j]: budget_steps' step, for every vertex and both splits
+    const std::vector<Mat2> film = {film0, Mat2(3.0, 1.0, -2.0, 7.0), Mat2(50.0)};
+    for (const auto split : {BudgetSplit::chain, BudgetSplit::per_class}) {
+        std::vector<Step2> out(3);
+        budget_steps(steps, film, F, out, split);
+        for (std::size_t j = 0; j < 3; ++j) {
+            const Step2 L = budget_step(steps, j, steps[j], film[j], F, split);
+            CHECK(L.a == Approx(out[j].a).epsilon(1e-14));
+            CHECK(L.b == Approx(out[j].b).epsilon(1e-14));
+            CHECK(L.c == Approx(out[j].c).epsilon(1e-14));
+            CHECK(L.d == Approx(out[j].d).epsilon(1e-14));
+        }
+    }
+    CHECK_THROWS_AS(budget_step(steps, 3, steps[0], film0, F), std::out_of_range);
+}
+
 namespace {
 
 // max over the entries of J⁻¹ (from the block LU's inverse rows): large near a singular chain.

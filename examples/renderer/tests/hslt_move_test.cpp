@@ -79,7 +79,8 @@ struct Fixture {
                          hs::StepOptions{},
                          1.0,
                          [](const lsr::Material&, const V3&, const V3&) { return 0.1; },
-                         [](const lsr::Material&) { return 0.1; }};
+                         [](const lsr::Material&) { return 0.1; },
+                         {}};
     std::vector<const lsr::Geometry*> geo(const lsr::Path& p) const {
         std::vector<const lsr::Geometry*> g;
         for (std::size_t j = 0; j + 1 < p.v.size(); ++j) g.push_back(&s.shapes[std::size_t(p.v[j].shape)].geometry);

@@ -469,3 +469,72 @@ TEST_CASE("break-up chains detect a dropped pmf ratio or lens density or light d
     report("two-lobe floor, pmf ratio dropped", v);
     CHECK(v.p < 1e-3);
 }
+
+TEST_CASE("the HSLT lobe draw keeps the pt reference and its mixture density is tested", "[renderer][statistical]") {
+    // The step's σ drawn per glossy vertex from the lobe view (HsltOptions::lobes), the image
+    // budget wide enough (footprint 1) that each lobe's cap √(2/π)·σ_k sets the step: on the
+    // two-lobe floor with the whole-path chain, and with break-up chains on a two-lobe reflector seen
+    // via a diffuse floor (the walked sub-chain's glossy vertex) and on ring (a MERL table: the
+    // binned two-Gaussian fits). The chain whose ratio carries only the drawn lobe's density at
+    // both states must fail where it passes. (Measured when written: floor p = 0.47, dropped
+    // 3e-74; reflector 0.34, dropped 7e-6; ring 0.16.)
+    SECTION("two-lobe floor, whole path") {
+        lsr::RenderOptions o = base_options();
+        const lsr::Scene floor = lsr::parse_scene(nlohmann::json::parse(kTwoLobeFloor), ".");
+        o.integrator = lsr::Integrator::pt;
+        const BlockMeans ref = run(floor, o, 1000 + kSeedShift);
+        o.integrator = lsr::Integrator::mlt;
+        o.small_step = lsr::SmallStep::hslt;
+        o.hslt.chain = lsr::HsltChain::whole;
+        o.sigma = lsr::SigmaSource::local;
+        o.hslt.footprint = 1.0;
+        o.hslt.lobes = true;
+        const Verdict v = compare(run(floor, o, 2000 + kSeedShift), ref);
+        report("two-lobe floor, hslt, lobe draw", v);
+        CHECK(v.p > 1e-3);
+        CHECK(v.relmse <= 2 * v.relmse_noise);
+        o.hslt.drop_mixture_density = true;
+        const Verdict d = compare(run(floor, o, 2000 + kSeedShift), ref);
+        report("two-lobe floor, hslt, lobe draw, mixture density dropped", d);
+        CHECK(d.p < 1e-3);
+    }
+    SECTION("reflector, break-up") {
+        // camera → diffuse floor → two-lobe reflector → light: a cut at the floor leaves the
+        // reflector alone in the walked sub-chain
+        const std::string text =
+            R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
+          "max_depth": 2,
+          "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
+                        "reflector": {"bsdf": {"type": "mix", "lobes": [
+                            {"weight": 0.5, "bsdf": {"type": "beckmann", "alpha": 0.03}},
+                            {"weight": 0.5, "bsdf": {"type": "beckmann", "alpha": 0.5}}]}, "vertex": "glossy"}},
+          "shapes": [{"type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "floor"},
+                     {"type": "quad", "origin": [-1.5, 0, -1.2], "edge_u": [3, 0, 0], "edge_v": [0, 1.2, 0], "material": "reflector"},
+                     {"type": "disk", "center": [0, 2.6, 2.4], "normal": [0, -0.6, -1], "radius": 0.4, "emission": 8}]})";
+        const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
+        lsr::RenderOptions b = base_options();
+        b.indirect_only = true;
+        b.integrator = lsr::Integrator::pt;
+        const BlockMeans ref = run(scene, b, 1000 + kSeedShift);
+        b.hslt.footprint = 1.0;
+        b.hslt.lobes = true;
+        check_breakup_against_pt("reflector, lobe draw", scene, b, ref);
+        b.integrator = lsr::Integrator::mlt;
+        b.small_step = lsr::SmallStep::hslt;
+        b.sigma = lsr::SigmaSource::local;
+        b.hslt.chain = lsr::HsltChain::breakup;
+        b.hslt.drop_mixture_density = true;
+        const Verdict d = compare(run(scene, b, 4000 + kSeedShift), ref);
+        report("reflector, break-up, lobe draw, mixture density dropped", d);
+        CHECK(d.p < 1e-3);
+    }
+    SECTION("ring, break-up") {
+        lsr::Scene ring = small_scene("ring");
+        lsr::RenderOptions r = base_options();
+        r.indirect_only = true;
+        r.integrator = lsr::Integrator::pt;
+        const BlockMeans ref = run(ring, r, 1000 + kSeedShift);
+        r.hslt.lobes = true;
+        check_breakup_against_pt("ring, lobe draw", ring, r, ref);
+    }
+}

@@ -436,6 +436,19 @@ inline Svd2 svd2(const Mat2& M) {
     return s;
 }
 
+/// One vertex's 2×2 budgeted step from its share w of the footprint and its cap (budget_steps).
+inline Step2 budget_step2(double w, double cap, const Mat2& M, double footprint_px) {
+    if (!std::isfinite(M[0][0] + M[0][1] + M[1][0] + M[1][1])) return Step2::isotropic(cap);
+    const Svd2 d = svd2(M);
+    const double inf = std::numeric_limits<double>::infinity();
+    // Pixels per unit slope along V e_k is λ_k, so the budget w·footprint allows a slope step of
+    // w·footprint/λ_k along that axis (∞ for λ_k = 0: the cap applies).
+    const double s1 = budgeted_step(w, d.l1 > 0 ? footprint_px / d.l1 : inf, cap);
+    const double s2 = budgeted_step(w, d.l2 > 0 ? footprint_px / d.l2 : inf, cap);
+    // L = V·diag(s1, s2); Step2 is [[a, b], [c, d]] by rows.
+    return Step2{d.v1.x * s1, d.v2.x * s2, d.v1.y * s1, d.v2.y * s2};
+}
+
 }  // namespace detail
 
 /// Image-space budget (HSLT authors' code, as described in docs/hslt.md): vertex j has step
@@ -455,23 +468,25 @@ inline void budget_steps(std::span<const VertexStep> steps, std::span<const Mat2
     if (film.size() != steps.size() || out.size() != steps.size())
         throw std::invalid_argument("localsigma::hslt::budget_steps: steps, film and out lengths differ");
     const double total = detail::budget_total(steps, split);
-    for (std::size_t j = 0; j < steps.size(); ++j) {
-        const double cap = steps[j].s;
-        const double w = detail::budget_weight(steps[j], total, split);
-        const Mat2& M = film[j];
-        if (!std::isfinite(M[0][0] + M[0][1] + M[1][0] + M[1][1])) {
-            out[j] = Step2::isotropic(cap);
-            continue;
-        }
-        const detail::Svd2 d = detail::svd2(M);
-        const double inf = std::numeric_limits<double>::infinity();
-        // Pixels per unit slope along V e_k is λ_k, so the budget w_j·footprint allows a slope
-        // step of w_j·footprint/λ_k along that axis (∞ for λ_k = 0: the cap applies).
-        const double s1 = detail::budgeted_step(w, d.l1 > 0 ? footprint_px / d.l1 : inf, cap);
-        const double s2 = detail::budgeted_step(w, d.l2 > 0 ? footprint_px / d.l2 : inf, cap);
-        // L = V·diag(s1, s2); Step2 is [[a, b], [c, d]] by rows.
-        out[j] = Step2{d.v1.x * s1, d.v2.x * s2, d.v1.y * s1, d.v2.y * s2};
-    }
+    for (std::size_t j = 0; j < steps.size(); ++j)
+        out[j] = detail::budget_step2(detail::budget_weight(steps[j], total, split), steps[j].s, film[j], footprint_px);
+}
+
+/// Vertex j's step of the image-space budget (budget_steps) when its own VertexStep is `own`
+/// instead of steps[j], the other vertices unchanged: the share w = own.σ/(Σσ_k − σ_j + own.σ)
+/// (the sums over the vertices that share, as in budget_steps) and the cap own.s. own = steps[j]
+/// gives budget_steps' out[j]. A step whose σ is drawn per vertex — a component of the lobe view
+/// (sigma/lobes.hpp) — takes its share against the other vertices' σ, so that each vertex's
+/// density depends on its own draw only. Throws std::out_of_range unless j < steps.size().
+inline Step2 budget_step(std::span<const VertexStep> steps, std::size_t j, const VertexStep& own, const Mat2& film,
+                         double footprint_px, BudgetSplit split = BudgetSplit::chain) {
+    if (j >= steps.size()) throw std::out_of_range("localsigma::hslt::budget_step: vertex index out of range");
+    const auto counted = [&](const VertexStep& v) {
+        return detail::takes_budget_share(v) && (split == BudgetSplit::chain || v.kind == VertexClass::glossy) ? v.sigma
+                                                                                                               : 0.0;
+    };
+    const double total = detail::budget_total(steps, split) - counted(steps[j]) + counted(own);
+    return detail::budget_step2(detail::budget_weight(own, total, split), own.s, film, footprint_px);
 }
 
 /// Break-up weight of an inner vertex, the HSLT authors' rule for where a path is cut into a

@@ -117,11 +117,18 @@ struct TwoGaussians {
     bool ok = false;
 };
 
+/// exp(−x²/s²) for the fit's Gaussians: 0 below e^−700 without calling exp (whose underflow
+/// path is slow, and the fit evaluates ~10⁴ of them mostly in the far tails).
+inline double gauss_tail(double x, double s) {
+    const double a = x * x / (s * s);
+    return a > 700 ? 0.0 : std::exp(-a);
+}
+
 inline double two_gaussian_amplitudes(std::span<const double> t, std::span<const double> g, std::span<const double> w,
                                       double s1, double s2, double& a1, double& a2) {
     double m11 = 0, m12 = 0, m22 = 0, b1 = 0, b2 = 0;
     for (std::size_t k = 0; k < t.size(); ++k) {
-        const double e1 = std::exp(-t[k] * t[k] / (s1 * s1)), e2 = std::exp(-t[k] * t[k] / (s2 * s2));
+        const double e1 = gauss_tail(t[k], s1), e2 = gauss_tail(t[k], s2);
         m11 += w[k] * e1 * e1;
         m12 += w[k] * e1 * e2;
         m22 += w[k] * e2 * e2;
@@ -147,7 +154,7 @@ inline double two_gaussian_amplitudes(std::span<const double> t, std::span<const
     }
     double r = 0;
     for (std::size_t k = 0; k < t.size(); ++k) {
-        const double d = g[k] - a1 * std::exp(-t[k] * t[k] / (s1 * s1)) - a2 * std::exp(-t[k] * t[k] / (s2 * s2));
+        const double d = g[k] - a1 * gauss_tail(t[k], s1) - a2 * gauss_tail(t[k], s2);
         r += w[k] * d * d;
     }
     return r;
@@ -188,7 +195,7 @@ inline TwoGaussians fit_two_gaussians(std::span<const double> t, std::span<const
         const std::size_t n = t.size();
         for (int p = 0; p < grid; ++p) {
             const double sp = std::exp(lo + (hi - lo) * p / (grid - 1));
-            for (std::size_t k = 0; k < n; ++k) e[std::size_t(p) * n + k] = std::exp(-ts[k] * ts[k] / (sp * sp));
+            for (std::size_t k = 0; k < n; ++k) e[std::size_t(p) * n + k] = gauss_tail(ts[k], sp);
         }
         for (std::size_t k = 0; k < n; ++k) gg += w[k] * gs[k] * gs[k];
         for (int p = 0; p < grid; ++p)
@@ -389,8 +396,7 @@ void lobes_of(const MerlBsdf<T>& m, const Vec3<double>& i, const Vec3<double>& o
     }
     // each Gaussian's share of f at the configuration
     const double t0 = sf.t;
-    const double c1 = fit.a1 * std::exp(-t0 * t0 / (fit.s1 * fit.s1)),
-                 c2 = fit.a2 * std::exp(-t0 * t0 / (fit.s2 * fit.s2));
+    const double c1 = fit.a1 * gauss_tail(t0, fit.s1), c2 = fit.a2 * gauss_tail(t0, fit.s2);
     if (!(c1 + c2 > 0)) {
         ch.add(f0, nominal_sigma());
         return;
