@@ -82,11 +82,11 @@ double bin_edge(int k) { return std::pow(10.0, -5.0 + 7.0 * double(k) / SigmaBin
 
 }  // namespace
 
-nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
+nlohmann::json mixing_json(const std::vector<MixingStats>& chains, int threads) {
     nlohmann::json j;
     MixingStats t;  // the sums over chains (BatchMeans are per chain)
     nlohmann::json per_chain = nlohmann::json::array();
-    double ess_film = 0, ess_lum = 0, iat_film = 0, iat_lum = 0;
+    double ess_film = 0, ess_lum = 0, iat_film = 0, iat_lum = 0, chain_seconds = 0;
     int counted = 0;
     for (const MixingStats& c : chains) {
         t.iterations += c.iterations;
@@ -122,8 +122,9 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
                              {"step_scale", c.step_scale},
                              {"ess_film_per_second", double(c.iterations) / tf / secs},
                              {"ess_luminance_per_second", double(c.iterations) / tl / secs}});
-        ess_film += double(c.iterations) / tf / secs;
-        ess_lum += double(c.iterations) / tl / secs;
+        ess_film += double(c.iterations) / tf;
+        ess_lum += double(c.iterations) / tl;
+        chain_seconds += secs;
         iat_film += tf;
         iat_lum += tl;
         ++counted;
@@ -136,8 +137,10 @@ nlohmann::json mixing_json(const std::vector<MixingStats>& chains) {
     }
     j["iat_film"] = counted ? iat_film / counted : 0.0;
     j["iat_luminance"] = counted ? iat_lum / counted : 0.0;
-    j["ess_film_per_second"] = ess_film;
-    j["ess_luminance_per_second"] = ess_lum;
+    // the chains' effective samples over their wall time: Σ seconds over `threads` chains at a time
+    const double wall = chain_seconds / std::max(1, threads);
+    j["ess_film_per_second"] = wall > 0 ? ess_film / wall : 0.0;
+    j["ess_luminance_per_second"] = wall > 0 ? ess_lum / wall : 0.0;
     j["chains"] = per_chain;
     // the share of the chain's time in runs of at least 2^k iterations without an accepted move
     double held = 0;

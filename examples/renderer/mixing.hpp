@@ -88,6 +88,6 @@ struct MixingStats {
 };
 
 /// The --stats object of the mixing diagnostics over all chains (docs/renderer.md §5.10).
-nlohmann::json mixing_json(const std::vector<MixingStats>& chains);
+nlohmann::json mixing_json(const std::vector<MixingStats>& chains, int threads);
 
 }  // namespace lsr

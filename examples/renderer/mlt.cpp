@@ -120,11 +120,12 @@ SmallStepResult small_step(const MltContext& c, State& x, State& y, Rng& rng, Mo
     return {};
 }
 
+/// What one thread's chains produced.
 struct ChainResult {
     Film film;
     std::uint64_t steps = 0;
     RenderStats stats;
-    MixingStats mixing;
+    std::vector<MixingStats> mixing;  ///< one per chain
 };
 
 /// |u(y) − u(x)|², the squared film-point jump (pixels²).
@@ -271,22 +272,25 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     stats.bootstrap_seconds = seconds_since(run.t0);
     if (!(b > 0)) return Image(W, H);  // no light reaches the camera with these options
 
-    // ---- chains: one per thread ----
+    // ---- chains: one per thread, or (opt.chain_mutations > 0) chains of that many mutations,
+    // chain c on thread c mod T, each seeded from the bootstrap with its own stream ----
     const double total = std::max(1.0, std::round(opt.mutations_per_pixel * double(run.pixels)));
+    const auto T = std::uint64_t(run.threads);
+    const std::uint64_t L = opt.chain_mutations;
+    const std::uint64_t n_chains = L > 0 ? (std::uint64_t(total) + L - 1) / L : T;
+    // the mutations of chain c: the per-thread split, or L (the last chain the remainder)
+    const auto chain_quota = [&](std::uint64_t c) -> std::uint64_t {
+        const auto all = std::uint64_t(total);
+        if (L == 0) return all / T + (c < all % T ? 1 : 0);
+        return c * L >= all ? 0 : std::min(L, all - c * L);
+    };
     std::vector<ChainResult> results(static_cast<std::size_t>(run.threads), ChainResult{Film(W, H), 0, {}, {}});
     std::atomic<std::uint64_t> done{0};
     Progress progress("mlt", total, opt.progress);
-    auto chain = [&](int t) {
+    auto chain = [&](int t, std::uint64_t chain_index) {
         ChainResult& res = results[std::size_t(t)];
-        res.stats.sigma.resize(scene.materials.size());
-        for (std::size_t m = 0; m < scene.materials.size(); ++m) {
-            res.stats.sigma[m].material = scene.materials[m].name;
-            res.stats.sigma[m].global_sigma = ctx.sigma_table.global[m];
-            res.stats.sigma[m].median_sigma = ctx.sigma_table.median[m];
-            res.stats.sigma[m].median_samples = ctx.sigma_table.median_samples[m];
-            res.stats.sigma[m].log_hist.assign(200, 0);
-        }
-        Rng rng(opt.seed, std::uint64_t(t) + 1);
+        res.mixing.emplace_back();
+        Rng rng(opt.seed, chain_index + 1);
         const bool hslt = opt.small_step == SmallStep::hslt;
         // seed: resample the bootstrap pool ∝ weight, regenerate that path from its stream
         State x;
@@ -301,11 +305,11 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if (!hslt && !annotate(ctx, x)) x.f = 0;
         }
         if (!(x.f > 0)) return;
-        const std::uint64_t quota = std::uint64_t(total) / std::uint64_t(run.threads) +
-                                    (std::uint64_t(t) < std::uint64_t(total) % std::uint64_t(run.threads) ? 1 : 0);
+        ++res.stats.chains;
+        const std::uint64_t quota = chain_quota(chain_index);
         State y;
         MoveScratch scratch;
-        MixingStats& mx = res.mixing;
+        MixingStats& mx = res.mixing.back();
         const auto t_chain = Clock::now();
         // burn-in: opt.adapt_steps small steps in which the HSLT step factor k adapts
         // (Robbins–Monro on ln k towards opt.adapt_target), nothing is splatted or counted; then k
@@ -387,11 +391,23 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
             if ((n & 255) == 255) done += 256;
             ++n;
         }
+        done += res.mixing.back().iterations & 255;  // the rest of the chain's progress
         mx.end_hold();
         mx.step_scale = scratch.hslt_scale;
         mx.seconds = seconds_since(t_chain);
     };
-    run_threads(run.threads, chain);
+    run_threads(run.threads, [&](int t) {
+        ChainResult& res = results[std::size_t(t)];
+        res.stats.sigma.resize(scene.materials.size());
+        for (std::size_t m = 0; m < scene.materials.size(); ++m) {
+            res.stats.sigma[m].material = scene.materials[m].name;
+            res.stats.sigma[m].global_sigma = ctx.sigma_table.global[m];
+            res.stats.sigma[m].median_sigma = ctx.sigma_table.median[m];
+            res.stats.sigma[m].median_samples = ctx.sigma_table.median_samples[m];
+            res.stats.sigma[m].log_hist.assign(200, 0);
+        }
+        for (std::uint64_t c = std::uint64_t(t); c < n_chains && !out_of_time(opt, run.t0); c += T) chain(t, c);
+    });
     progress.finish();
 
     Film film(W, H);
@@ -400,7 +416,8 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
     stats.mixing.clear();
     for (auto& r : results) {
         film.add(r.film);
-        stats.mixing.push_back(r.mixing);
+        stats.mixing.insert(stats.mixing.end(), r.mixing.begin(), r.mixing.end());
+        stats.chains += r.stats.chains;
         steps += r.steps;
         stats.large_steps += r.stats.large_steps;
         stats.large_accepted += r.stats.large_accepted;

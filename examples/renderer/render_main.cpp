@@ -197,6 +197,11 @@ int main(int argc, char** argv) {
         app, "--hslt-iterations", 1, 1000, [&](double v) { opt.hslt.max_iterations = int(v); },
         "hslt: Newton trial steps per walk [50]", "N");
     add_number(
+        app, "--chain-mutations", 0, 1e15, [&](double v) { opt.chain_mutations = std::uint64_t(v); },
+        "mlt: mutations per chain; chains of that length, each seeded from the bootstrap, dealt to the threads "
+        "in turn (the HSLT authors' Mitsuba: 200000); 0: one chain per thread [0]",
+        "N");
+    add_number(
         app, "--large-step", 0, 1, [&](double v) { opt.large_step_prob = v; },
         "probability of an independent (large) step [0.3]", "P");
     add_number(
@@ -323,6 +328,7 @@ int main(int argc, char** argv) {
             const double mut_s = std::max(1e-9, stats.seconds - stats.bootstrap_seconds);
             js["small_step"] = std::string(lsr::to_string(opt.small_step));
             js["mutations"] = stats.samples;
+            js["chains"] = stats.chains;
             js["mutations_per_second_per_thread"] = stats.samples / mut_s / threads;
             js["bootstrap_seconds"] = stats.bootstrap_seconds;
             js["median_probe_seconds"] = stats.median_probe_seconds;
@@ -342,7 +348,7 @@ int main(int argc, char** argv) {
             js["perturbed_vertices_per_small_step"] =
                 double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
             if (opt.small_step == lsr::SmallStep::hslt) js["hslt"] = lsr::hslt_stats_json(stats.hslt);
-            js["mixing"] = lsr::mixing_json(stats.mixing);
+            js["mixing"] = lsr::mixing_json(stats.mixing, threads);
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {
                 const auto& mat = scene.materials[m];

@@ -72,6 +72,10 @@ struct RenderOptions {
     SmallStep small_step = SmallStep::hslt;
     HsltOptions hslt{};  ///< the HSLT move's settings (small_step = hslt)
     double large_step_prob = 0.3;
+    /// Mutations per chain: chains of this length, each seeded from the bootstrap with its own
+    /// random stream, dealt round-robin to the threads (the HSLT authors' Mitsuba MLT starts a
+    /// work unit — a chain — per 200 000 mutations); 0: one chain per thread for the whole run.
+    std::uint64_t chain_mutations = 0;
     /// Burn-in of every chain (docs/renderer.md §5.10): this many small steps, not splatted, during
     /// which the HSLT step factor k follows Robbins–Monro, ln k ← ln k + n^(−0.6)·(a_n − adapt_target)
     /// with a_n the n-th small step's acceptance probability; then k is fixed. 0: no burn-in, k = 1.
@@ -120,6 +124,7 @@ struct RenderStats {
     std::vector<SigmaStats> sigma;    ///< mlt, per material
     HsltStats hslt;                   ///< mlt with small_step = hslt
     std::vector<MixingStats> mixing;  ///< mlt, one per chain (mixing.hpp)
+    std::uint64_t chains = 0;         ///< mlt: chains run (seeded before the time ran out)
 };
 
 }  // namespace lsr

@@ -538,3 +538,28 @@ TEST_CASE("the HSLT lobe draw keeps the pt reference and its mixture density is 
         check_breakup_against_pt("ring, lobe draw", ring, r, ref);
     }
 }
+
+TEST_CASE("mlt with short chains converges to the pt reference", "[renderer][statistical]") {
+    // --chain-mutations: chains of 5000 mutations, each seeded from the bootstrap with its own
+    // stream, dealt to two threads in turn (ring, indirect light, HSLT break-up with local σ).
+    // Each chain starts from the bootstrap's distribution, so the image stays unbiased however
+    // short the chains; their count is ⌈M/5000⌉ for M = 16²·mpp mutations.
+    lsr::Scene ring = small_scene("ring");
+    lsr::RenderOptions o = base_options();
+    o.indirect_only = true;
+    o.integrator = lsr::Integrator::pt;
+    const BlockMeans ref = run(ring, o, 1000 + kSeedShift);
+    o.chain_mutations = 5000;
+    o.integrator = lsr::Integrator::mlt;
+    o.small_step = lsr::SmallStep::hslt;
+    o.sigma = lsr::SigmaSource::local;
+    o.hslt.chain = lsr::HsltChain::breakup;
+    const BlockMeans m = run(ring, o, 2000 + kSeedShift);
+    const auto M = std::uint64_t(std::round(o.mutations_per_pixel * kSize * kSize));
+    CHECK(m.first_stats.chains == (M + 4999) / 5000);
+    CHECK(m.first_stats.samples == double(M));
+    const Verdict v = compare(m, ref);
+    report("ring, chains of 5000 mutations", v);
+    CHECK(v.p > 1e-3);
+    CHECK(v.relmse <= 2 * v.relmse_noise);
+}
