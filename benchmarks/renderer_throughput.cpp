@@ -1,7 +1,8 @@
 // localsigma example renderer — throughput per core: path-traced samples/s (pt) and mutations/s
 // (mlt with local and with global σ, retrace small step; the HSLT small step with local σ, whole
-// path and break-up chains) on every built-in scene, one thread, and the cost ratios printed side
-// by side.
+// path and break-up chains, and break-up with the lobe draw) on every built-in scene, one thread,
+// and the cost ratios printed side by side. Every iteration is a fresh render: the lobe draw's
+// MERL bins are fitted inside the timed loop, as a short render pays them.
 //
 // Each benchmark iteration renders a 32×32 image (pt: 4 spp; mlt: 16 mutations per pixel after a
 // 2000-sample bootstrap, whose time is excluded with manual timing). Items = paths or mutations,
@@ -47,13 +48,15 @@ void pt(benchmark::State& st, std::string name) {
     st.SetItemsProcessed(std::int64_t(items));
 }
 
-void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode, lsr::SmallStep small, lsr::HsltChain chain) {
+void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode, lsr::SmallStep small, lsr::HsltChain chain,
+         bool lobes) {
     const lsr::Scene& s = scene(name);
     lsr::RenderOptions o = options();
     o.integrator = lsr::Integrator::mlt;
     o.sigma = mode;
     o.small_step = small;
     o.hslt.chain = chain;
+    o.hslt.lobes = lobes;
     double items = 0;
     for (auto _ : st) {
         lsr::RenderStats rs;
@@ -85,19 +88,23 @@ int main(int argc, char** argv) {
     for (const auto& n : names) {
         benchmark::RegisterBenchmark(("pt/" + n).c_str(), pt, n)->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole)
+                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole)
+                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_hslt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::whole)
+                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_hslt_breakup_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup)
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_hslt_breakup_lobes/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, true)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
     }
@@ -106,14 +113,16 @@ int main(int argc, char** argv) {
     Summary rep;
     benchmark::RunSpecifiedBenchmarks(&rep);
     std::printf("\nPer-core throughput (one thread), 32x32, built-in scenes:\n");
-    std::printf("  %-8s %14s %16s %16s %22s %16s %22s %18s %22s\n", "scene", "pt paths/s", "mlt global mut/s",
+    std::printf("  %-8s %14s %16s %16s %22s %16s %22s %18s %22s %18s %22s\n", "scene", "pt paths/s", "mlt global mut/s",
                 "mlt local mut/s", "local/global cost per mutation", "hslt local mut/s",
-                "hslt/retrace cost per mutation (local)", "break-up mut/s", "break-up/whole cost per mutation");
+                "hslt/retrace cost per mutation (local)", "break-up mut/s", "break-up/whole cost per mutation",
+                "lobe draw mut/s", "lobe draw/local cost per mutation");
     for (const auto& n : names) {
         const double p = rep.rate["pt/" + n], g = rep.rate["mlt_global/" + n], l = rep.rate["mlt_local/" + n];
         const double h = rep.rate["mlt_hslt_local/" + n], b = rep.rate["mlt_hslt_breakup_local/" + n];
-        std::printf("  %-8s %14.0f %16.0f %16.0f %22.3f %16.0f %22.3f %18.0f %22.3f\n", n.c_str(), p, g, l,
-                    l > 0 ? g / l : 0.0, h, h > 0 ? l / h : 0.0, b, b > 0 ? h / b : 0.0);
+        const double lb = rep.rate["mlt_hslt_breakup_lobes/" + n];
+        std::printf("  %-8s %14.0f %16.0f %16.0f %22.3f %16.0f %22.3f %18.0f %22.3f %18.0f %22.3f\n", n.c_str(), p, g,
+                    l, l > 0 ? g / l : 0.0, h, h > 0 ? l / h : 0.0, b, b > 0 ? h / b : 0.0, lb, lb > 0 ? b / lb : 0.0);
     }
     return 0;
 }
