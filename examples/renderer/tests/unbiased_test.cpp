@@ -134,6 +134,24 @@ const char* kTwoLobeFloor =
       "shapes": [{"type": "quad", "origin": [-3, 0, 3], "edge_u": [6, 0, 0], "edge_v": [0, 0, -6], "material": "floor"},
                  {"type": "disk", "center": [0, 2.2, -2.6], "normal": [0, -0.5, 1], "radius": 0.5, "emission": 5}]})";
 
+/// Camera → diffuse floor → a glossy reflector (weight w of a Beckmann α₁ lobe, 1 − w of α₂) →
+/// disk light, max_depth 2: the camera does not see the reflector, so every indirect path is
+/// floor then reflector.
+std::string two_lobe_reflector(double w, double a1, double a2) {
+    const auto num = [](double v) { return std::to_string(v); };
+    return R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
+      "max_depth": 2,
+      "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
+                    "reflector": {"bsdf": {"type": "mix", "lobes": [
+                        {"weight": )" +
+           num(w) + R"(, "bsdf": {"type": "beckmann", "alpha": )" + num(a1) + R"(}},
+                        {"weight": )" +
+           num(1 - w) + R"(, "bsdf": {"type": "beckmann", "alpha": )" + num(a2) + R"(}}]}, "vertex": "glossy"}},
+      "shapes": [{"type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "floor"},
+                 {"type": "quad", "origin": [-1.5, 0, -1.2], "edge_u": [3, 0, 0], "edge_v": [0, 1.2, 0], "material": "reflector"},
+                 {"type": "disk", "center": [0, 2.6, 2.4], "normal": [0, -0.6, -1], "radius": 0.4, "emission": 8}]})";
+}
+
 }  // namespace
 
 TEST_CASE("dropping the proposal ratio is detected as bias", "[renderer][statistical]") {
@@ -198,16 +216,7 @@ TEST_CASE("the caustic move converges to the pt reference and its ratio is teste
     // docs/renderer.md §5.7 (film point moved through the camera connection). Same protocol and
     // significance as above. Local σ at the reflector ranges over the two lobes, so the chain
     // without T(y→x)/T(x→y) must fail.
-    const std::string text =
-        R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
-      "max_depth": 2,
-      "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
-                    "reflector": {"bsdf": {"type": "mix", "lobes": [
-                        {"weight": 0.6, "bsdf": {"type": "beckmann", "alpha": 0.06}},
-                        {"weight": 0.4, "bsdf": {"type": "beckmann", "alpha": 0.3}}]}, "vertex": "glossy"}},
-      "shapes": [{"type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "floor"},
-                 {"type": "quad", "origin": [-1.5, 0, -1.2], "edge_u": [3, 0, 0], "edge_v": [0, 1.2, 0], "material": "reflector"},
-                 {"type": "disk", "center": [0, 2.6, 2.4], "normal": [0, -0.6, -1], "radius": 0.4, "emission": 8}]})";
+    const std::string text = two_lobe_reflector(0.6, 0.06, 0.3);
     const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
     lsr::RenderOptions o = base_options();
     o.indirect_only = true;
@@ -501,16 +510,7 @@ TEST_CASE("the HSLT lobe draw keeps the pt reference and its mixture density is 
     SECTION("reflector, break-up") {
         // camera → diffuse floor → two-lobe reflector → light: a cut at the floor leaves the
         // reflector alone in the walked sub-chain
-        const std::string text =
-            R"({"camera": {"position": [0, 3.0, 0.8], "look_at": [0, 0, -0.3], "fov_y_deg": 24, "width": 16, "height": 16},
-          "max_depth": 2,
-          "materials": {"floor": {"type": "lambert", "reflectance": 0.7},
-                        "reflector": {"bsdf": {"type": "mix", "lobes": [
-                            {"weight": 0.5, "bsdf": {"type": "beckmann", "alpha": 0.03}},
-                            {"weight": 0.5, "bsdf": {"type": "beckmann", "alpha": 0.5}}]}, "vertex": "glossy"}},
-          "shapes": [{"type": "quad", "origin": [-2, 0, 2], "edge_u": [4, 0, 0], "edge_v": [0, 0, -4], "material": "floor"},
-                     {"type": "quad", "origin": [-1.5, 0, -1.2], "edge_u": [3, 0, 0], "edge_v": [0, 1.2, 0], "material": "reflector"},
-                     {"type": "disk", "center": [0, 2.6, 2.4], "normal": [0, -0.6, -1], "radius": 0.4, "emission": 8}]})";
+        const std::string text = two_lobe_reflector(0.5, 0.03, 0.5);
         const lsr::Scene scene = lsr::parse_scene(nlohmann::json::parse(text), ".");
         lsr::RenderOptions b = base_options();
         b.indirect_only = true;
