@@ -422,6 +422,54 @@ void register_fused(const std::string& row, const M& model, const std::vector<C>
         [p, cs](benchmark::State& s, auto method) { bench_fused<decltype(method)::value>(s, p, cs); });
 }
 
+// ---- the lean forms: σ alone and the unit entry (assume_unit), analytic ----------------------
+
+/// eval_with_sigma_only<analytic>(assume_unit, …) (fused = true) or local_sigma_only (σ alone):
+/// the closed forms where the model has them (SliceDerivativeBsdf), no k, no normalisation.
+template <bool fused, class M, class C>
+void bench_lean(benchmark::State& state, const M* model, const std::vector<C>* set) {
+    const C* cfg = opaque(set->data());
+    model = opaque(model);
+    ls::SigmaOptions opt{};
+    benchmark::DoNotOptimize(opt);
+    const ls::CheckedSigmaOptions checked = opt.checked();
+    std::size_t k = 0;
+    for (auto _ : state) {
+        const C& c = cfg[k];
+        k = (k + 1) & (kConfigs - 1);
+        if constexpr (fused) {
+            auto r = ls::eval_with_sigma_only<ls::Method::analytic>(ls::assume_unit, *model, c.i, c.o, checked);
+            benchmark::DoNotOptimize(r);
+        } else {
+            auto r = ls::local_sigma_only<ls::Method::analytic>(ls::assume_unit, *model, c.i, c.o, checked);
+            benchmark::DoNotOptimize(r);
+        }
+    }
+}
+
+/// The lean rows, "<model>/<scalar>", in table order (each also has its fused-eval cell).
+std::vector<std::string>& lean_names() {
+    static std::vector<std::string> names;
+    return names;
+}
+
+template <class M, class C>
+void register_lean(const std::string& row, const M& model, const std::vector<C>& set, bool with_eval) {
+    lean_names().push_back(row);
+    const M* p = &model;
+    const std::vector<C>* cs = &set;
+    if (with_eval)
+        configure(benchmark::RegisterBenchmark(("fused-eval/" + row).c_str(),
+                                               [p, cs](benchmark::State& s) { bench_eval_of(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("lean-fused/" + row).c_str(),
+                                           [p, cs](benchmark::State& s) { bench_lean<true>(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("lean-sigma/" + row).c_str(),
+                                           [p, cs](benchmark::State& s) { bench_lean<false>(s, p, cs); }));
+}
+
+/// The goal of the lean fused call: ≤ 1.6× one eval for GGX, ≤ 1.3× for the others.
+double lean_target(const std::string& row) { return row.rfind("Ggx", 0) == 0 ? 1.6 : 1.3; }
+
 // ---- the summary ----------------------------------------------------------------------------
 
 /// The console reporter, also collecting the CPU time per call (ns) of every benchmark: with
@@ -566,6 +614,30 @@ void print_fused_table(const SummaryReporter& rep, const std::string& stat) {
     std::printf("%d PASS, %d MISS\n", pass, miss);
 }
 
+/// The lean table: eval, the fused call (eval_with_sigma<analytic>), the lean fused call
+/// (eval_with_sigma_only<analytic>, assume_unit) and σ alone (local_sigma_only), × eval.
+void print_lean_table(const SummaryReporter& rep, const std::string& stat) {
+    std::printf("| %-20s | %8s | %-18s | %-26s | %-18s |\n", "model/scalar", "eval ns", "fused ns (x)",
+                "lean fused ns (x, goal)", "sigma alone ns (x)");
+    std::printf("|%s|%s:|%s|%s|%s|\n", std::string(22, '-').c_str(), std::string(9, '-').c_str(),
+                std::string(20, '-').c_str(), std::string(28, '-').c_str(), std::string(20, '-').c_str());
+    int pass = 0, miss = 0;
+    for (const std::string& row : lean_names()) {
+        const double e = rep.ns(stat, "fused-eval/" + row);
+        if (!std::isfinite(e)) continue;
+        const double fu = rep.ns(stat, "fused-analytic/" + row), le = rep.ns(stat, "lean-fused/" + row),
+                     so = rep.ns(stat, "lean-sigma/" + row);
+        const bool is_lambert = row.rfind("Lambert", 0) == 0;  // the fixed cost: no goal
+        const bool ok = le / e <= lean_target(row);
+        if (!is_lambert) (ok ? pass : miss)++;
+        char fused_cell[64] = "-";
+        if (std::isfinite(fu)) std::snprintf(fused_cell, sizeof fused_cell, "%8.2f (%5.2fx)", fu, fu / e);
+        std::printf("| %-20s | %8.2f | %-18s | %8.2f (%5.2fx %-4s %3.1f) | %8.2f (%5.2fx) |\n", row.c_str(), e,
+                    fused_cell, le, le / e, is_lambert ? "" : (ok ? "PASS" : "MISS"), lean_target(row), so, so / e);
+    }
+    std::printf("%d PASS, %d MISS\n", pass, miss);
+}
+
 void print_summary(const SummaryReporter& rep) {
     const ConfigSet& set = config_set();
     const bool repeated = rep.repetitions() > 1;
@@ -624,6 +696,17 @@ void print_summary(const SummaryReporter& rep) {
         }
     }
 
+    if (!lean_names().empty()) {
+        std::printf(
+            "\nthe lean forms (analytic, assume_unit, options checked once): eval_with_sigma_only and\n"
+            "local_sigma_only against eval alone and the fused eval_with_sigma:\n\n");
+        print_lean_table(rep, "median");
+        if (repeated) {
+            std::printf("\nthe same, minimum of the repetitions:\n\n");
+            print_lean_table(rep, "min");
+        }
+    }
+
     std::printf("\nagreement of the methods on these configurations (sanity check, not timed):\n");
     for_each_model(
         [](const char* name, const auto& model, const ConfigSet& configs) { print_agreement(name, model, configs); });
@@ -656,6 +739,15 @@ int main(int argc, char** argv) {
     register_fused("CtdPlastic/float", mf.ctd, float_configs(config_set_issue3()));
     register_fused("CoatOnCopper/double", m.coat, extra);
     register_fused("CoatOnCopper/float", mf.coat, float_configs(config_set_issue3()));
+    register_lean("Lambert/double", m.lambert, core, true);
+    register_lean("Beckmann/double", m.beckmann, core, false);
+    register_lean("Beckmann/float", mf.beckmann, float_configs(config_set()), false);
+    register_lean("Ggx/double", m.ggx, core, false);
+    register_lean("Ggx/float", mf.ggx, float_configs(config_set()), false);
+    register_lean("CtdPlastic/double", m.ctd, extra, false);
+    register_lean("CtdPlastic/float", mf.ctd, float_configs(config_set_issue3()), false);
+    register_lean("CoatOnCopper/double", m.coat, extra, false);
+    register_lean("CoatOnCopper/float", mf.coat, float_configs(config_set_issue3()), false);
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

@@ -24,6 +24,7 @@
 #include "sigma/lobe.hpp"
 #include "sigma/lobes.hpp"
 #include "sigma/local_sigma.hpp"
+#include "sigma/ndf_sigma.hpp"
 #include "sigma/options.hpp"
 
 #endif  // LOCALSIGMA_CXX20

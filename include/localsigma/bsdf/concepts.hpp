@@ -5,6 +5,9 @@
 //                            the dual method (write eval once, templated on the scalar).
 //  AnalyticBsdf<M>           m.eval_jet(SliceJet<J>) -> Rgb<J> for the first- and second-order
 //                            jets: the model's closed-form derivatives along the slice.
+//  SliceDerivativeBsdf<M>    m.eval_d1(SliceFrame, Slice) -> SliceValue1: f and df/dε at the
+//                            frame's configuration from per-factor closed forms (optional; the
+//                            first-order path of local_sigma_only / eval_with_sigma_only, analytic).
 //  SamplableBsdf<M>          m.sample(i, u1, u2, u_lobe) -> optional<BsdfSample>, m.pdf(i, o).
 //  TransmissiveBsdf<M>       m.transmission_eta() -> double: the model also transmits (directions
 //                            on both sides of the surface are valid for the σ estimators).
@@ -44,6 +47,18 @@ concept JetEvaluableWith = requires(const M& m, const SliceJet<J>& j) {
 template <class M>
 concept AnalyticBsdf = Bsdf<M> && JetEvaluableWith<M, Dual1> && JetEvaluableWith<M, Dual2>;
 
+/// f and its first derivative along the slice at ε = 0 (per channel), in double.
+struct SliceValue1 {
+    Rgb<double> f{0.0}, df{0.0};
+};
+
+/// m.eval_d1(const SliceFrame&, Slice) -> SliceValue1: the model's first-order closed form along
+/// either slice, sharing the eval's intermediate values (bsdf/microfacet_reflection.hpp).
+template <class M>
+concept SliceDerivativeBsdf = Bsdf<M> && requires(const M& m, const SliceFrame& f, Slice s) {
+    { m.eval_d1(f, s) } -> std::same_as<SliceValue1>;
+};
+
 /// sample/pdf with directions and random numbers of the model's parameter scalar T.
 template <class M, class T>
 concept SamplableWith = requires(const M& m, const Vec3<T>& v, T u) {
@@ -81,6 +96,10 @@ struct model_call_needs_LOCALSIGMA_HOST_DEVICE {
     template <class M, class J>
     LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static auto eval_jet(const M& m, const SliceJet<J>& j) {
         return m.eval_jet(j);
+    }
+    template <class M>
+    LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static SliceValue1 eval_d1(const M& m, const SliceFrame& f, Slice s) {
+        return m.eval_d1(f, s);
     }
     template <class M>
     LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static double transmission_eta(const M& m) {

@@ -50,6 +50,21 @@ LOCALSIGMA_HOST_DEVICE J ndf_slice_jet(const Distribution& distribution, const S
     return p22 / (cos2_h * cos2_h);
 }
 
+/// D(h) and (ln D)′ at ε = 0 along either slice, in double (the first-order closed form of
+/// SliceDerivativeBsdf models): φh is constant and θh′ = 1, so with k_φ = cos²φh/αx² + sin²φh/αy²
+/// and u_a = t²k_φ, (ln D)′ = (ln P22)′(u_a)·u_a′ + 4t, u_a′ = 2t(1 + t²)k_φ (the 4t is
+/// (−4 ln cos θh)′ = 4 tan θh).
+template <class Distribution>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void ndf_d1(const Distribution& dist, const SliceFrame& fr, double& d,
+                                                     double& dln) {
+    // α² rounded in the parameters' scalar, as D and Λ square them (float models)
+    const double ax2 = double(dist.alpha_x * dist.alpha_x), ay2 = double(dist.alpha_y * dist.alpha_y);
+    const double k_phi = fr.a.y * fr.a.y / ax2 + fr.a.x * fr.a.x / ay2;  // cos φh = a.y, sin φh = −a.x
+    const double t = fr.t, ua = t * t * k_phi;
+    d = dist.D(fr.h);
+    dln = dist.ln_p22_u1(ua) * (2 * t * (1 + t * t) * k_phi) + 4 * t;
+}
+
 /// The two quadratic forms of an anisotropic slope distribution with roughness (αx, αy)
 /// (Heitz 2014, "Understanding the masking-shadowing function", JCGT 3(2), Eq. 73 and 80), shared
 /// by every distribution below,
@@ -77,6 +92,18 @@ struct AnisotropicSlopeDistribution {
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE S lambda(const Vec3<S>& v) const {
         return Derived::lambda_of_b2(projected_roughness2(v));
+    }
+    /// Λ(v) and its derivative along a tangent v′ of v, in double (the first-order closed form):
+    /// Λ′ = dΛ/db²·(b²)′ with (b²)′ = 2(v_x v_x′αx² + v_y v_y′αy²)/v_z² − 2b²·v_z′/v_z; Λ is the
+    /// same number as lambda(v).
+    LOCALSIGMA_HOST_DEVICE void lambda_d1(const Vec3<double>& v, const Vec3<double>& dv, double& l, double& dl) const {
+        const double ax2 = double(alpha_x * alpha_x), ay2 = double(alpha_y * alpha_y);
+        const double z2 = v.z * v.z;
+        const double b2 = (v.x * v.x * ax2 + v.y * v.y * ay2) / z2;
+        const double db2 = 2 * (v.x * dv.x * ax2 + v.y * dv.y * ay2) / z2 - 2 * b2 * dv.z / v.z;
+        double dl_db2;
+        Derived::lambda_of_b2_d1(b2, l, dl_db2);
+        dl = dl_db2 * db2;
     }
     /// Smith G1(v) = 1/(1 + Λ(v)) (Heitz 2014).
     template <Scalar S>
@@ -136,6 +163,18 @@ struct BeckmannDistribution : detail::AnisotropicSlopeDistribution<BeckmannDistr
         const S e = exp(-a * a);                             // shared with erfc′ (for dual S)
         const S lam = (e * S(std::numbers::inv_sqrtpi_v<B>) / a - erfc_with_exp(a, e)) * S(0.5);
         return select(negligible, S(0), lam);
+    }
+    /// Λ(b²) and dΛ/db², sharing exp(−a²) (a = 1/b): dΛ/db² = Λ′(a)·da/db² = e·a/(4√π), from
+    /// Λ′(a) = −e/(2√π a²) and da/db² = −a³/2. Λ is the same number as lambda_of_b2<double>.
+    LOCALSIGMA_HOST_DEVICE static void lambda_of_b2_d1(double b2, double& l, double& dl) {
+        constexpr double cut2 = 1.0 / (detail::kBeckmannLambdaCutoff * detail::kBeckmannLambdaCutoff);
+        if (b2 < cut2) {
+            l = dl = 0;
+            return;
+        }
+        const double a = 1.0 / std::sqrt(b2), e = std::exp(-a * a), isp = std::numbers::inv_sqrtpi_v<double>;
+        l = (e * isp / a - std::erfc(a)) * 0.5;
+        dl = e * a * isp * 0.25;
     }
     /// Λ(a) and its a-derivatives in closed form, a = 1/b:
     /// Λ′(a) = −exp(−a²)/(2√π a²),  Λ″(a) = exp(−a²)(1/a + 1/a³)/√π.
@@ -242,6 +281,12 @@ struct GgxDistribution : detail::AnisotropicSlopeDistribution<GgxDistribution<T>
     LOCALSIGMA_HOST_DEVICE static S lambda_of_b2(const S& b2) {
         // Stable at b → 0; the direct form for b² ≥ 1 keeps b² = ∞ (grazing) finite: Λ = ∞, G1 = 0.
         return value_of(b2) < 1 ? S(b2 / (S(2) * (S(1) + sqrt(S(1) + b2)))) : S((sqrt(S(1) + b2) - S(1)) * S(0.5));
+    }
+    /// Λ(b²) and dΛ/db² = 1/(4√(1 + b²)), sharing the square root; Λ as lambda_of_b2<double>.
+    LOCALSIGMA_HOST_DEVICE static void lambda_of_b2_d1(double b2, double& l, double& dl) {
+        const double r = std::sqrt(1 + b2);
+        l = b2 < 1 ? b2 / (2 * (1 + r)) : (r - 1) * 0.5;
+        dl = 0.25 / r;
     }
     /// Λ(b²) and its b²-derivatives in closed form: Λ′ = 1/(4√(1+b²)), Λ″ = −1/(8(1+b²)^{3/2}).
     template <std::floating_point F>

@@ -14,6 +14,7 @@
 #include <optional>
 
 #include "../core/slice.hpp"
+#include "concepts.hpp"
 #include "fresnel.hpp"
 #include "microfacet.hpp"
 
@@ -111,6 +112,62 @@ public:
             return {J(fr.x) * scalar, J(fr.y) * scalar, J(fr.z) * scalar};
         }
         return fresnel.eval(dot(j.p.i, j.p.h)) * scalar;
+    }
+
+    /// f and df/dε at the frame's configuration (SliceDerivativeBsdf), in double, every factor's
+    /// logarithmic derivative in closed form and sharing the eval's intermediate values
+    /// (Λ's exp(−a²), GGX's √(1 + b²)):
+    ///   (ln f)′ = (ln D)′ + (ln G2)′ − cos θi′/cos θi − cos θo′/cos θo,
+    ///   (ln G2)′ = −(Λi′ + Λo′)·G2 (height-correlated), −Λi′/(1 + Λi) − Λo′/(1 + Λo) (separable),
+    /// (ln D)′ and Λ′ as in detail::ndf_d1 and lambda_d1; the tangents i′ = a×i, o′ = a×o on the
+    /// difference slice (F constant: cos θd is fixed), i′ = 0 and o′ = 2((i·h′)h + (i·h)h′),
+    /// h′ = a×h on the incident slice (o = reflect(i, h)), with F′ from a 1-D jet of the Fresnel
+    /// formula in cos θd = i·h.
+    LOCALSIGMA_HOST_DEVICE SliceValue1 eval_d1(const SliceFrame& fr, Slice slice) const {
+        SliceValue1 r;
+        const Vec3<double>&i = fr.i, &o = fr.o, &h = fr.h, &dh = fr.a_x_h;
+        const double ci = i.z, co = o.z;
+        if (!(ci > 0 && co > 0)) return r;
+        const double cd = dot(i, h);
+        double dcd = 0;
+        Vec3<double> di(0.0), dO;
+        if (slice == Slice::difference) {
+            di = fr.a_x_i;
+            dO = fr.a_x_o;
+        } else {
+            dcd = dot(i, dh);
+            dO = (h * dcd + dh * cd) * 2.0;
+        }
+        double d, dln;
+        detail::ndf_d1(distribution, fr, d, dln);
+        double li, dli, lo, dlo;
+        distribution.lambda_d1(i, di, li, dli);
+        distribution.lambda_d1(o, dO, lo, dlo);
+        double g = 1;
+        switch (masking) {
+            case Masking::height_correlated:
+                g = 1 / (1 + li + lo);
+                dln -= (dli + dlo) * g;
+                break;
+            case Masking::separable:
+                g = 1 / ((1 + li) * (1 + lo));
+                dln -= dli / (1 + li) + dlo / (1 + lo);
+                break;
+            case Masking::none:
+                break;
+        }
+        dln -= di.z / ci + dO.z / co;
+        const double scalar = d * g / (4 * ci) / co;
+        if (slice == Slice::difference) {
+            r.f = fresnel.eval(cd) * scalar;
+            r.df = r.f * dln;
+        } else {
+            const Rgb<Dual1> fr_j = fresnel.eval(Dual1(cd, dcd));
+            const Rgb<double> fv(fr_j.x.v, fr_j.y.v, fr_j.z.v), fd(fr_j.x.d, fr_j.y.d, fr_j.z.d);
+            r.f = fv * scalar;
+            r.df = r.f * dln + fd * scalar;
+        }
+        return r;
     }
 
     LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {

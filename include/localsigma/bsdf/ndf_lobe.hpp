@@ -9,6 +9,7 @@
 #if LOCALSIGMA_CXX20
 
 #include "../core/slice.hpp"
+#include "concepts.hpp"
 #include "microfacet.hpp"
 
 namespace localsigma {
@@ -32,6 +33,17 @@ public:
     LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         if (!(value_of(j.p.i.z) > 0 && value_of(j.p.o.z) > 0)) return Rgb<J>(J(0));
         return Rgb<J>(distribution.slice_d_jet(j));
+    }
+
+    /// f = D and its slice derivative in closed form (SliceDerivativeBsdf; detail::ndf_d1).
+    LOCALSIGMA_HOST_DEVICE SliceValue1 eval_d1(const SliceFrame& fr, Slice /*either: D depends on h only*/) const {
+        SliceValue1 r;
+        if (!(fr.i.z > 0 && fr.o.z > 0)) return r;
+        double d, dln;
+        detail::ndf_d1(distribution, fr, d, dln);
+        r.f = Rgb<double>(d);
+        r.df = Rgb<double>(d * dln);
+        return r;
     }
 
     /// Sampling by visible normals of i (a valid proposal for any positive f); pdf as for the

@@ -92,6 +92,11 @@ LOCALSIGMA_HOST_DEVICE inline double step_sigma(const LocalSigma& r, double glob
     const bool held = r.status == Status::ok || r.status == Status::clamped_min;
     return held ? r.sigma : global_sigma;
 }
+/// The same for σ alone (local_sigma_only).
+LOCALSIGMA_HOST_DEVICE inline double step_sigma(const SigmaOnly& r, double global_sigma) {
+    const bool held = r.status == Status::ok || r.status == Status::clamped_min;
+    return held ? r.sigma : global_sigma;
+}
 
 /// σ for a vertex in either mode: local → local_sigma(model, i, o) on the incident slice
 /// (the previous vertex is held, as in the perturbation), else the given per-material value.
@@ -110,6 +115,23 @@ LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const
                                            const SigmaOptions& sigma_options = incident_slice()) {
     if (mode == SigmaMode::global) return global_sigma;
     return step_sigma(local_sigma(model, i, o, method, sigma_options), global_sigma);
+}
+/// The hot-path form for a renderer: σ alone (local_sigma_only: no k, and the models' closed
+/// forms), with options checked once.
+template <Bsdf M>
+LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o,
+                                           double global_sigma, Method method, const CheckedSigmaOptions& sigma_options) {
+    if (mode == SigmaMode::global) return global_sigma;
+    return step_sigma(local_sigma_only(model, i, o, method, sigma_options), global_sigma);
+}
+/// The same on directions taken as unit (AssumeUnit: no normalisation; the caller guarantees unit,
+/// finite directions in the local frame).
+template <Bsdf M>
+LOCALSIGMA_HOST_DEVICE double vertex_sigma(AssumeUnit, SigmaMode mode, const M& model, const Vec3<double>& i,
+                                           const Vec3<double>& o, double global_sigma, Method method,
+                                           const CheckedSigmaOptions& sigma_options) {
+    if (mode == SigmaMode::global) return global_sigma;
+    return step_sigma(local_sigma_only(assume_unit, model, i, o, method, sigma_options), global_sigma);
 }
 
 /// Who shares the image-space budget of a perturbed chain (docs/hslt.md §3).

@@ -13,8 +13,11 @@
 #if LOCALSIGMA_CXX20
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
+#include <type_traits>
+#include <variant>
 
 #include "../bsdf/concepts.hpp"
 #include "options.hpp"
@@ -55,8 +58,10 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE double log_scaled(double v, double c4) 
 }
 
 /// From a jet of the reduced f (first or second order) to a LogJet of ln f; g0 = ln(f·c4)
-/// (c4 = cos⁴θh for the slope measure, 1 for the bsdf measure).
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<double>& f, double c4 = 1) {
+/// (c4 = cos⁴θh for the slope measure, 1 for the bsdf measure); g0 is left 0 unless want_g0 (it
+/// serves ln k only).
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<double>& f, double c4 = 1,
+                                                             bool want_g0 = true) {
     LogJet r;
     if (!std::isfinite(f.v) || !std::isfinite(f.d)) {
         r.status = Status::non_finite;
@@ -66,11 +71,12 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<double>&
         r.status = Status::zero_value;
         return r;
     }
-    r.g0 = log_scaled(f.v, c4);
+    if (want_g0) r.g0 = log_scaled(f.v, c4);
     r.g1 = f.d / f.v;
     return r;
 }
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<Dual<double>>& f, double c4 = 1,
+                                                             bool want_g0 = true) {
     LogJet r;
     if (!finite_all(f.v.v, f.v.d, f.d.d)) {
         r.status = Status::non_finite;
@@ -80,7 +86,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_from(const Dual<Dual<dou
         r.status = Status::zero_value;
         return r;
     }
-    r.g0 = log_scaled(f.v.v, c4);
+    if (want_g0) r.g0 = log_scaled(f.v.v, c4);
     r.g1 = f.v.d / f.v.v;
     r.g2 = f.d.d / f.v.v - r.g1 * r.g1;  // (ln f)″ = f″/f − (f′/f)²
     return r;
@@ -108,18 +114,18 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void store_value(const Rgb<J>& f, Rgb<d
 
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_dual(const M& m, const SliceFrame& f, const SigmaOptions& opt,
-                                                             bool second, Rgb<double>* f_out) {
+                                                             bool second, Rgb<double>* f_out, bool want_g0 = true) {
     LogJet g;
     if (second) {
         const SlicePoint<Dual2> p = seeded_slice_point<Dual2>(f, opt.slice);
         const Rgb<Dual2> fj = model_call::eval(m, p.i, p.o);
         store_value(fj, f_out);
-        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
+        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f), want_g0);
     } else {
         const SlicePoint<Dual1> p = seeded_slice_point<Dual1>(f, opt.slice);
         const Rgb<Dual1> fj = model_call::eval(m, p.i, p.o);
         store_value(fj, f_out);
-        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f));
+        g = log_jet_from(reduce(fj, opt.channel_weights), measure_scale(opt.measure, f), want_g0);
     }
     if (g.status == Status::ok) add_measure(g, opt.measure, f);
     return g;
@@ -128,17 +134,17 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_dual(const M& m, const S
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, const SliceFrame& f,
                                                                  const SigmaOptions& opt, bool second,
-                                                                 Rgb<double>* f_out) {
+                                                                 Rgb<double>* f_out, bool want_g0 = true) {
     const double c4 = measure_scale(opt.measure, f);
     LogJet g;
     if (second) {
         const Rgb<Dual2> fj = model_call::eval_jet(m, make_slice_jet<Dual2>(f, opt.slice));
         store_value(fj, f_out);
-        g = log_jet_from(reduce(fj, opt.channel_weights), c4);
+        g = log_jet_from(reduce(fj, opt.channel_weights), c4, want_g0);
     } else {
         const Rgb<Dual1> fj = model_call::eval_jet(m, make_slice_jet<Dual1>(f, opt.slice));
         store_value(fj, f_out);
-        g = log_jet_from(reduce(fj, opt.channel_weights), c4);
+        g = log_jet_from(reduce(fj, opt.channel_weights), c4, want_g0);
     }
     if (g.status == Status::ok) add_measure(g, opt.measure, f);
     return g;
@@ -158,7 +164,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_analytic(const M& m, con
 /// Returned as an equivalent LogJet: g1 = u′·Δg/Δu, g2 = u″·Δ²g/Δ²u.
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const SliceFrame& f, const SigmaOptions& opt,
-                                                           bool second, Rgb<double>* f_out) {
+                                                           bool second, Rgb<double>* f_out, bool want_g0 = true) {
     const double eps = std::numeric_limits<double>::epsilon();
     double delta, cd, sd;  // δ, cos δ, sin δ (the default steps' folded at compile time)
     if (opt.fd_step > 0) {
@@ -200,7 +206,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const Sli
     }
     const bool slope = opt.measure == Measure::slope;
     const double c2 = f.cos_h * f.cos_h;
-    g.g0 = log_scaled(m0, slope ? c2 * c2 : 1.0);
+    if (want_g0) g.g0 = log_scaled(m0, slope ? c2 * c2 : 1.0);
     const double tau = sd / cd, tau2 = tau * tau;
     const double w = 1 - t2 * tau2, w2 = w * w;
     if (second) {
@@ -218,6 +224,30 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_fd(const M& m, const Sli
         }
         g.g1 = w2 * std::log(r) / (2 * tau * (1 + tau2));
     }
+    return g;
+}
+
+/// The first-order log-jet from the model's closed form (SliceDerivativeBsdf): g1 = (w·f′)/(w·f)
+/// with w the channel weights, plus the measure's term. The same checks and statuses as
+/// log_jet_from.
+template <class M>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LogJet log_jet_d1(const M& m, const SliceFrame& f, const SigmaOptions& opt,
+                                                           Rgb<double>* f_out, bool want_g0) {
+    const SliceValue1 v = model_call::eval_d1(m, f, opt.slice);
+    if (f_out) *f_out = v.f;
+    const double m0 = reduce(v.f, opt.channel_weights), d = reduce(v.df, opt.channel_weights);
+    LogJet g;
+    if (!std::isfinite(m0) || !std::isfinite(d)) {
+        g.status = Status::non_finite;
+        return g;
+    }
+    if (!(m0 > std::numeric_limits<double>::min())) {
+        g.status = Status::zero_value;
+        return g;
+    }
+    if (want_g0) g.g0 = log_scaled(m0, measure_scale(opt.measure, f));
+    g.g1 = d / m0;
+    add_measure(g, opt.measure, f);
     return g;
 }
 
@@ -243,14 +273,24 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Status prepare_direction(Vec3<double>& 
     return Status::ok;
 }
 
+/// The unit-direction entry's check (AssumeUnit): the horizon only; the precondition (unit,
+/// finite) is asserted in debug builds.
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Status check_unit_direction(const Vec3<double>& v, bool two_sided = false) {
+    assert(std::abs(v.x * v.x + v.y * v.y + v.z * v.z - 1) <= 1e-6 &&
+           "localsigma: assume_unit needs unit, finite directions (sigma/options.hpp, AssumeUnit)");
+    return (v.z > 0 || (two_sided && v.z < 0)) ? Status::ok : Status::below_horizon;
+}
+
 /// The fallback result for status s (σ = σ_max, or 1 when the options are invalid; k = 0).
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void set_fallback(LocalSigma& r, Status s, const SigmaOptions& opt,
-                                                           bool options_ok) {
+template <class R>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void set_fallback(R& r, Status s, const SigmaOptions& opt, bool options_ok) {
     r.status = s;
     r.sigma = options_ok ? opt.sigma_max : 1.0;
     r.sigma2 = r.sigma * r.sigma;
-    r.k = 0;
-    r.ln_k = -std::numeric_limits<double>::infinity();
+    if constexpr (requires { r.k; }) {
+        r.k = 0;
+        r.ln_k = -std::numeric_limits<double>::infinity();
+    }
 }
 
 LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const SigmaOptions& opt) {
@@ -259,8 +299,11 @@ LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const 
 }
 
 /// σ from the log-jet (shared by every method), into r (whose method and t are set).
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(LocalSigma& r, const LogJet& g, const SliceFrame& f,
+/// R = LocalSigma (σ, k and ln k) or SigmaOnly (σ alone: no exponential).
+template <class R>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(R& r, const LogJet& g, const SliceFrame& f,
                                                      const SigmaOptions& opt, bool second) {
+    constexpr bool want_k = requires { r.k; };
     if (g.status != Status::ok) return set_fallback(r, g.status, opt, true);
     const double t = f.t, t2 = t * t;
     const double num = second ? 2 * (1 + t2) * (1 + 3 * t2) : 2 * t * (1 + t2);
@@ -270,8 +313,10 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(LocalSigma& r, const LogJet
         // m grows with t (or is flat): no local Gaussian here.
         r.sigma2_raw = den == 0 ? std::numeric_limits<double>::infinity() : -num / den;
         set_fallback(r, Status::not_decreasing, opt, true);
-        r.ln_k = g.g0 + t2 / r.sigma2;
-        r.k = std::exp(r.ln_k);
+        if constexpr (want_k) {
+            r.ln_k = g.g0 + t2 / r.sigma2;
+            r.k = std::exp(r.ln_k);
+        }
         return;
     }
     r.sigma2_raw = -num / den;  // > 0, possibly +inf when den underflows
@@ -287,8 +332,10 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(LocalSigma& r, const LogJet
     }
     r.sigma = s;
     r.sigma2 = s * s;
-    r.ln_k = g.g0 + t2 / r.sigma2;
-    r.k = std::exp(r.ln_k);
+    if constexpr (want_k) {
+        r.ln_k = g.g0 + t2 / r.sigma2;
+        r.k = std::exp(r.ln_k);
+    }
 }
 
 }  // namespace detail
@@ -322,11 +369,14 @@ LOCALSIGMA_HOST_DEVICE constexpr bool supports(Method method) {
 /// normalised directions, taken from the evaluations σ needs (the value part of the jets, or
 /// the centre point of the finite differences); 0 where the directions are invalid or below
 /// the horizon.
-template <class R>
+template <class R, class S = LocalSigma>
 struct BsdfValueAndSigma {
     Rgb<R> f{R(0)};
-    LocalSigma sigma;
+    S sigma;
 };
+/// f and σ alone (eval_with_sigma_only).
+template <class R>
+using BsdfValueAndSigmaOnly = BsdfValueAndSigma<R, SigmaOnly>;
 
 namespace detail {
 
@@ -349,42 +399,65 @@ inline constexpr bool method_supported = method == Method::finite_difference ||
                                          (method == Method::dual && DualDifferentiableBsdf<M>) ||
                                          (method == Method::analytic && AnalyticBsdf<M>);
 
-/// One estimate with the method fixed at compile time (supported by M). When f_out is given it
-/// receives f at the normalised (i, o) from the same evaluations.
-template <Method method, class M>
-LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt,
-                                           bool options_ok, Rgb<double>* f_out) {
-    LocalSigma r;
+/// One estimate with the method fixed at compile time (supported by M), into r (LocalSigma, or
+/// SigmaOnly for σ alone). When f_out is given it receives f at the normalised (i, o) from the
+/// same evaluations. unit: the directions are taken as unit (AssumeUnit). closed: with
+/// Method::analytic, a model's first-order closed form (SliceDerivativeBsdf) replaces its jets
+/// wherever the first-order form applies (t ≥ t_switch).
+template <Method method, bool unit, bool closed, class M, class R>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void estimate_into(R& r, const M& model, Vec3<double> i, Vec3<double> o,
+                                                            const SigmaOptions& opt, bool options_ok,
+                                                            Rgb<double>* f_out) {
+    constexpr bool want_k = requires { r.k; };
     r.method = method;
     // A transmitting model (bsdf/concepts.hpp) accepts directions on both sides of the surface
     // and is sliced along the generalised half vector (core/slice.hpp); η = 0: reflection only.
     double eta = 0;
     if constexpr (TransmissiveBsdf<M>) eta = model_call::transmission_eta(model);
     const bool two_sided = eta > 0;
-    const Status si = prepare_direction(i, two_sided), so = prepare_direction(o, two_sided);
+    Status si, so;
+    if constexpr (unit) {
+        si = check_unit_direction(i, two_sided);
+        so = check_unit_direction(o, two_sided);
+    } else {
+        si = prepare_direction(i, two_sided);
+        so = prepare_direction(o, two_sided);
+    }
     if (!options_ok) {
         if (f_out && si == Status::ok && so == Status::ok) *f_out = model_call::eval(model, i, o);
         set_fallback(r, Status::invalid_options, opt, false);
-        return r;
+        return;
     }
     if (si != Status::ok || so != Status::ok) {
         set_fallback(r,
                      si == Status::invalid_direction || so == Status::invalid_direction ? Status::invalid_direction
                                                                                         : Status::below_horizon,
                      opt, true);
-        return r;
+        return;
     }
     const SliceFrame f = two_sided ? make_slice_frame(i, o, eta) : make_slice_frame(i, o);
     r.t = f.t;
     const bool second = f.t < (method == Method::finite_difference ? opt.fd_t_switch : opt.t_switch);
     LogJet g;
-    if constexpr (method == Method::analytic)
-        g = log_jet_analytic(model, f, opt, second, f_out);
+    if constexpr (method == Method::analytic && closed && SliceDerivativeBsdf<M>) {
+        if (second)
+            g = log_jet_analytic(model, f, opt, second, f_out, want_k);
+        else
+            g = log_jet_d1(model, f, opt, f_out, want_k);
+    } else if constexpr (method == Method::analytic)
+        g = log_jet_analytic(model, f, opt, second, f_out, want_k);
     else if constexpr (method == Method::dual)
-        g = log_jet_dual(model, f, opt, second, f_out);
+        g = log_jet_dual(model, f, opt, second, f_out, want_k);
     else
-        g = log_jet_fd(model, f, opt, second, f_out);
+        g = log_jet_fd(model, f, opt, second, f_out, want_k);
     finish(r, g, f, opt, second);
+}
+
+template <Method method, class M>
+LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<double> o, const SigmaOptions& opt,
+                                           bool options_ok, Rgb<double>* f_out) {
+    LocalSigma r;
+    estimate_into<method, false, false>(r, model, i, o, opt, options_ok, f_out);
     return r;
 }
 
@@ -544,6 +617,198 @@ template <Bsdf M, std::same_as<float> R>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
                                                             const CheckedSigmaOptions& opt) {
     return eval_with_sigma<best_method<M>()>(model, i, o, opt);
+}
+
+// ---- σ alone, and directions the caller guarantees to be unit -------------------------------
+//
+// The hot-path forms for a renderer (docs/api.md, "Paying only for what is asked"):
+//  - local_sigma_only / eval_with_sigma_only return SigmaOnly: no ln f for ln k, no exp for k.
+//    With Method::analytic, a model that has a first-order closed form (SliceDerivativeBsdf:
+//    Beckmann, GGX and their NDF lobes) uses it instead of its jets wherever the first-order
+//    form applies (t ≥ t_switch); σ then equals local_sigma's to rounding
+//    (tests/sigma/sigma_only_test.cpp). With the other methods, and for models without a
+//    closed form, σ is bit for bit local_sigma's.
+//  - `assume_unit` first: i and o are taken as unit, finite and in the local frame (AssumeUnit,
+//    sigma/options.hpp): no normalisation. Bit for bit the result of the normalising entry
+//    called with the directions it would have normalised to.
+// Options are taken checked (SigmaOptions::checked()), as a renderer builds them once. Float
+// directions are converted exactly to double. The run-time method: Status::unsupported_method
+// as for local_sigma.
+
+namespace detail {
+
+/// A run-time choice among models (AnyBsdf, bsdf/any.hpp): m.variant() is a std::variant of
+/// them. The σ-alone and unit forms visit it once and run the held model's own estimator (with
+/// its closed forms), instead of one visit per evaluation. Host code only.
+template <class M>
+concept VisitableBsdf = requires(const M& m) {
+    m.variant().index();
+};
+
+template <Method method, bool unit, bool closed, class R, class M, class F>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE R checked_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                            const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
+    require_method<method, M>();
+    R r;
+    if constexpr (VisitableBsdf<M>) {
+#if LOCALSIGMA_DEVICE_PASS
+        return host_only_model_in_device_code<R>();
+#else
+        return std::visit(
+            [&](const auto& held) {
+                using H = std::remove_cvref_t<decltype(held)>;
+                R rh;
+                if constexpr (method_supported<method, H>) {
+                    estimate_into<method, unit, closed>(rh, held, vec_cast<double>(i), vec_cast<double>(o),
+                                                        opt.options(), opt.valid(), f_out);
+                } else {
+                    rh.method = method;
+                    set_fallback(rh, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(),
+                                 opt.valid());
+                }
+                return rh;
+            },
+            model.variant());
+#endif
+    } else if constexpr (method_supported<method, M>) {
+        estimate_into<method, unit, closed>(r, model, vec_cast<double>(i), vec_cast<double>(o), opt.options(),
+                                            opt.valid(), f_out);
+    }
+    return r;
+}
+
+template <bool unit, bool closed, class R, class M, class F>
+LOCALSIGMA_HOST_DEVICE R runtime_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o, Method method,
+                                          const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
+    switch (method) {
+        case Method::analytic:
+            if constexpr (AnalyticBsdf<M>)
+                return checked_estimate<Method::analytic, unit, closed, R>(model, i, o, opt, f_out);
+            break;
+        case Method::dual:
+            if constexpr (DualDifferentiableBsdf<M>)
+                return checked_estimate<Method::dual, unit, closed, R>(model, i, o, opt, f_out);
+            break;
+        case Method::finite_difference:
+            return checked_estimate<Method::finite_difference, unit, closed, R>(model, i, o, opt, f_out);
+    }
+    R r;
+    r.method = method;
+    set_fallback(r, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(), opt.valid());
+    return r;
+}
+
+/// f from the double evaluation, as Rgb<F>.
+template <class F, class S>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F, S> with_value(const Rgb<double>& f, const S& s) {
+    return {vec_cast<F>(f), s};
+}
+
+}  // namespace detail
+
+/// σ alone, the method fixed at compile time.
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                  const CheckedSigmaOptions& opt) {
+    return detail::checked_estimate<method, false, true, SigmaOnly>(model, i, o, opt, nullptr);
+}
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                  const CheckedSigmaOptions& opt) {
+    return detail::checked_estimate<method, true, true, SigmaOnly>(model, i, o, opt, nullptr);
+}
+/// σ alone, the best method of M.
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                  const CheckedSigmaOptions& opt) {
+    return local_sigma_only<best_method<M>()>(model, i, o, opt);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                  const CheckedSigmaOptions& opt) {
+    return local_sigma_only<best_method<M>()>(assume_unit, model, i, o, opt);
+}
+/// σ alone, the method chosen at run time.
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o, Method method,
+                                                  const CheckedSigmaOptions& opt) {
+    return detail::runtime_estimate<false, true, SigmaOnly>(model, i, o, method, opt, nullptr);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                  Method method, const CheckedSigmaOptions& opt) {
+    return detail::runtime_estimate<true, true, SigmaOnly>(model, i, o, method, opt, nullptr);
+}
+
+/// f and σ alone from one call (the fused call of a renderer that needs both).
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                                     const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const SigmaOnly s = detail::checked_estimate<method, false, true, SigmaOnly>(model, i, o, opt, &f);
+    return detail::with_value<F>(f, s);
+}
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i,
+                                                                     const Vec3<F>& o, const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const SigmaOnly s = detail::checked_estimate<method, true, true, SigmaOnly>(model, i, o, opt, &f);
+    return detail::with_value<F>(f, s);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                                     const CheckedSigmaOptions& opt) {
+    return eval_with_sigma_only<best_method<M>()>(model, i, o, opt);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i,
+                                                                     const Vec3<F>& o, const CheckedSigmaOptions& opt) {
+    return eval_with_sigma_only<best_method<M>()>(assume_unit, model, i, o, opt);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                                     Method method, const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const SigmaOnly s = detail::runtime_estimate<false, true, SigmaOnly>(model, i, o, method, opt, &f);
+    return detail::with_value<F>(f, s);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i,
+                                                                     const Vec3<F>& o, Method method,
+                                                                     const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const SigmaOnly s = detail::runtime_estimate<true, true, SigmaOnly>(model, i, o, method, opt, &f);
+    return detail::with_value<F>(f, s);
+}
+
+/// The full result (LocalSigma with k and ln k) on directions taken as unit: bit for bit
+/// local_sigma / eval_with_sigma on the directions they would have normalised to.
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                              const CheckedSigmaOptions& opt) {
+    return detail::checked_estimate<method, true, false, LocalSigma>(model, i, o, opt, nullptr);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                              const CheckedSigmaOptions& opt) {
+    return local_sigma<best_method<M>()>(assume_unit, model, i, o, opt);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(AssumeUnit, const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                              Method method, const CheckedSigmaOptions& opt) {
+    return detail::runtime_estimate<true, false, LocalSigma>(model, i, o, method, opt, nullptr);
+}
+template <Method method, Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F> eval_with_sigma(AssumeUnit, const M& model, const Vec3<F>& i,
+                                                            const Vec3<F>& o, const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const LocalSigma s = detail::checked_estimate<method, true, false, LocalSigma>(model, i, o, opt, &f);
+    return detail::with_value<F>(f, s);
+}
+template <Bsdf M, std::floating_point F>
+LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F> eval_with_sigma(AssumeUnit, const M& model, const Vec3<F>& i,
+                                                            const Vec3<F>& o, const CheckedSigmaOptions& opt) {
+    return eval_with_sigma<best_method<M>()>(assume_unit, model, i, o, opt);
 }
 
 }  // namespace localsigma

@@ -112,6 +112,32 @@ struct LocalSigma {
     }
 };
 
+/// σ alone (local_sigma_only, eval_with_sigma_only): the fields of LocalSigma that do not need
+/// k. What is not asked is not computed: no logarithm of f for ln k, no exponential for k.
+struct SigmaOnly {
+    double sigma = 0;       ///< clamped local Beckmann roughness (σ_max for fallbacks, as LocalSigma)
+    double sigma2 = 0;      ///< sigma²
+    double sigma2_raw = 0;  ///< unclamped estimate; may be ≤ 0 or ±inf, never NaN
+    double t = 0;           ///< tan θh of the configuration
+    Method method = Method::dual;
+    Status status = Status::ok;
+    LOCALSIGMA_HOST_DEVICE bool ok() const {
+        return status == Status::ok || status == Status::clamped_min || status == Status::clamped_max;
+    }
+};
+
+/// The tag of the unit-direction entries (local_sigma, local_sigma_only, eval_with_sigma,
+/// eval_with_sigma_only called with `assume_unit` first). Precondition: i and o are unit length
+/// to rounding (|‖v‖² − 1| ≤ 1e-6), finite, and in the model's local shading frame. The entry
+/// skips the normalisation and the finiteness checks; it still rejects directions at or below
+/// the horizon (Status::below_horizon). The precondition is checked in debug builds (assert); a
+/// violated one in a release build gives a σ for the directions as given, or Status::non_finite
+/// for NaN components — never NaN.
+struct AssumeUnit {
+    explicit AssumeUnit() = default;
+};
+inline constexpr AssumeUnit assume_unit{};
+
 constexpr std::string_view to_string(Status s) {
     switch (s) {
         case Status::ok:
