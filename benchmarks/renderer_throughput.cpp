@@ -1,6 +1,6 @@
 // localsigma example renderer — throughput per core: path-traced samples/s (pt) and mutations/s
-// (mlt with local and with global σ, retrace small step; the HSLT small step with local σ, whole
-// path and break-up chains, and break-up with the lobe draw) on every built-in scene, one thread,
+// (mlt with local and with global σ, retrace small step; the HSLT small step with local and with
+// global σ, whole path and break-up chains, and break-up with the lobe draw) on every built-in scene, one thread,
 // and the cost ratios printed side by side. Every iteration is a fresh render: the lobe draw's
 // MERL bins are fitted inside the timed loop, as a short render pays them.
 //
@@ -49,7 +49,7 @@ void pt(benchmark::State& st, std::string name) {
 }
 
 void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode, lsr::SmallStep small, lsr::HsltChain chain,
-         bool lobes) {
+         bool lobes, bool shadow) {
     const lsr::Scene& s = scene(name);
     lsr::RenderOptions o = options();
     o.integrator = lsr::Integrator::mlt;
@@ -57,6 +57,7 @@ void mlt(benchmark::State& st, std::string name, lsr::SigmaSource mode, lsr::Sma
     o.small_step = small;
     o.hslt.chain = chain;
     o.hslt.lobes = lobes;
+    o.sigma_shadow = shadow;
     double items = 0;
     for (auto _ : st) {
         lsr::RenderStats rs;
@@ -88,23 +89,39 @@ int main(int argc, char** argv) {
     for (const auto& n : names) {
         benchmark::RegisterBenchmark(("pt/" + n).c_str(), pt, n)->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false)
+                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false)
+                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_hslt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false)
+                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, false)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_hslt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
+                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, false)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_hslt_breakup_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, false)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_hslt_shadow/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
+                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, true)
+            ->UseManualTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("mlt_hslt_breakup_shadow/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, true)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_hslt_breakup_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false)
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("mlt_hslt_breakup_lobes/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, true)
+                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, true, false)
             ->UseManualTime()
             ->Unit(benchmark::kMillisecond);
     }
@@ -123,6 +140,23 @@ int main(int argc, char** argv) {
         const double lb = rep.rate["mlt_hslt_breakup_lobes/" + n];
         std::printf("  %-8s %14.0f %16.0f %16.0f %22.3f %16.0f %22.3f %18.0f %22.3f %18.0f %22.3f\n", n.c_str(), p, g,
                     l, l > 0 ? g / l : 0.0, h, h > 0 ? l / h : 0.0, b, b > 0 ? h / b : 0.0, lb, lb > 0 ? b / lb : 0.0);
+    }
+    // the cost of local σ in the HSLT move, two ways (goal ≤ 1.05):
+    //  - local/global: mutations/s with global σ over those with local σ, as a run pays it; the
+    //    two chains visit different states (other step sizes: other walks, other rejections);
+    //  - shadow/global: the global chain with the local σ also computed and discarded
+    //    (--sigma-shadow): the same states, so the ratio is the cost of computing σ alone
+    std::printf("\nHSLT move, cost per mutation of local sigma (goal <= 1.05):\n");
+    std::printf("  %-12s %14s %12s %13s %16s %15s %16s\n", "scene", "global mut/s", "local/global", "shadow/global",
+                "break-up global", "b-u local/glob", "b-u shadow/glob");
+    const auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    for (const auto& n : names) {
+        const double hg = rep.rate["mlt_hslt_global/" + n], hl = rep.rate["mlt_hslt_local/" + n];
+        const double hs = rep.rate["mlt_hslt_shadow/" + n];
+        const double bg = rep.rate["mlt_hslt_breakup_global/" + n], bl = rep.rate["mlt_hslt_breakup_local/" + n];
+        const double bs = rep.rate["mlt_hslt_breakup_shadow/" + n];
+        std::printf("  %-12s %14.0f %12.3f %13.3f %16.0f %15.3f %16.3f\n", n.c_str(), hg, ratio(hg, hl), ratio(hg, hs),
+                    bg, ratio(bg, bl), ratio(bg, bs));
     }
     return 0;
 }

@@ -427,10 +427,11 @@ void register_fused(const std::string& row, const M& model, const std::vector<C>
 /// eval_with_sigma_only<analytic>(assume_unit, …) (fused = true) or local_sigma_only (σ alone):
 /// the closed forms where the model has them (SliceDerivativeBsdf), no k, no normalisation.
 template <bool fused, class M, class C>
-void bench_lean(benchmark::State& state, const M* model, const std::vector<C>* set) {
+void bench_lean(benchmark::State& state, const M* model, const std::vector<C>* set, bool incident = false) {
     const C* cfg = opaque(set->data());
     model = opaque(model);
     ls::SigmaOptions opt{};
+    if (incident) opt.slice = ls::Slice::incident;  // what the HSLT renderer asks (i held)
     benchmark::DoNotOptimize(opt);
     const ls::CheckedSigmaOptions checked = opt.checked();
     std::size_t k = 0;
@@ -465,6 +466,8 @@ void register_lean(const std::string& row, const M& model, const std::vector<C>&
                                            [p, cs](benchmark::State& s) { bench_lean<true>(s, p, cs); }));
     configure(benchmark::RegisterBenchmark(("lean-sigma/" + row).c_str(),
                                            [p, cs](benchmark::State& s) { bench_lean<false>(s, p, cs); }));
+    configure(benchmark::RegisterBenchmark(("lean-incident/" + row).c_str(),
+                                           [p, cs](benchmark::State& s) { bench_lean<true>(s, p, cs, true); }));
 }
 
 /// The goal of the lean fused call: ≤ 1.6× one eval for GGX, ≤ 1.3× for the others.
@@ -615,25 +618,28 @@ void print_fused_table(const SummaryReporter& rep, const std::string& stat) {
 }
 
 /// The lean table: eval, the fused call (eval_with_sigma<analytic>), the lean fused call
-/// (eval_with_sigma_only<analytic>, assume_unit) and σ alone (local_sigma_only), × eval.
+/// (eval_with_sigma_only<analytic>, assume_unit) and σ alone (local_sigma_only), × eval; the
+/// last column is the lean fused call on the incident slice (the HSLT renderer's options).
 void print_lean_table(const SummaryReporter& rep, const std::string& stat) {
-    std::printf("| %-20s | %8s | %-18s | %-26s | %-18s |\n", "model/scalar", "eval ns", "fused ns (x)",
-                "lean fused ns (x, goal)", "sigma alone ns (x)");
-    std::printf("|%s|%s:|%s|%s|%s|\n", std::string(22, '-').c_str(), std::string(9, '-').c_str(),
-                std::string(20, '-').c_str(), std::string(28, '-').c_str(), std::string(20, '-').c_str());
+    std::printf("| %-20s | %8s | %-18s | %-26s | %-18s | %-18s |\n", "model/scalar", "eval ns", "fused ns (x)",
+                "lean fused ns (x, goal)", "sigma alone ns (x)", "incident slice (x)");
+    std::printf("|%s|%s:|%s|%s|%s|%s|\n", std::string(22, '-').c_str(), std::string(9, '-').c_str(),
+                std::string(20, '-').c_str(), std::string(28, '-').c_str(), std::string(20, '-').c_str(),
+                std::string(20, '-').c_str());
     int pass = 0, miss = 0;
     for (const std::string& row : lean_names()) {
         const double e = rep.ns(stat, "fused-eval/" + row);
         if (!std::isfinite(e)) continue;
         const double fu = rep.ns(stat, "fused-analytic/" + row), le = rep.ns(stat, "lean-fused/" + row),
-                     so = rep.ns(stat, "lean-sigma/" + row);
+                     so = rep.ns(stat, "lean-sigma/" + row), in = rep.ns(stat, "lean-incident/" + row);
         const bool is_lambert = row.rfind("Lambert", 0) == 0;  // the fixed cost: no goal
         const bool ok = le / e <= lean_target(row);
         if (!is_lambert) (ok ? pass : miss)++;
         char fused_cell[64] = "-";
         if (std::isfinite(fu)) std::snprintf(fused_cell, sizeof fused_cell, "%8.2f (%5.2fx)", fu, fu / e);
-        std::printf("| %-20s | %8.2f | %-18s | %8.2f (%5.2fx %-4s %3.1f) | %8.2f (%5.2fx) |\n", row.c_str(), e,
-                    fused_cell, le, le / e, is_lambert ? "" : (ok ? "PASS" : "MISS"), lean_target(row), so, so / e);
+        std::printf("| %-20s | %8.2f | %-18s | %8.2f (%5.2fx %-4s %3.1f) | %8.2f (%5.2fx) | %8.2f (%5.2fx) |\n",
+                    row.c_str(), e, fused_cell, le, le / e, is_lambert ? "" : (ok ? "PASS" : "MISS"), lean_target(row),
+                    so, so / e, in, in / e);
     }
     std::printf("%d PASS, %d MISS\n", pass, miss);
 }

@@ -235,6 +235,7 @@ Image render_mlt(const Scene& scene, const RenderOptions& opt, RenderStats& stat
                    opt.pixel_step * std::max(W, H),
                    opt.step,
                    resolve_sigma_modes(scene, opt.global_fit)};
+    ctx.sigma_table.checked = opt.sigma_options.checked();
     // Steps are used as given: no specular/diffuse classification by σ (the material decides).
     ctx.step.sigma_specular = 0;
     ctx.step.sigma_diffuse = std::numeric_limits<double>::infinity();

@@ -223,6 +223,9 @@ int main(int argc, char** argv) {
     add_choice(app, "--slice", opt.sigma_options.slice, kSliceNames, "σ slice [incident]");
     add_choice(app, "--measure", opt.sigma_options.measure, kMeasureNames, "σ measure [slope]");
     add_choice(app, "--sigma-method", opt.sigma_method, kMethodNames, "σ estimator [analytic]");
+    app.add_flag("--sigma-shadow", opt.sigma_shadow,
+                 "measurement aid: with --sigma global/median/lobe, also compute the local sigma at every vertex "
+                 "and discard it (the same chain; the time added is the cost of local sigma)");
     app.add_flag("--sigma-fallback-max", opt.sigma_fallback_max,
                  "a failed local σ estimate gives the step σ_max (the estimator's fallback) instead of the "
                  "material's global σ; for measuring the trap it makes (docs/results.md)");

@@ -90,6 +90,11 @@ struct RenderOptions {
     /// A failed local estimate gives the step the estimator's σ_max instead of the material's
     /// global σ (localsigma::hslt::step_sigma): for measuring the trap it makes (docs/results.md).
     bool sigma_fallback_max = false;
+    /// A measurement aid (--sigma-shadow): with a σ source other than local, the local σ is still
+    /// computed at every vertex where the source is asked, and discarded. The chain visits the
+    /// same states as without it, so the time it adds is the cost of local σ alone
+    /// (localsigma-bench-renderer, docs/performance.md).
+    bool sigma_shadow = false;
     /// --sigma global for materials without a scene "global_sigma" (docs/math.md §6.1).
     localsigma::GlobalFit global_fit = localsigma::GlobalFit::ndf_moment;
     std::size_t median_probe_paths = 4096;  ///< --sigma median: bootstrap paths resampled for the probe

@@ -82,9 +82,33 @@ SigmaModeTable resolve_sigma_modes(const Scene& scene, ls::GlobalFit fit) {
     return t;
 }
 
+namespace {
+/// --sigma local at a vertex (and the --sigma-shadow measurement).
+double local_mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, std::size_t m,
+                        const V3& i, const V3& o) {
+    // a failed estimate: the material's global σ (hslt::step_sigma), or with --sigma-fallback max
+    // the estimator's own σ_max (the trap docs/results.md measures)
+    if (opt.sigma_fallback_max)
+        return ls::local_sigma(scene.materials[m].bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
+    // σ alone with the options checked once; the unit entry when the directions are unit (the
+    // walk's and the path's directions are normalised; a degenerate segment is not)
+    std::optional<ls::CheckedSigmaOptions> own;
+    const ls::CheckedSigmaOptions& ck = t.checked ? *t.checked : own.emplace(opt.sigma_options.checked());
+    const auto unit = [](const V3& v) { return std::abs(glm::dot(v, v) - 1) <= 1e-9; };  // false for NaN
+    if (unit(i) && unit(o))
+        return hs::vertex_sigma(ls::assume_unit, hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m],
+                                opt.sigma_method, ck);
+    return hs::vertex_sigma(hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method, ck);
+}
+}  // namespace
+
 double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
                   const V3& o) {
     const std::size_t m = std::size_t(material);
+    if (opt.sigma_shadow && opt.sigma != SigmaSource::local) {            // the local σ's cost, its value unused
+        volatile double sink = local_mode_sigma(t, opt, scene, m, i, o);  // kept: a volatile store
+        (void)sink;
+    }
     switch (opt.sigma) {
         case SigmaSource::global:
             return hs::vertex_sigma(hs::SigmaMode::global, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
@@ -100,12 +124,7 @@ double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene
         case SigmaSource::local:
             break;
     }
-    // a failed estimate: the material's global σ (hslt::step_sigma), or with --sigma-fallback max
-    // the estimator's own σ_max (the trap docs/results.md measures)
-    if (opt.sigma_fallback_max)
-        return ls::local_sigma(scene.materials[m].bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
-    return hs::vertex_sigma(hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
-                            opt.sigma_options);
+    return local_mode_sigma(t, opt, scene, m, i, o);
 }
 
 ls::LocalLobes mode_lobes(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,

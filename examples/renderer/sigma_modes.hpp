@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "geometry.hpp"
@@ -38,6 +39,9 @@ struct SigmaModeTable {
     std::vector<double> table;
     std::vector<double> median;                 ///< σ of --sigma median (NaN until the probe ran)
     std::vector<std::uint64_t> median_samples;  ///< probe samples behind it (0: fell back to global)
+    /// The run's σ options checked once (SigmaOptions::checked()), set by the renderer; without
+    /// it mode_sigma checks RenderOptions::sigma_options per call.
+    std::optional<localsigma::CheckedSigmaOptions> checked;
 };
 
 /// The global and table values of every material of the scene for the given fit (materials whose

@@ -17,8 +17,8 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <type_traits>
 #include <random>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -60,18 +60,18 @@ std::vector<std::pair<const char*, AnyBsdf<double>>> models() {
     v.emplace_back("ggx", Ggx<double>(0.2, Fresnel<double>::dielectric(1.5), Masking::separable));
     v.emplace_back("beckmann_ndf", BeckmannNdf<double>(0.3));
     v.emplace_back("ggx_ndf", GgxNdf<double>(GgxDistribution<double>{0.1, 0.25}));
-    v.emplace_back("mixture", Mixture<double>({{0.4, Lambert<double>(Rgb<double>(0.5))}, {0.6, Beckmann<double>(0.2)}}));
-    v.emplace_back("coat", Layered<double, AnyBsdf<double>>(
-                               std::make_shared<const AnyBsdf<double>>(Ggx<double>(0.25, gold())), 0.1, 1.5,
-                               Rgb<double>(0.5, 1, 2), 0.25));
+    v.emplace_back("mixture",
+                   Mixture<double>({{0.4, Lambert<double>(Rgb<double>(0.5))}, {0.6, Beckmann<double>(0.2)}}));
+    v.emplace_back("coat",
+                   Layered<double, AnyBsdf<double>>(std::make_shared<const AnyBsdf<double>>(Ggx<double>(0.25, gold())),
+                                                    0.1, 1.5, Rgb<double>(0.5, 1, 2), 0.25));
     v.emplace_back("ctd", Ctd<double>(ctd_presets::glossy_plastic<double>()));
     v.emplace_back("glass", RoughDielectric<double>(0.25, 1.5, MicrofacetDistribution::ggx));
     return v;
 }
 
 bool has_closed_form(const AnyBsdf<double>& m) {
-    return std::visit([](const auto& x) { return SliceDerivativeBsdf<std::remove_cvref_t<decltype(x)>>; },
-                      m.variant());
+    return std::visit([](const auto& x) { return SliceDerivativeBsdf<std::remove_cvref_t<decltype(x)>>; }, m.variant());
 }
 
 /// Random directions: non-unit, some below the horizon, and the awkward ones.
@@ -213,7 +213,8 @@ void check_closed_form(const M& model, const SigmaOptions& opt, std::uint64_t se
         REQUIRE(std::isfinite(a.sigma));
         if (d.status == Status::zero_value || d.status == Status::non_finite) continue;
         if (std::abs(d.sigma2_raw) > 1e6) continue;  // g′ ≈ 0: the ratio is ill-conditioned
-        INFO("sigma2 closed " << a.sigma2_raw << " dual " << d.sigma2_raw << " jets " << j.sigma2_raw << " slice " << int(opt.slice) << " measure " << int(opt.measure));
+        INFO("sigma2 closed " << a.sigma2_raw << " dual " << d.sigma2_raw << " jets " << j.sigma2_raw << " slice "
+                              << int(opt.slice) << " measure " << int(opt.measure));
         REQUIRE(std::abs(a.sigma2_raw / d.sigma2_raw - 1) <= 1e-9);
         REQUIRE(std::abs(a.sigma2_raw / j.sigma2_raw - 1) <= 1e-9);
         const auto fused = eval_with_sigma_only<Method::analytic>(model, i, o, c);
@@ -228,7 +229,8 @@ void check_closed_form(const M& model, const SigmaOptions& opt, std::uint64_t se
     }
     // t = 0: the second-order form, the jets' own result
     const Vec3<double> n(0, 0, 1);
-    require_same_sigma(local_sigma_only<Method::analytic>(model, n, n, c), local_sigma<Method::analytic>(model, n, n, c));
+    require_same_sigma(local_sigma_only<Method::analytic>(model, n, n, c),
+                       local_sigma<Method::analytic>(model, n, n, c));
 }
 
 }  // namespace
@@ -242,7 +244,8 @@ TEST_CASE("the microfacet closed forms agree with the dual method", "[sigma][sig
             opt.measure = measure;
             opt.sigma_max = 1e3;
             for (Masking mk : {Masking::height_correlated, Masking::separable, Masking::none}) {
-                check_closed_form(Beckmann<double>(BeckmannDistribution<double>{0.05, 0.3}, gold(), mk), opt, 1, compared);
+                check_closed_form(Beckmann<double>(BeckmannDistribution<double>{0.05, 0.3}, gold(), mk), opt, 1,
+                                  compared);
                 check_closed_form(Ggx<double>(GgxDistribution<double>{0.4, 0.15}, Fresnel<double>::dielectric(1.5), mk),
                                   opt, 2, compared);
             }
@@ -307,8 +310,7 @@ TEST_CASE("sigma alone on hostile directions: statuses and never NaN", "[sigma][
     const Ggx<double> ggx(0.2, Fresnel<double>::dielectric(1.5));
     const CheckedSigmaOptions c = SigmaOptions{}.checked();
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    CHECK(local_sigma_only(ggx, Vec3<double>(nan, 0, 1), Vec3<double>(0, 0, 1), c).status ==
-          Status::invalid_direction);
+    CHECK(local_sigma_only(ggx, Vec3<double>(nan, 0, 1), Vec3<double>(0, 0, 1), c).status == Status::invalid_direction);
     CHECK(local_sigma_only(ggx, Vec3<double>(0.0), Vec3<double>(0, 0, 1), c).status == Status::invalid_direction);
     CHECK(local_sigma_only(ggx, Vec3<double>(0.3, 0, -1), Vec3<double>(0, 0, 1), c).status == Status::below_horizon);
     CHECK(local_sigma_only(assume_unit, ggx, Vec3<double>(0.6, 0, -0.8), Vec3<double>(0, 0, 1), c).status ==
@@ -321,4 +323,53 @@ TEST_CASE("sigma alone on hostile directions: statuses and never NaN", "[sigma][
     CHECK(s.status == Status::non_finite);
     CHECK(s.sigma == SigmaOptions{}.sigma_max);
 #endif
+}
+
+TEST_CASE("the CTD closed form agrees with the dual method", "[sigma][sigma_only][closed_form][ctd]") {
+    // every preset (plastic diffuse, conductors, diffraction on), and a plain EPD without diffraction
+    static_assert(SliceDerivativeBsdf<Ctd<double>> && SliceDerivativeBsdf<Ctd<float>>);
+    std::vector<Ctd<double>> models;
+    models.emplace_back(ctd_presets::glossy_plastic<double>());
+    models.emplace_back(ctd_presets::polished_aluminium<double>());
+    models.emplace_back(ctd_presets::satin_gold<double>());
+    CtdParams<double> plain;
+    plain.beta = 0.2;
+    plain.p = 1.6;
+    plain.masking = Masking::separable;
+    models.emplace_back(plain);
+    int compared = 0;
+    for (Slice slice : {Slice::difference, Slice::incident})
+        for (Measure measure : {Measure::slope, Measure::bsdf}) {
+            SigmaOptions opt;
+            opt.slice = slice;
+            opt.measure = measure;
+            opt.sigma_max = 1e3;
+            const CheckedSigmaOptions c = opt.checked();
+            std::mt19937_64 rng(11);
+            std::uniform_real_distribution<double> u(0.0, 1.0);
+            for (const Ctd<double>& m : models)
+                for (int n = 0; n < 300; ++n) {
+                    const auto dir = [&] {
+                        const double z = 0.05 + 0.95 * u(rng), phi = 2 * 3.141592653589793 * u(rng);
+                        const double r = std::sqrt(1 - z * z);
+                        return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
+                    };
+                    const Vec3<double> i = dir(), o = dir();
+                    const SigmaOnly a = local_sigma_only<Method::analytic>(m, i, o, c);
+                    const LocalSigma d = local_sigma<Method::dual>(m, i, o, c);
+                    INFO("slice " << int(slice) << " measure " << int(measure) << " i = (" << i.x << ", " << i.y << ", "
+                                  << i.z << "), o = (" << o.x << ", " << o.y << ", " << o.z << ")");
+                    REQUIRE(a.status == d.status);
+                    REQUIRE(std::isfinite(a.sigma));
+                    if (!d.ok() || std::abs(d.sigma2_raw) > 1e6) continue;
+                    INFO("sigma2 closed " << a.sigma2_raw << " dual " << d.sigma2_raw);
+                    REQUIRE(std::abs(a.sigma2_raw / d.sigma2_raw - 1) <= 1e-9);
+                    const auto fused = eval_with_sigma_only<Method::analytic>(m, i, o, c);
+                    const Rgb<double> f = m.eval(i, o);
+                    REQUIRE(std::abs(fused.f.x - f.x) <= 1e-11 * f.x);
+                    REQUIRE(std::abs(fused.f.z - f.z) <= 1e-11 * f.z);
+                    ++compared;
+                }
+        }
+    CHECK(compared > 3000);
 }

@@ -98,9 +98,12 @@ TEST_CASE("sigma modes: the default global fit and the lobe roughness of a Beckm
         opt.sigma = lsr::SigmaSource::global;
         CHECK(lsr::mode_sigma(t, opt, s, ring, i, o) == t.global[std::size_t(ring)]);
         opt.sigma = lsr::SigmaSource::local;
-        CHECK(lsr::mode_sigma(t, opt, s, ring, i, o) ==
-              localsigma::local_sigma(s.materials[std::size_t(ring)].bsdf, i, o, opt.sigma_method, opt.sigma_options)
-                  .sigma);
+        // the renderer takes σ alone (local_sigma_only: Beckmann's first-order closed form), equal
+        // to the jets' σ to rounding
+        const double full =
+            localsigma::local_sigma(s.materials[std::size_t(ring)].bsdf, i, o, opt.sigma_method, opt.sigma_options)
+                .sigma;
+        CHECK(std::abs(lsr::mode_sigma(t, opt, s, ring, i, o) / full - 1) <= 1e-12);
     }
 }
 
@@ -135,4 +138,30 @@ TEST_CASE("sigma modes: lobe follows the component, median is deterministic acro
     // the steps used exactly the median constant
     CHECK(mb.min == mb.median_sigma);
     CHECK(mb.max == mb.median_sigma);
+}
+
+TEST_CASE("sigma modes: the sigma shadow leaves the chain unchanged", "[renderer][sigma]") {
+    // --sigma-shadow computes the local σ and discards it: the global chain must visit the same
+    // states, so the image is bit for bit the one without it (what makes its time the cost of σ)
+    const lsr::Scene s = ring_scene(R"({"type": "ctd", "preset": "satin_gold"})");
+    lsr::RenderOptions opt;
+    opt.integrator = lsr::Integrator::mlt;
+    opt.small_step = lsr::SmallStep::hslt;
+    opt.sigma = lsr::SigmaSource::global;
+    opt.mutations_per_pixel = 20;
+    opt.bootstrap = 5000;
+    opt.threads = 1;
+    opt.progress = false;
+    lsr::RenderStats a, b;
+    const lsr::Image plain = lsr::render_mlt(s, opt, a);
+    opt.sigma_shadow = true;
+    const lsr::Image shadow = lsr::render_mlt(s, opt, b);
+    REQUIRE(a.hslt.steps > 1000);  // the HSLT move ran
+    CHECK(a.hslt.steps == b.hslt.steps);
+    CHECK(plain.rgb == shadow.rgb);
+    // and the local σ does change the chain (the comparison can fail)
+    opt.sigma_shadow = false;
+    opt.sigma = lsr::SigmaSource::local;
+    lsr::RenderStats c;
+    CHECK(lsr::render_mlt(s, opt, c).rgb != plain.rgb);
 }

@@ -52,6 +52,7 @@
 #include <string>
 
 #include "../core/slice.hpp"
+#include "concepts.hpp"
 #include "epd.hpp"
 #include "fresnel.hpp"
 #include "microfacet_reflection.hpp"
@@ -322,6 +323,118 @@ public:
             out[c] = fr[c] * term + diffuse_lobe(ci, co, c);
         }
         return out;
+    }
+
+    /// f and df/dε at the frame's configuration (SliceDerivativeBsdf): eval_jet's factors at
+    /// first order in double, sharing eval's intermediate values (D's x^p for its derivative
+    /// (ln P22)′ = −(p/β²)x^{p−1}·u′, e^{−kw·cc} = 1 − W for W′, Ŝ for Ŝ′), with the tangents of
+    /// MicrofacetReflection::eval_d1. On the difference slice cos θd, and with it F, A and ξ, is
+    /// constant; on the incident slice cos θd′ = i·h′ and F, L(cos θd) and the plastic diffuse
+    /// term's Fresnel transmittances are 1-D jets of their formulas. f̂² = |i_xy + o_xy|² (as eval),
+    /// (f̂²)′ = 2(s_x s_x′ + s_y s_y′), s = i + o.
+    LOCALSIGMA_HOST_DEVICE SliceValue1 eval_d1(const SliceFrame& fr, Slice slice) const {
+        SliceValue1 r;
+        const Vec3<double>&i = fr.i, &o = fr.o, &h = fr.h, &dh = fr.a_x_h;
+        const double ci = i.z, co = o.z;
+        if (!(ci > kMinCos && co > kMinCos)) return r;
+        const bool diff_slice = slice == Slice::difference;
+        Vec3<double> di(0.0), dO;
+        const double cd = dot(i, h);
+        double dcd = 0;
+        if (diff_slice) {
+            di = fr.a_x_i;
+            dO = fr.a_x_o;
+        } else {
+            dcd = dot(i, dh);
+            dO = (h * dcd + dh * cd) * 2.0;
+        }
+        // D = N/(β² cos⁴θh)·exp(−x^p), x = t²/β² + floor: (ln D)′ = −p·x^{p−1}·u′/β² + 4t
+        const double b2 = double(dist_.beta * dist_.beta), pp = double(dist_.p);
+        const double t = fr.t, c2 = h.z * h.z;
+        const double x = (h.x * h.x + h.y * h.y) / (c2 * b2) + detail::kEpdSlopeFloor;
+        const double xp = std::pow(x, pp);
+        const double d = h.z > 1e-60 ? std::exp(-xp) * (dist_.normalisation() / b2) / (c2 * c2) : 0.0;
+        double dln = -pp * (xp / x) / b2 * (2 * t * (1 + t * t)) + 4 * t;
+        // Λ of each direction and its derivative along the tangent (b² = β²tan²θ)
+        const auto lambda_d1 = [&](const Vec3<double>& v, const Vec3<double>& dv, double& l, double& dl) {
+            const double z2 = v.z * v.z, bb = (v.x * v.x + v.y * v.y) * b2 / z2;
+            const double dbb = 2 * (v.x * dv.x + v.y * dv.y) * b2 / z2 - 2 * bb * dv.z / v.z;
+            dist_.lambda_table().lambda_of_b2_d1(bb, l, dl);
+            dl *= dbb;
+        };
+        double li, dli, lo, dlo;
+        lambda_d1(i, di, li, dli);
+        lambda_d1(o, dO, lo, dlo);
+        double g = 1, dlng = 0;
+        switch (params_.masking) {
+            case Masking::height_correlated:
+                g = 1 / (1 + li + lo);
+                dlng = -(dli + dlo) * g;
+                break;
+            case Masking::separable:
+                g = 1 / ((1 + li) * (1 + lo));
+                dlng = -(dli / (1 + li) + dlo / (1 + lo));
+                break;
+            case Masking::none:
+                break;
+        }
+        const double ct = d * g / (4 * ci * co);
+        const double dct = ct * (dln + dlng - di.z / ci - dO.z / co), dg = g * dlng;
+        // Fresnel: constant on the difference slice, a 1-D jet on the incident slice
+        Rgb<double> fv, fd(0.0);
+        if (diff_slice) {
+            fv = params_.fresnel.eval(cd);
+        } else {
+            const Rgb<Dual1> fj = params_.fresnel.eval(Dual1(cd, dcd));
+            fv = Rgb<double>(fj.x.v, fj.y.v, fj.z.v);
+            fd = Rgb<double>(fj.x.d, fj.y.d, fj.z.d);
+        }
+        const Vec3<double> sum = i + o, ds = di + dO;
+        const double fhat2 = sum.x * sum.x + sum.y * sum.y, dfhat2 = 2 * (sum.x * ds.x + sum.y * ds.y);
+        const double cc = ci * co, dcc = di.z * co + ci * dO.z;
+        // the plastic diffuse term's (1 − F(cos θi))(1 − F(cos θo)), shared by the channels
+        Dual1 trans(1.0);
+        if (plastic_) {
+            const Dual1 eta(double(params_.fresnel.eta.x));
+            trans = (Dual1(1.0) - Fresnel<T>::fresnel_dielectric(Dual1(ci, di.z), eta)) *
+                    (Dual1(1.0) - Fresnel<T>::fresnel_dielectric(Dual1(co, dO.z), eta));
+        }
+        for (int c = 0; c < 3; ++c) {
+            double term = ct, dterm = dct;
+            if (diffraction_on_) {
+                const double k4 = 4 * kappa_[ch(c)];
+                // 1 − A = −expm1(−k4·y), y = cos θd·L(cos θd)
+                double y, dy = 0;
+                if (diff_slice) {
+                    y = cd * l_of_mu(cd, c);
+                } else {
+                    const Dual1 yj = Dual1(cd, dcd) * l_of_mu(Dual1(cd, dcd), c);
+                    y = yj.v;
+                    dy = yj.d;
+                }
+                const double em = std::expm1(-k4 * y), loss = -em, dloss = k4 * (1 + em) * dy;
+                // W = −expm1(−kw·cc): W′ = kw·(1 − W)·cc′
+                const double kw = k4 * mean_facet_cos_, ew = std::expm1(-kw * cc);
+                const double w = -ew, dw = kw * (1 + ew) * dcc;
+                // ξ = q/(1 + q), q = Q·cos²θd: ξ′ = Q/(1 + q)²·2cos θd·cos θd′
+                const double qq = share_q_[ch(c)], q0 = qq * cd * cd;
+                const double xi = q0 / (1 + q0), dxi = qq / ((1 + q0) * (1 + q0)) * 2 * cd * dcd;
+                // Ŝ = K(1 + b′²f̂²)^m: Ŝ′ = m·b′²·Ŝ/(1 + b′²f̂²)·(f̂²)′
+                const double bq = bprime2_[ch(c)], den = 1 + bq * fhat2, m = spec_exp_;
+                const double sp = spec_norm0_ * bq * std::exp(m * std::log1p(bq * fhat2));
+                const double dsp = m * bq * sp / den * dfhat2;
+                const double omx = 1 - xi, domx = -dxi;
+                term = (1 - omx * loss) * ct + omx * w * g * sp;
+                dterm = -(domx * loss + omx * dloss) * ct + (1 - omx * loss) * dct + (domx * w + omx * dw) * g * sp +
+                        omx * w * (dg * sp + g * dsp);
+            }
+            // diffuse_lobe: ρ_d/π, or ρ·(1 − F(cos θi))(1 − F(cos θo)) (cos θi, cos θo move on both slices)
+            const double scale = diffuse_scale_[ch(c)];
+            const double dif = scale > 0 ? scale * trans.v : 0.0, ddif = scale > 0 ? scale * trans.d : 0.0;
+            r.f[c] = fv[c] * term + dif;
+            r.df[c] = fd[c] * term + fv[c] * dterm + ddif;
+        }
+        return r;
     }
 
     // ---- sampling ------------------------------------------------------------------------------

@@ -252,6 +252,30 @@ public:
         l2 = lam_ss * s1 * s1 + lam_s * s2;
     }
 
+    /// Λ(b²) and dΛ/db² only (the first-order closed forms; lambda_of_b2_derivs without Λ″).
+    LOCALSIGMA_HOST_DEVICE void lambda_of_b2_d1(double b2, double& l0, double& l1) const {
+        const double b2_cut = 1.0 / (a_cut_ * a_cut_);
+        if (!(b2 > b2_cut)) {
+            l0 = l1 = 0;
+            return;
+        }
+        if (b2 > 1.0 / (kAMin * kAMin)) {
+            const double r = std::sqrt(b2);
+            l0 = c1_ * r - 0.5 + 0.5 * p0_ / r;
+            l1 = (c1_ - 0.5 * p0_ / (r * r)) / (2 * r);
+            return;
+        }
+        const double s = -0.5 * std::log(b2);
+        const std::size_t k = segment(s);
+        const double tau = (s - (s_min_ + double(k) * step_)) / step_;
+        const auto& c = coef_[k];
+        const double psi = ((((c[5] * tau + c[4]) * tau + c[3]) * tau + c[2]) * tau + c[1]) * tau + c[0];
+        const double psi_s = ((((5 * c[5] * tau + 4 * c[4]) * tau + 3 * c[3]) * tau + 2 * c[2]) * tau + c[1]) / step_;
+        const double e2ps = std::exp(2 * p_ * s);
+        l0 = std::exp(psi - e2ps - s);
+        l1 = l0 * (psi_s - 2 * p_ * e2ps - 1) * (-0.5 / b2);  // Λ_s·ds/db², ds/db² = −1/(2b²)
+    }
+
     /// Λ along a jet of b² (Method::analytic): chain() with the closed-form derivatives.
     template <class J>
     LOCALSIGMA_HOST_DEVICE J lambda_jet(const J& b2) const {

@@ -120,7 +120,8 @@ LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const
 /// forms), with options checked once.
 template <Bsdf M>
 LOCALSIGMA_HOST_DEVICE double vertex_sigma(SigmaMode mode, const M& model, const Vec3<double>& i, const Vec3<double>& o,
-                                           double global_sigma, Method method, const CheckedSigmaOptions& sigma_options) {
+                                           double global_sigma, Method method,
+                                           const CheckedSigmaOptions& sigma_options) {
     if (mode == SigmaMode::global) return global_sigma;
     return step_sigma(local_sigma_only(model, i, o, method, sigma_options), global_sigma);
 }
