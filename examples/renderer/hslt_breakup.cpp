@@ -286,7 +286,8 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
             return false;
         }
     }
-    fy = path_contribution(s, y, rgb_y);
+    thread_local std::vector<double> sigma_y;  // σ from the fused evaluation, for hslt_prepare
+    fy = c.fused ? path_contribution(s, y, rgb_y, c.fused, sigma_y) : path_contribution(s, y, rgb_y);
     if (!(fy > 0)) {
         ++st.zero_contribution;
         return false;
@@ -308,7 +309,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     }
     // the proposal's cache: σ, budget, lens data and pmf at y; the same shape of path, side and
     // type at every vertex, else the reverse move could not return to x
-    if (!hslt_prepare(c, y, cy)) {
+    if (!hslt_prepare(c, y, cy, c.fused ? &sigma_y : nullptr)) {
         ++st.state_failures;
         return false;
     }

@@ -272,7 +272,7 @@ WalkResult manifold_walk(const HsltOptions& o, const V3& first, const V3& last, 
     return WalkResult::converged;
 }
 
-bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
+bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const std::vector<double>* sigma_hint) {
     const Scene& s = c.s;
     cache.key_x = p.x;
     cache.key_y = p.y;
@@ -362,7 +362,19 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache) {
             const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
             const V3 wi = Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in);
             const V3 wo = Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in);
-            sigma = c.sigma(*m, wi, wo);
+            if (c.fused && !m->transmissive()) {
+                // σ where path_contribution evaluates f (vertex_local's frame), so that the fused
+                // evaluation of a proposal and this one of any state give the same σ bit for bit
+                const bool hinted = sigma_hint && j < sigma_hint->size() && !std::isnan((*sigma_hint)[j]);
+                if (hinted) {
+                    sigma = (*sigma_hint)[j];
+                } else {
+                    const VertexLocal L = vertex_local(s, p, int(j) + 1);
+                    sigma = c.sigma(*m, L.i, L.o);
+                }
+            } else {
+                sigma = c.sigma(*m, wi, wo);
+            }
             if (c.opt.lobes) cache.lobes[j] = c.lobes(*m, wi, wo);
             if (mixture || c.opt.temper != 1) sigma_broad = c.global_sigma(*m);
             if (c.opt.temper != 1) sigma = hs::tempered_sigma(sigma, sigma_broad, c.opt.temper);
@@ -521,7 +533,8 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         ++st.side_failures;
         return false;
     }
-    fy = path_contribution(s, y, rgb_y);
+    thread_local std::vector<double> sigma_y;  // σ from the fused evaluation, for hslt_prepare
+    fy = c.fused ? path_contribution(s, y, rgb_y, c.fused, sigma_y) : path_contribution(s, y, rgb_y);
     if (!(fy > 0)) {
         ++st.zero_contribution;
         return false;
@@ -540,7 +553,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
         return false;
     }
     // the reverse step, σ and the determinant at the proposal
-    if (!hslt_prepare(c, y, cy)) {
+    if (!hslt_prepare(c, y, cy, c.fused ? &sigma_y : nullptr)) {
         ++st.state_failures;
         return false;
     }
@@ -581,6 +594,11 @@ SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rn
         [&c](const Material& m) { return c.sigma_table.global[std::size_t(&m - c.s.materials.data())]; },
         [&c](const Material& m, const V3& i, const V3& o) {
             return mode_lobes(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
+        },
+        [&c](const Material& m, const V3& i, const V3& o) {
+            FusedVertex r;
+            r.sigma = vertex_sigma_with_f(c, m, i, o, r.f);
+            return r;
         },
         scratch.hslt_scale};
     SmallStepResult r;

@@ -38,6 +38,10 @@ struct HsltContext {
     std::function<double(const Material&)> global_sigma;
     /// The lobe view at a glossy vertex (HsltOptions::lobes), directions as for `sigma`.
     std::function<localsigma::LocalLobes(const Material&, const V3& i, const V3& o)> lobes;
+    /// f and σ at a glossy vertex of a reflecting material from one call, directions as for
+    /// `sigma` (the proposal's path_contribution then hands σ to hslt_prepare); empty: f and σ
+    /// are evaluated apart.
+    FusedVertexFn fused;
     /// The chain's step factor (adapted during burn-in, RenderOptions::adapt_steps): every step
     /// L_j of the proposal, both mixture components, is scale·L_j, at x and at y alike.
     double scale = 1;
@@ -65,7 +69,10 @@ void step_singular_values(const localsigma::hslt::Step2& L, double& l1, double& 
 bool sides_kept(const Scene& s, const HsltCache& cx, const Path& y, std::size_t from);
 
 /// Fills the cache of path p (f(p) > 0). false (and cache.ok = false) if p is not walkable.
-bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache);
+/// sigma_hint: σ per inner vertex from path_contribution's fused evaluation of the same path
+/// (NaN where it has none); σ is then not computed again.
+bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache,
+                  const std::vector<double>* sigma_hint = nullptr);
 
 /// The camera's film map ∂u/∂x_1 (pixels per unit tangent displacement along the frame s, t) at
 /// a point p seen from the camera; column-major (M[0] = ∂u/∂a, M[1] = ∂u/∂b).

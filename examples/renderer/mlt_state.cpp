@@ -31,6 +31,9 @@ int last_break(const Scene& s, const Path& p) {
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o) {
     return mode_sigma(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
 }
+double vertex_sigma_with_f(const MltContext& c, const Material& m, const V3& i, const V3& o, Rgb& f) {
+    return mode_sigma_with_f(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o, f);
+}
 
 namespace {
 

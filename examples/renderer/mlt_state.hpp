@@ -78,6 +78,8 @@ int last_break(const Scene& s, const Path& p);
 /// σ at a vertex with local directions (i, o) in the material's BSDF frame (a transmitting
 /// material seen from inside: mirrored, Material::eval), from the mode opt.sigma (sigma_modes.hpp).
 double vertex_sigma(const MltContext& c, const Material& m, const V3& i, const V3& o);
+/// The same with f(i, o) of the material from the same call (mode_sigma_with_f).
+double vertex_sigma_with_f(const MltContext& c, const Material& m, const V3& i, const V3& o, Rgb& f);
 
 /// Whether two lists of vertex types are equal (a move keeps each vertex's type; docs/renderer.md §5.2).
 bool same_types(const std::vector<localsigma::hslt::VertexType>& a, const std::vector<localsigma::hslt::VertexType>& b);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace lsr {
 
@@ -29,9 +30,12 @@ void light_side_local(const Path& p, int j, V3& i, V3& o, V3& wo) {
     o = fr.to_local(wo);
 }
 
-double path_contribution(const Scene& s, const Path& p, Rgb& rgb) {
+namespace {
+
+double contribution(const Scene& s, const Path& p, Rgb& rgb, const FusedVertexFn* fused, std::vector<double>* sigma) {
     rgb = Rgb(0);
     const int k = p.k();
+    if (sigma) sigma->assign(std::size_t(std::max(k - 1, 0)), std::numeric_limits<double>::quiet_NaN());
     if (k < 1) return 0;
     Rgb f(1);
     for (int j = 1; j < k; ++j) {
@@ -43,7 +47,15 @@ double path_contribution(const Scene& s, const Path& p, Rgb& rgb) {
         const V3 wi = L.frame.to_world(L.i);
         if (!scattering_ok(*m, ng, wi, L.wo, L.i.z, L.o.z)) return 0;
         const double cos_next = std::abs(glm::dot(p.v[std::size_t(j)].n, L.wo));
-        f *= m->eval(L.i, L.o, seen_from_inside(*m, ng, wi)) * (std::abs(L.o.z) * cos_next / L.d2);
+        Rgb fj;
+        if (fused && m->kind != localsigma::hslt::VertexClass::diffuse && !m->transmissive()) {
+            const FusedVertex r = (*fused)(*m, L.i, L.o);  // = m->eval(L.i, L.o) and the step's σ
+            fj = r.f;
+            (*sigma)[std::size_t(j - 1)] = r.sigma;
+        } else {
+            fj = m->eval(L.i, L.o, seen_from_inside(*m, ng, wi));
+        }
+        f *= fj * (std::abs(L.o.z) * cos_next / L.d2);
     }
     const Vertex& xl = p.v.back();
     const Shape& light = s.shapes[std::size_t(xl.shape)];
@@ -54,6 +66,15 @@ double path_contribution(const Scene& s, const Path& p, Rgb& rgb) {
     if (!finite3(f)) return 0;
     rgb = f;
     return std::max(0.0, luminance(f));
+}
+
+}  // namespace
+
+double path_contribution(const Scene& s, const Path& p, Rgb& rgb) { return contribution(s, p, rgb, nullptr, nullptr); }
+
+double path_contribution(const Scene& s, const Path& p, Rgb& rgb, const FusedVertexFn& fused,
+                         std::vector<double>& sigma) {
+    return contribution(s, p, rgb, &fused, &sigma);
 }
 
 }  // namespace lsr

@@ -14,6 +14,7 @@
 #include <localsigma/hslt/half_vector_space.hpp>
 
 #include <cmath>
+#include <functional>
 
 #include <vector>
 
@@ -40,6 +41,20 @@ struct Path {
 
 /// Luminance f of a path (0 if invalid); the RGB contribution in `rgb`.
 double path_contribution(const Scene& s, const Path& p, Rgb& rgb);
+
+/// f and the step's σ at one vertex from one call (the HSLT move's fused evaluation), for
+/// directions in the vertex frame of vertex_local.
+struct FusedVertex {
+    Rgb f{0.0};
+    double sigma = 0;
+};
+using FusedVertexFn = std::function<FusedVertex(const Material&, const V3& i, const V3& o)>;
+
+/// The same contribution with f at every glossy vertex of a reflecting material taken from
+/// `fused`, whose σ goes to sigma[j − 1] (NaN at the other vertices, and past a vertex where the
+/// path fails). The directions are vertex_local's, the frame σ is defined in (hslt_prepare).
+double path_contribution(const Scene& s, const Path& p, Rgb& rgb, const FusedVertexFn& fused,
+                         std::vector<double>& sigma);
 
 using Frame = localsigma::Frame<double>;
 

@@ -84,23 +84,42 @@ SigmaModeTable resolve_sigma_modes(const Scene& scene, ls::GlobalFit fit) {
 
 namespace {
 /// --sigma local at a vertex (and the --sigma-shadow measurement).
+/// With f given: f = bsdf.eval(i, o) from the same call (eval_with_sigma_only), σ bit for bit
+/// the one without it.
 double local_mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, std::size_t m,
-                        const V3& i, const V3& o) {
+                        const V3& i, const V3& o, Rgb* f = nullptr) {
+    const auto& bsdf = scene.materials[m].bsdf;
     // a failed estimate: the material's global σ (hslt::step_sigma), or with --sigma-fallback max
     // the estimator's own σ_max (the trap docs/results.md measures)
-    if (opt.sigma_fallback_max)
-        return ls::local_sigma(scene.materials[m].bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
+    if (opt.sigma_fallback_max) {
+        if (f) *f = bsdf.eval(i, o);
+        return ls::local_sigma(bsdf, i, o, opt.sigma_method, opt.sigma_options).sigma;
+    }
     // σ alone with the options checked once; the unit entry when the directions are unit (the
     // walk's and the path's directions are normalised; a degenerate segment is not)
     std::optional<ls::CheckedSigmaOptions> own;
     const ls::CheckedSigmaOptions& ck = t.checked ? *t.checked : own.emplace(opt.sigma_options.checked());
     const auto unit = [](const V3& v) { return std::abs(glm::dot(v, v) - 1) <= 1e-9; };  // false for NaN
-    if (unit(i) && unit(o))
-        return hs::vertex_sigma(ls::assume_unit, hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m],
-                                opt.sigma_method, ck);
-    return hs::vertex_sigma(hs::SigmaMode::local, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method, ck);
+    const bool u = unit(i) && unit(o);
+    if (f) {
+        const auto r = u ? ls::eval_with_sigma_only(ls::assume_unit, bsdf, i, o, opt.sigma_method, ck)
+                         : ls::eval_with_sigma_only(bsdf, i, o, opt.sigma_method, ck);
+        *f = r.f;
+        return hs::step_sigma(r.sigma, t.global[m]);
+    }
+    if (u)
+        return hs::vertex_sigma(ls::assume_unit, hs::SigmaMode::local, bsdf, i, o, t.global[m], opt.sigma_method, ck);
+    return hs::vertex_sigma(hs::SigmaMode::local, bsdf, i, o, t.global[m], opt.sigma_method, ck);
 }
 }  // namespace
+
+double mode_sigma_with_f(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,
+                         const V3& i, const V3& o, Rgb& f) {
+    const std::size_t m = std::size_t(material);
+    if (opt.sigma == SigmaSource::local) return local_mode_sigma(t, opt, scene, m, i, o, &f);
+    f = scene.materials[m].bsdf.eval(i, o);
+    return mode_sigma(t, opt, scene, material, i, o);
+}
 
 double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
                   const V3& o) {

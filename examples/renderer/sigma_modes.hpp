@@ -52,6 +52,11 @@ SigmaModeTable resolve_sigma_modes(const Scene& scene, localsigma::GlobalFit fit
 double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
                   const V3& o);
 
+/// The same with f = bsdf.eval(i, o) of the material from the same call where the mode is local
+/// (eval_with_sigma_only; σ bit for bit mode_sigma's), else from eval.
+double mode_sigma_with_f(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,
+                         const V3& i, const V3& o, Rgb& f);
+
 /// The lobe view at a vertex of material `material` with local directions i, o (the HSLT move's
 /// lobe draw, HsltOptions::lobes): localsigma::local_lobes with the run's σ method and options,
 /// a diffuse component at HsltOptions::diffuse_sigma. A material that is a MERL table itself is

@@ -80,6 +80,7 @@ struct Fixture {
                          1.0,
                          [](const lsr::Material&, const V3&, const V3&) { return 0.1; },
                          [](const lsr::Material&) { return 0.1; },
+                         {},
                          {}};
     std::vector<const lsr::Geometry*> geo(const lsr::Path& p) const {
         std::vector<const lsr::Geometry*> g;
@@ -315,4 +316,48 @@ TEST_CASE("hslt break-up: the light step's densities against finite differences"
                 CHECK(back.log_reverse == Approx(st.log_forward).margin(1e-9));
             }
     }
+}
+
+TEST_CASE("hslt: the fused evaluation gives the plain contribution and hslt_prepare's sigma", "[renderer][hslt]") {
+    // path_contribution with a fused f + σ hook: the same contribution as with eval (to rounding:
+    // the hook's f is eval's), σ handed to hslt_prepare at every glossy vertex, and a cache
+    // prepared from that hint equal to one prepared without it (σ computed at the same directions)
+    Fixture fx;
+    const auto sigma_of = [](const lsr::Material& m, const V3& i, const V3& o) {
+        return localsigma::local_sigma(m.bsdf, i, o, localsigma::hslt::incident_slice()).sigma;
+    };
+    fx.ctx.sigma = sigma_of;
+    int calls = 0;
+    fx.ctx.fused = [&](const lsr::Material& m, const V3& i, const V3& o) {
+        ++calls;
+        return lsr::FusedVertex{m.bsdf.eval(i, o), sigma_of(m, i, o)};
+    };
+    int tested = 0;
+    for (double u = 0.3; u < 0.7; u += 0.05)
+        for (int bounces = 1; bounces <= 2; ++bounces) {
+            const lsr::Path p = mirror_path(fx.s, u * 64, 0.55 * 48, bounces);
+            if (p.v.empty()) continue;
+            lsr::Rgb rgb_plain, rgb_fused;
+            std::vector<double> sigma;
+            const double plain = lsr::path_contribution(fx.s, p, rgb_plain);
+            calls = 0;
+            const double fused = lsr::path_contribution(fx.s, p, rgb_fused, fx.ctx.fused, sigma);
+            if (!(plain > 0)) continue;
+            CHECK(fused == plain);  // the hook's f is eval's here, so the product is the same
+            CHECK(calls == bounces);
+            REQUIRE(sigma.size() == std::size_t(bounces));
+            for (double s : sigma) CHECK(std::isfinite(s));
+            lsr::HsltCache with, without;
+            const bool a = lsr::hslt_prepare(fx.ctx, p, with, &sigma);
+            const bool b = lsr::hslt_prepare(fx.ctx, p, without);
+            REQUIRE(a == b);
+            if (!a) continue;
+            for (std::size_t j = 0; j < with.steps.size(); ++j) CHECK(with.steps[j].sigma == without.steps[j].sigma);
+            // and the hint is what it uses: a different one changes the steps
+            std::vector<double> other(sigma.size(), 0.37);
+            lsr::HsltCache forced;
+            if (lsr::hslt_prepare(fx.ctx, p, forced, &other)) CHECK(forced.steps[0].sigma == 0.37);
+            ++tested;
+        }
+    CHECK(tested >= 4);
 }
