@@ -113,21 +113,10 @@ double local_mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const
 }
 }  // namespace
 
-double mode_sigma_with_f(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,
-                         const V3& i, const V3& o, Rgb& f) {
-    const std::size_t m = std::size_t(material);
-    if (opt.sigma == SigmaSource::local) return local_mode_sigma(t, opt, scene, m, i, o, &f);
-    f = scene.materials[m].bsdf.eval(i, o);
-    return mode_sigma(t, opt, scene, material, i, o);
-}
-
-double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
-                  const V3& o) {
-    const std::size_t m = std::size_t(material);
-    if (opt.sigma_shadow && opt.sigma != SigmaSource::local) {            // the local σ's cost, its value unused
-        volatile double sink = local_mode_sigma(t, opt, scene, m, i, o);  // kept: a volatile store
-        (void)sink;
-    }
+namespace {
+/// The mode's σ, without the shadow computation.
+double mode_sigma_plain(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, std::size_t m,
+                        const V3& i, const V3& o) {
     switch (opt.sigma) {
         case SigmaSource::global:
             return hs::vertex_sigma(hs::SigmaMode::global, scene.materials[m].bsdf, i, o, t.global[m], opt.sigma_method,
@@ -144,6 +133,32 @@ double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene
             break;
     }
     return local_mode_sigma(t, opt, scene, m, i, o);
+}
+}  // namespace
+
+double mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material, const V3& i,
+                  const V3& o) {
+    const std::size_t m = std::size_t(material);
+    if (opt.sigma_shadow && opt.sigma != SigmaSource::local) {            // the local σ's cost, its value unused
+        volatile double sink = local_mode_sigma(t, opt, scene, m, i, o);  // kept: a volatile store
+        (void)sink;
+    }
+    return mode_sigma_plain(t, opt, scene, m, i, o);
+}
+
+double mode_sigma_with_f(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,
+                         const V3& i, const V3& o, Rgb& f) {
+    const std::size_t m = std::size_t(material);
+    if (opt.sigma == SigmaSource::local) return local_mode_sigma(t, opt, scene, m, i, o, &f);
+    if (!opt.sigma_shadow) {
+        f = scene.materials[m].bsdf.eval(i, o);
+        return mode_sigma(t, opt, scene, material, i, o);
+    }
+    // --sigma-shadow where f and σ are fused: f from the fused local call (what a local run pays),
+    // its σ discarded; the mode's own σ without a second shadow computation
+    volatile double sink = local_mode_sigma(t, opt, scene, m, i, o, &f);
+    (void)sink;
+    return mode_sigma_plain(t, opt, scene, m, i, o);
 }
 
 ls::LocalLobes mode_lobes(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, int material,

@@ -142,7 +142,7 @@ TEST_CASE("sigma modes: lobe follows the component, median is deterministic acro
 
 TEST_CASE("sigma modes: the sigma shadow leaves the chain unchanged", "[renderer][sigma]") {
     // --sigma-shadow computes the local σ and discards it: the global chain must visit the same
-    // states, so the image is bit for bit the one without it (what makes its time the cost of σ)
+    // states (what makes its time the cost of σ)
     const lsr::Scene s = ring_scene(R"({"type": "ctd", "preset": "satin_gold"})");
     lsr::RenderOptions opt;
     opt.integrator = lsr::Integrator::mlt;
@@ -158,7 +158,16 @@ TEST_CASE("sigma modes: the sigma shadow leaves the chain unchanged", "[renderer
     const lsr::Image shadow = lsr::render_mlt(s, opt, b);
     REQUIRE(a.hslt.steps > 1000);  // the HSLT move ran
     CHECK(a.hslt.steps == b.hslt.steps);
-    CHECK(plain.rgb == shadow.rgb);
+    // the same chain: the same acceptances; f at the glossy vertices comes from the fused local
+    // call (as a local run takes it), equal to eval to rounding, so the images agree to rounding
+    CHECK(a.small_accepted == b.small_accepted);
+    CHECK(a.large_accepted == b.large_accepted);
+    REQUIRE(plain.rgb.size() == shadow.rgb.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < plain.rgb.size(); ++k)
+        worst = std::max(
+            worst, double(std::abs(plain.rgb[k] - shadow.rgb[k])) / std::max(1e-30, double(std::abs(plain.rgb[k]))));
+    CHECK(worst <= 1e-6);
     // and the local σ does change the chain (the comparison can fail)
     opt.sigma_shadow = false;
     opt.sigma = lsr::SigmaSource::local;
