@@ -7,6 +7,8 @@
 # loop itself costs a few instructions per call (overhead/loop). Usage:
 #   benchmarks/callgrind_counts.sh build/bench/benchmarks/localsigma-bench-sigma
 # LOCALSIGMA_CALLGRIND_MODELS="CtdPlastic CoatOnCopper" restricts it to some rows.
+# LOCALSIGMA_CALLGRIND_LEAN=1 counts the lean forms (σ alone, assume_unit, the closed forms;
+# rows LOCALSIGMA_CALLGRIND_LEAN_ROWS).
 # LOCALSIGMA_CALLGRIND_FUSED=1 counts the fused cells instead (eval_with_sigma<method> against
 # eval alone, "fused-*/<model>/<scalar>"); LOCALSIGMA_CALLGRIND_FUSED_ROWS restricts those rows.
 set -euo pipefail
@@ -37,6 +39,26 @@ table_row() {
   done
   echo "$line"
 }
+
+if [ "${LOCALSIGMA_CALLGRIND_LEAN:-0}" = 1 ]; then
+  # the lean forms against eval: fused eval_with_sigma<analytic>, the lean fused call
+  # (eval_with_sigma_only<analytic>, assume_unit), σ alone (local_sigma_only) and the lean fused
+  # call on the incident slice
+  printf '| %-20s | %9s | %-18s | %-18s | %-18s | %-18s |\n' model/scalar "eval Ir" "fused Ir (x)" "lean fused Ir (x)" "sigma alone Ir (x)" "incident Ir (x)"
+  printf '|----------------------|----------:|--------------------|--------------------|--------------------|--------------------|\n'
+  for row in ${LOCALSIGMA_CALLGRIND_LEAN_ROWS:-Lambert/double Beckmann/double Beckmann/float Ggx/double Ggx/float CtdPlastic/double CtdPlastic/float CoatOnCopper/double CoatOnCopper/float}; do
+    e=$(count "fused-eval/$row")
+    line=$(printf "| %-20s | %9d |" "$row" "$e")
+    for cell in fused-analytic lean-fused lean-sigma lean-incident; do
+      if [ "$cell" = fused-analytic ] && [ "${row%%/*}" = Lambert ]; then line+=$(printf " %-18s |" "-"); continue; fi
+      v=$(count "$cell/$row")
+      line+=$(printf " %6d (%6.2fx)     |" "$v" "$(echo "$v / $e" | bc -l)")
+    done
+    echo "$line"
+  done
+  echo "loop overhead: $(count overhead/loop) instructions per iteration (included above)"
+  exit 0
+fi
 
 if [ "${LOCALSIGMA_CALLGRIND_FUSED:-0}" = 1 ]; then
   printf '| %-20s | %9s | %-21s | %-21s | %-21s |\n' model/scalar "eval Ir" "fused analytic Ir (x)" "fused dual Ir (x)" "fused fd Ir (x)"
