@@ -632,7 +632,9 @@ void print_lean_table(const SummaryReporter& rep, const std::string& stat) {
         if (!std::isfinite(e)) continue;
         const double fu = rep.ns(stat, "fused-analytic/" + row), le = rep.ns(stat, "lean-fused/" + row),
                      so = rep.ns(stat, "lean-sigma/" + row), in = rep.ns(stat, "lean-incident/" + row);
-        const bool is_lambert = row.rfind("Lambert", 0) == 0;  // the fixed cost: no goal
+        // the fixed cost (Lambert) and the models without a goal of their own
+        const bool is_lambert = !(row.rfind("Beckmann/", 0) == 0 || row.rfind("Ggx", 0) == 0 ||
+                                  row.rfind("Ctd", 0) == 0 || row.rfind("CoatOnCopper", 0) == 0);
         const bool ok = le / e <= lean_target(row);
         if (!is_lambert) (ok ? pass : miss)++;
         char fused_cell[64] = "-";
@@ -754,6 +756,11 @@ int main(int argc, char** argv) {
     register_lean("CtdPlastic/float", mf.ctd, float_configs(config_set_issue3()), false);
     register_lean("CoatOnCopper/double", m.coat, extra, false);
     register_lean("CoatOnCopper/float", mf.coat, float_configs(config_set_issue3()), false);
+    // the other models (no goal of their own): the NDF lobe's closed form, a mixture (its lobes'
+    // jets), an AnyBsdf holding the Beckmann (one visit, then the Beckmann's closed form)
+    register_lean("BeckmannNdf/double", m.beckmann_ndf, core, true);
+    register_lean("Mixture/double", m.mixture, core, true);
+    register_lean("AnyBsdf/double", m.any_beckmann, core, true);
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);
