@@ -16,22 +16,13 @@
 
 #include <localsigma/localsigma.hpp>
 
+#include "../support/sigma_compare.hpp"
+
 using namespace localsigma;
+using localsigma::test::require_same;
+using localsigma::test::same;
 
 namespace {
-
-bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
-
-void require_same(const LocalSigma& a, const LocalSigma& b) {
-    REQUIRE(a.status == b.status);
-    REQUIRE(a.method == b.method);
-    REQUIRE(same(a.sigma, b.sigma));
-    REQUIRE(same(a.sigma2, b.sigma2));
-    REQUIRE(same(a.sigma2_raw, b.sigma2_raw));
-    REQUIRE(same(a.k, b.k));
-    REQUIRE(same(a.ln_k, b.ln_k));
-    REQUIRE(same(a.t, b.t));
-}
 
 std::vector<SigmaOptions> option_cases() {
     const double nan = std::numeric_limits<double>::quiet_NaN();

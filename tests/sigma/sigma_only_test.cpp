@@ -24,30 +24,14 @@
 
 #include <localsigma/localsigma.hpp>
 
+#include "../support/sigma_compare.hpp"
+
 using namespace localsigma;
+using localsigma::test::require_same;
+using localsigma::test::require_same_sigma;
+using localsigma::test::same;
 
 namespace {
-
-bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
-
-void require_same_sigma(const SigmaOnly& a, const LocalSigma& b) {
-    REQUIRE(a.status == b.status);
-    REQUIRE(a.method == b.method);
-    REQUIRE(same(a.sigma, b.sigma));
-    REQUIRE(same(a.sigma2, b.sigma2));
-    REQUIRE(same(a.sigma2_raw, b.sigma2_raw));
-    REQUIRE(same(a.t, b.t));
-}
-void require_same(const LocalSigma& a, const LocalSigma& b) {
-    REQUIRE(a.status == b.status);
-    REQUIRE(a.method == b.method);
-    REQUIRE(same(a.sigma, b.sigma));
-    REQUIRE(same(a.sigma2, b.sigma2));
-    REQUIRE(same(a.sigma2_raw, b.sigma2_raw));
-    REQUIRE(same(a.k, b.k));
-    REQUIRE(same(a.ln_k, b.ln_k));
-    REQUIRE(same(a.t, b.t));
-}
 
 Fresnel<double> gold() { return Fresnel<double>::conductor({0.143, 0.374, 1.442}, {3.983, 2.386, 1.603}); }
 
@@ -110,6 +94,14 @@ std::vector<SigmaOptions> option_cases() {
 }
 
 const Method kMethods[] = {Method::analytic, Method::dual, Method::finite_difference};
+
+/// A direction on the upper hemisphere with z ≥ 0.05 (t up to ~4 for a pair of them).
+Vec3<double> upper_direction(std::mt19937_64& rng) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const double z = 0.05 + 0.95 * u(rng), phi = 2 * 3.141592653589793 * u(rng);
+    const double r = std::sqrt(1 - z * z);
+    return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
+}
 
 /// eval_with_sigma with the method chosen at run time.
 template <class M>
@@ -196,15 +188,8 @@ void check_closed_form(const M& model, const SigmaOptions& opt, std::uint64_t se
     static_assert(SliceDerivativeBsdf<M>);
     const CheckedSigmaOptions c = opt.checked();
     std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
     for (int n = 0; n < 400; ++n) {
-        // i and o on the upper hemisphere with z ≥ 0.05, t up to ~4
-        const auto dir = [&] {
-            const double z = 0.05 + 0.95 * u(rng), phi = 2 * 3.141592653589793 * u(rng);
-            const double r = std::sqrt(1 - z * z);
-            return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
-        };
-        const Vec3<double> i = dir(), o = dir();
+        const Vec3<double> i = upper_direction(rng), o = upper_direction(rng);
         const SigmaOnly a = local_sigma_only<Method::analytic>(model, i, o, c);
         const LocalSigma d = local_sigma<Method::dual>(model, i, o, c);
         const LocalSigma j = local_sigma<Method::analytic>(model, i, o, c);
@@ -346,15 +331,9 @@ TEST_CASE("the CTD closed form agrees with the dual method", "[sigma][sigma_only
             opt.sigma_max = 1e3;
             const CheckedSigmaOptions c = opt.checked();
             std::mt19937_64 rng(11);
-            std::uniform_real_distribution<double> u(0.0, 1.0);
             for (const Ctd<double>& m : models)
                 for (int n = 0; n < 300; ++n) {
-                    const auto dir = [&] {
-                        const double z = 0.05 + 0.95 * u(rng), phi = 2 * 3.141592653589793 * u(rng);
-                        const double r = std::sqrt(1 - z * z);
-                        return Vec3<double>(r * std::cos(phi), r * std::sin(phi), z);
-                    };
-                    const Vec3<double> i = dir(), o = dir();
+                    const Vec3<double> i = upper_direction(rng), o = upper_direction(rng);
                     const SigmaOnly a = local_sigma_only<Method::analytic>(m, i, o, c);
                     const LocalSigma d = local_sigma<Method::dual>(m, i, o, c);
                     INFO("slice " << int(slice) << " measure " << int(measure) << " i = (" << i.x << ", " << i.y << ", "

@@ -299,6 +299,24 @@ LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const 
 }
 
 /// σ from the log-jet (shared by every method), into r (whose method and t are set).
+/// σ = √σ²_raw (σ²_raw > 0) clamped to [σ_min, σ_max] into r, with status ok or the clamp that
+/// applied.
+template <class R>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void set_clamped_sigma(R& r, double sigma2_raw, const SigmaOptions& opt) {
+    double s = std::sqrt(sigma2_raw);
+    r.status = Status::ok;
+    if (!(s >= opt.sigma_min)) {
+        s = opt.sigma_min;
+        r.status = Status::clamped_min;
+    }
+    if (!(s <= opt.sigma_max)) {
+        s = opt.sigma_max;
+        r.status = Status::clamped_max;
+    }
+    r.sigma = s;
+    r.sigma2 = s * s;
+}
+
 /// R = LocalSigma (σ, k and ln k) or SigmaOnly (σ alone: no exponential).
 template <class R>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(R& r, const LogJet& g, const SliceFrame& f,
@@ -320,18 +338,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(R& r, const LogJet& g, cons
         return;
     }
     r.sigma2_raw = -num / den;  // > 0, possibly +inf when den underflows
-    double s = std::sqrt(r.sigma2_raw);
-    r.status = Status::ok;
-    if (!(s >= opt.sigma_min)) {
-        s = opt.sigma_min;
-        r.status = Status::clamped_min;
-    }
-    if (!(s <= opt.sigma_max)) {
-        s = opt.sigma_max;
-        r.status = Status::clamped_max;
-    }
-    r.sigma = s;
-    r.sigma2 = s * s;
+    set_clamped_sigma(r, r.sigma2_raw, opt);
     if constexpr (want_k) {
         r.ln_k = g.g0 + t2 / r.sigma2;
         r.k = std::exp(r.ln_k);

@@ -53,18 +53,7 @@ LOCALSIGMA_HOST_DEVICE SigmaOnly ndf_sigma(const Distribution& dist, Vec3<double
         return r;
     }
     r.sigma2_raw = 1 / den;
-    double sigma = std::sqrt(r.sigma2_raw);
-    r.status = Status::ok;
-    if (!(sigma >= opt.sigma_min)) {
-        sigma = opt.sigma_min;
-        r.status = Status::clamped_min;
-    }
-    if (!(sigma <= opt.sigma_max)) {
-        sigma = opt.sigma_max;
-        r.status = Status::clamped_max;
-    }
-    r.sigma = sigma;
-    r.sigma2 = sigma * sigma;
+    detail::set_clamped_sigma(r, r.sigma2_raw, opt);
     return r;
 }
 
