@@ -351,6 +351,12 @@ struct FloatModels {
     ls::Layered<float, ls::Beckmann<float>> coat{
         std::make_shared<const ls::Beckmann<float>>(0.3f, copper_f(), ls::Masking::height_correlated), 0.05f, 1.5f,
         ls::Rgb<float>(0.2f, 0.4f, 0.8f), 0.5f};
+    // the lean rows' other models (the same parameters as their double rows)
+    ls::BeckmannNdf<float> beckmann_ndf{0.3f};
+    ls::Mixture<float> mixture{{{0.4f, ls::Lobe<float>(ls::Lambert<float>(ls::Rgb<float>(0.6f, 0.5f, 0.4f)))},
+                                {0.6f, ls::Lobe<float>(ls::Beckmann<float>(0.3f, copper_f()))}}};
+    ls::AnyBsdf<float> any_beckmann{ls::Beckmann<float>(0.3f, copper_f(), ls::Masking::height_correlated)};
+    ls::RoughDielectric<float> glass{0.2f, 1.5f, ls::MicrofacetDistribution::ggx};
     static ls::Fresnel<float> copper_f() {
         return ls::Fresnel<float>::conductor(ls::Rgb<float>(0.200f, 0.924f, 1.102f),
                                              ls::Rgb<float>(3.912f, 2.452f, 2.142f));
@@ -759,8 +765,15 @@ int main(int argc, char** argv) {
     // the other models (no goal of their own): the NDF lobe's closed form, a mixture (its lobes'
     // jets), an AnyBsdf holding the Beckmann (one visit, then the Beckmann's closed form)
     register_lean("BeckmannNdf/double", m.beckmann_ndf, core, true);
+    register_lean("BeckmannNdf/float", mf.beckmann_ndf, float_configs(config_set()), true);
     register_lean("Mixture/double", m.mixture, core, true);
+    register_lean("Mixture/float", mf.mixture, float_configs(config_set()), true);
     register_lean("AnyBsdf/double", m.any_beckmann, core, true);
+    register_lean("AnyBsdf/float", mf.any_beckmann, float_configs(config_set()), true);
+    // a rough dielectric (GGX α 0.2, η 1.5, energy-compensated), on the reflection configurations
+    static const ls::RoughDielectric<double> glass{0.2, 1.5, ls::MicrofacetDistribution::ggx};
+    register_lean("RoughDielectric/double", glass, core, true);
+    register_lean("RoughDielectric/float", mf.glass, float_configs(config_set()), true);
 
     SummaryReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);
