@@ -46,11 +46,12 @@ if [ "${LOCALSIGMA_CALLGRIND_LEAN:-0}" = 1 ]; then
   # call on the incident slice
   printf '| %-20s | %9s | %-18s | %-18s | %-18s | %-18s |\n' model/scalar "eval Ir" "fused Ir (x)" "lean fused Ir (x)" "sigma alone Ir (x)" "incident Ir (x)"
   printf '|----------------------|----------:|--------------------|--------------------|--------------------|--------------------|\n'
+  listed=$("$bin" --benchmark_list_tests)  # the cells that exist (the fused ones only for some rows)
   for row in ${LOCALSIGMA_CALLGRIND_LEAN_ROWS:-Lambert/double Beckmann/double Beckmann/float Ggx/double Ggx/float CtdPlastic/double CtdPlastic/float CoatOnCopper/double CoatOnCopper/float BeckmannNdf/double BeckmannNdf/float Mixture/double Mixture/float AnyBsdf/double AnyBsdf/float RoughDielectric/double RoughDielectric/float}; do
     e=$(count "fused-eval/$row")
     line=$(printf "| %-20s | %9d |" "$row" "$e")
     for cell in fused-analytic lean-fused lean-sigma lean-incident; do
-      if [ "$cell" = fused-analytic ] && ! LOCALSIGMA_BENCH_ITERATIONS=1 "$bin" --benchmark_list_tests | grep -qx "$cell/$row"; then line+=$(printf " %-18s |" "-"); continue; fi
+      if [ "$cell" = fused-analytic ] && ! grep -qx "$cell/$row" <<<"$listed"; then line+=$(printf " %-18s |" "-"); continue; fi
       v=$(count "$cell/$row")
       line+=$(printf " %6d (%6.2fx)     |" "$v" "$(echo "$v / $e" | bc -l)")
     done

@@ -82,48 +82,38 @@ public:
     std::map<std::string, double> rate;
 };
 
+/// The mlt cells per scene, in the order they run (the name is the benchmark's prefix).
+struct MltCell {
+    const char* name;
+    lsr::SigmaSource sigma;
+    lsr::SmallStep small;
+    lsr::HsltChain chain;
+    bool lobes, shadow;
+};
+using lsr::HsltChain, lsr::SigmaSource, lsr::SmallStep;
+constexpr MltCell kMltCells[] = {
+    {"mlt_global", SigmaSource::global, SmallStep::retrace, HsltChain::whole, false, false},
+    {"mlt_local", SigmaSource::local, SmallStep::retrace, HsltChain::whole, false, false},
+    {"mlt_hslt_local", SigmaSource::local, SmallStep::hslt, HsltChain::whole, false, false},
+    {"mlt_hslt_global", SigmaSource::global, SmallStep::hslt, HsltChain::whole, false, false},
+    {"mlt_hslt_breakup_global", SigmaSource::global, SmallStep::hslt, HsltChain::breakup, false, false},
+    {"mlt_hslt_shadow", SigmaSource::global, SmallStep::hslt, HsltChain::whole, false, true},
+    {"mlt_hslt_breakup_shadow", SigmaSource::global, SmallStep::hslt, HsltChain::breakup, false, true},
+    {"mlt_hslt_breakup_local", SigmaSource::local, SmallStep::hslt, HsltChain::breakup, false, false},
+    {"mlt_hslt_breakup_lobes", SigmaSource::local, SmallStep::hslt, HsltChain::breakup, true, false},
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
     const auto& names = lsr::builtin_scene_names();
     for (const auto& n : names) {
         benchmark::RegisterBenchmark(("pt/" + n).c_str(), pt, n)->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::retrace, lsr::HsltChain::whole, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_breakup_global/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_shadow/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::whole, false, true)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_breakup_shadow/" + n).c_str(), mlt, n, lsr::SigmaSource::global,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, true)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_breakup_local/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, false, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("mlt_hslt_breakup_lobes/" + n).c_str(), mlt, n, lsr::SigmaSource::local,
-                                     lsr::SmallStep::hslt, lsr::HsltChain::breakup, true, false)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
+        for (const MltCell& m : kMltCells)
+            benchmark::RegisterBenchmark((std::string(m.name) + "/" + n).c_str(), mlt, n, m.sigma, m.small, m.chain,
+                                         m.lobes, m.shadow)
+                ->UseManualTime()
+                ->Unit(benchmark::kMillisecond);
     }
     benchmark::Initialize(&argc, argv);
     for (const auto& n : names) (void)scene(n);  // load (and bake MERL tables) before timing

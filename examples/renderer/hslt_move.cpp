@@ -356,12 +356,16 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
         double sigma = c.opt.diffuse_sigma, sigma_broad = c.opt.diffuse_sigma;
         cache.diffuse[j] = m->kind == localsigma::hslt::VertexClass::diffuse;
         if (!cache.diffuse[j]) {
-            const V3 prev = j == 0 ? cam : p.v[j - 1].p;
-            const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);
-            // in the BSDF's frame: a transmitting material seen from inside is mirrored (Material::eval)
-            const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
-            const V3 wi = Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in);
-            const V3 wo = Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in);
+            // the walk's local directions in the BSDF's frame: a transmitting material seen from
+            // inside is mirrored (Material::eval)
+            const auto walk_local = [&](V3& wi, V3& wo) {
+                const V3 prev = j == 0 ? cam : p.v[j - 1].p;
+                const ls::Frame<double> fr = ls::Frame<double>::from_normal(cache.sv[j].n);
+                const bool in = seen_from_inside(*m, p.v[j].n, prev - p.v[j].p);
+                wi = Material::mirror_if(fr.to_local(glm::normalize(prev - cache.sv[j].p)), in);
+                wo = Material::mirror_if(fr.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p)), in);
+            };
+            V3 wi, wo;
             if (c.fused && !m->transmissive()) {
                 // σ where path_contribution evaluates f (vertex_local's frame), so that the fused
                 // evaluation of a proposal and this one of any state give the same σ bit for bit
@@ -372,7 +376,9 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
                     const VertexLocal L = vertex_local(s, p, int(j) + 1);
                     sigma = c.sigma(*m, L.i, L.o);
                 }
+                if (c.opt.lobes) walk_local(wi, wo);
             } else {
+                walk_local(wi, wo);
                 sigma = c.sigma(*m, wi, wo);
             }
             if (c.opt.lobes) cache.lobes[j] = c.lobes(*m, wi, wo);

@@ -111,9 +111,7 @@ double local_mode_sigma(const SigmaModeTable& t, const RenderOptions& opt, const
         return hs::vertex_sigma(ls::assume_unit, hs::SigmaMode::local, bsdf, i, o, t.global[m], opt.sigma_method, ck);
     return hs::vertex_sigma(hs::SigmaMode::local, bsdf, i, o, t.global[m], opt.sigma_method, ck);
 }
-}  // namespace
 
-namespace {
 /// The mode's σ, without the shadow computation.
 double mode_sigma_plain(const SigmaModeTable& t, const RenderOptions& opt, const Scene& scene, std::size_t m,
                         const V3& i, const V3& o) {

@@ -328,56 +328,30 @@ public:
     /// f and df/dε at the frame's configuration (SliceDerivativeBsdf): eval_jet's factors at
     /// first order in double, sharing eval's intermediate values (D's x^p for its derivative
     /// (ln P22)′ = −(p/β²)x^{p−1}·u′, e^{−kw·cc} = 1 − W for W′, Ŝ for Ŝ′), with the tangents of
-    /// MicrofacetReflection::eval_d1. On the difference slice cos θd, and with it F, A and ξ, is
+    /// reflection_slice_tangents (core/slice.hpp). On the difference slice cos θd, and with it F, A and ξ, is
     /// constant; on the incident slice cos θd′ = i·h′ and F, L(cos θd) and the plastic diffuse
     /// term's Fresnel transmittances are 1-D jets of their formulas. f̂² = |i_xy + o_xy|² (as eval),
     /// (f̂²)′ = 2(s_x s_x′ + s_y s_y′), s = i + o.
     LOCALSIGMA_HOST_DEVICE SliceValue1 eval_d1(const SliceFrame& fr, Slice slice) const {
         SliceValue1 r;
-        const Vec3<double>&i = fr.i, &o = fr.o, &h = fr.h, &dh = fr.a_x_h;
+        const Vec3<double>&i = fr.i, &o = fr.o, &h = fr.h;
         const double ci = i.z, co = o.z;
         if (!(ci > kMinCos && co > kMinCos)) return r;
         const bool diff_slice = slice == Slice::difference;
-        Vec3<double> di(0.0), dO;
-        const double cd = dot(i, h);
-        double dcd = 0;
-        if (diff_slice) {
-            di = fr.a_x_i;
-            dO = fr.a_x_o;
-        } else {
-            dcd = dot(i, dh);
-            dO = (h * dcd + dh * cd) * 2.0;
-        }
+        const SliceTangents tg = reflection_slice_tangents(fr, slice);
+        const Vec3<double>&di = tg.di, &dO = tg.d_o;
+        const double cd = tg.cos_d, dcd = tg.d_cos_d;
         // D = N/(β² cos⁴θh)·exp(−x^p), x = t²/β² + floor: (ln D)′ = −p·x^{p−1}·u′/β² + 4t
         const double b2 = double(dist_.beta * dist_.beta), pp = double(dist_.p);
         const double t = fr.t, c2 = h.z * h.z;
         const double x = (h.x * h.x + h.y * h.y) / (c2 * b2) + detail::kEpdSlopeFloor;
         const double xp = std::pow(x, pp);
         const double d = h.z > 1e-60 ? std::exp(-xp) * (dist_.normalisation() / b2) / (c2 * c2) : 0.0;
-        double dln = -pp * (xp / x) / b2 * (2 * t * (1 + t * t)) + 4 * t;
-        // Λ of each direction and its derivative along the tangent (b² = β²tan²θ)
-        const auto lambda_d1 = [&](const Vec3<double>& v, const Vec3<double>& dv, double& l, double& dl) {
-            const double z2 = v.z * v.z, bb = (v.x * v.x + v.y * v.y) * b2 / z2;
-            const double dbb = 2 * (v.x * dv.x + v.y * dv.y) * b2 / z2 - 2 * bb * dv.z / v.z;
-            dist_.lambda_table().lambda_of_b2_d1(bb, l, dl);
-            dl *= dbb;
-        };
-        double li, dli, lo, dlo;
-        lambda_d1(i, di, li, dli);
-        lambda_d1(o, dO, lo, dlo);
-        double g = 1, dlng = 0;
-        switch (params_.masking) {
-            case Masking::height_correlated:
-                g = 1 / (1 + li + lo);
-                dlng = -(dli + dlo) * g;
-                break;
-            case Masking::separable:
-                g = 1 / ((1 + li) * (1 + lo));
-                dlng = -(dli / (1 + li) + dlo / (1 + lo));
-                break;
-            case Masking::none:
-                break;
-        }
+        const double dln = -pp * (xp / x) / b2 * (2 * t * (1 + t * t)) + 4 * t;
+        double li, dli, lo, dlo, g, dlng;
+        dist_.lambda_d1(i, di, li, dli);
+        dist_.lambda_d1(o, dO, lo, dlo);
+        smith_g2_d1(params_.masking, li, dli, lo, dlo, g, dlng);
         const double ct = d * g / (4 * ci * co);
         const double dct = ct * (dln + dlng - di.z / ci - dO.z / co), dg = g * dlng;
         // Fresnel: constant on the difference slice, a 1-D jet on the incident slice

@@ -458,6 +458,14 @@ public:
     LOCALSIGMA_HOST_DEVICE S G1(const Vec3<S>& v) const {
         return S(1) / (S(1) + lambda(v));
     }
+    /// Λ(v) and its derivative along a tangent v′ of v, in double (the first-order closed form):
+    /// Λ′ = dΛ/db²·(b²)′, (b²)′ = 2β²(v_x v_x′ + v_y v_y′)/v_z² − 2b²·v_z′/v_z.
+    LOCALSIGMA_HOST_DEVICE void lambda_d1(const Vec3<double>& v, const Vec3<double>& dv, double& l, double& dl) const {
+        const double b2 = double(beta * beta), z2 = v.z * v.z, bb = (v.x * v.x + v.y * v.y) * b2 / z2;
+        const double dbb = 2 * (v.x * dv.x + v.y * dv.y) * b2 / z2 - 2 * bb * dv.z / v.z;
+        table_.lambda_of_b2_d1(bb, l, dl);
+        dl *= dbb;
+    }
 
     /// A normal m distributed as D(m)·cos θm: φ = 2πu2, tan²θm = β²·w^{1/p}, w = P⁻¹(1/p, u1).
     Vec3<T> sample_normal(T u1, T u2) const {

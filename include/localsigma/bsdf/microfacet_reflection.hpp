@@ -38,6 +38,26 @@ LOCALSIGMA_HOST_DEVICE S smith_g2(Masking m, const S& lambda_i, const S& lambda_
     return S(1);
 }
 
+/// G2 and (ln G2)′ from Λ and Λ′ of both directions, in double (the first-order closed forms):
+/// (ln G2)′ = −(Λi′ + Λo′)·G2 height-correlated, −Λi′/(1 + Λi) − Λo′/(1 + Λo) separable, 0 for none.
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void smith_g2_d1(Masking m, double li, double dli, double lo, double dlo,
+                                                          double& g, double& dln_g) {
+    g = 1;
+    dln_g = 0;
+    switch (m) {
+        case Masking::height_correlated:
+            g = 1 / (1 + li + lo);
+            dln_g = -(dli + dlo) * g;
+            break;
+        case Masking::separable:
+            g = 1 / ((1 + li) * (1 + lo));
+            dln_g = -(dli / (1 + li) + dlo / (1 + lo));
+            break;
+        case Masking::none:
+            break;
+    }
+}
+
 namespace detail {
 /// Λ along the slice from b² with the distribution's closed-form derivatives.
 template <class J, class T>
@@ -119,50 +139,27 @@ public:
     /// (Λ's exp(−a²), GGX's √(1 + b²)):
     ///   (ln f)′ = (ln D)′ + (ln G2)′ − cos θi′/cos θi − cos θo′/cos θo,
     ///   (ln G2)′ = −(Λi′ + Λo′)·G2 (height-correlated), −Λi′/(1 + Λi) − Λo′/(1 + Λo) (separable),
-    /// (ln D)′ and Λ′ as in detail::ndf_d1 and lambda_d1; the tangents i′ = a×i, o′ = a×o on the
-    /// difference slice (F constant: cos θd is fixed), i′ = 0 and o′ = 2((i·h′)h + (i·h)h′),
-    /// h′ = a×h on the incident slice (o = reflect(i, h)), with F′ from a 1-D jet of the Fresnel
-    /// formula in cos θd = i·h.
+    /// (ln D)′ and Λ′ as in detail::ndf_d1 and lambda_d1, the slice's tangents from
+    /// reflection_slice_tangents (core/slice.hpp); F is constant on the difference slice (cos θd
+    /// is fixed) and a 1-D jet of the Fresnel formula in cos θd on the incident slice.
     LOCALSIGMA_HOST_DEVICE SliceValue1 eval_d1(const SliceFrame& fr, Slice slice) const {
         SliceValue1 r;
-        const Vec3<double>&i = fr.i, &o = fr.o, &h = fr.h, &dh = fr.a_x_h;
-        const double ci = i.z, co = o.z;
+        const double ci = fr.i.z, co = fr.o.z;
         if (!(ci > 0 && co > 0)) return r;
-        const double cd = dot(i, h);
-        double dcd = 0;
-        Vec3<double> di(0.0), dO;
-        if (slice == Slice::difference) {
-            di = fr.a_x_i;
-            dO = fr.a_x_o;
-        } else {
-            dcd = dot(i, dh);
-            dO = (h * dcd + dh * cd) * 2.0;
-        }
+        const SliceTangents tg = reflection_slice_tangents(fr, slice);
         double d, dln;
         detail::ndf_d1(distribution, fr, d, dln);
-        double li, dli, lo, dlo;
-        distribution.lambda_d1(i, di, li, dli);
-        distribution.lambda_d1(o, dO, lo, dlo);
-        double g = 1;
-        switch (masking) {
-            case Masking::height_correlated:
-                g = 1 / (1 + li + lo);
-                dln -= (dli + dlo) * g;
-                break;
-            case Masking::separable:
-                g = 1 / ((1 + li) * (1 + lo));
-                dln -= dli / (1 + li) + dlo / (1 + lo);
-                break;
-            case Masking::none:
-                break;
-        }
-        dln -= di.z / ci + dO.z / co;
+        double li, dli, lo, dlo, g, dln_g;
+        distribution.lambda_d1(fr.i, tg.di, li, dli);
+        distribution.lambda_d1(fr.o, tg.d_o, lo, dlo);
+        smith_g2_d1(masking, li, dli, lo, dlo, g, dln_g);
+        dln += dln_g - (tg.di.z / ci + tg.d_o.z / co);
         const double scalar = d * g / (4 * ci) / co;
         if (slice == Slice::difference) {
-            r.f = fresnel.eval(cd) * scalar;
+            r.f = fresnel.eval(tg.cos_d) * scalar;
             r.df = r.f * dln;
         } else {
-            const Rgb<Dual1> fr_j = fresnel.eval(Dual1(cd, dcd));
+            const Rgb<Dual1> fr_j = fresnel.eval(Dual1(tg.cos_d, tg.d_cos_d));
             const Rgb<double> fv(fr_j.x.v, fr_j.y.v, fr_j.z.v), fd(fr_j.x.d, fr_j.y.d, fr_j.z.d);
             r.f = fv * scalar;
             r.df = r.f * dln + fd * scalar;

@@ -162,6 +162,21 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlicePoint<S> slice_point(const SliceFr
     return p;
 }
 
+/// The first-order tangents of a reflection slice at ε = 0, for closed-form derivatives in double
+/// (a model's eval_d1): i′ = a×i, o′ = a×o on the difference slice, where cos θd = i·h is fixed;
+/// i′ = 0, o′ = 2((i·h′)h + (i·h)h′) with h′ = a×h on the incident slice (o = reflect(i, h)),
+/// where cos θd′ = i·h′.
+struct SliceTangents {
+    Vec3<double> di, d_o;
+    double cos_d, d_cos_d;  ///< cos θd = i·h and its derivative
+};
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SliceTangents reflection_slice_tangents(const SliceFrame& f, Slice slice) {
+    const double cd = dot(f.i, f.h);
+    if (slice == Slice::difference) return {f.a_x_i, f.a_x_o, cd, 0.0};
+    const double dcd = dot(f.i, f.a_x_h);
+    return {Vec3<double>(0.0), (f.h * dcd + f.a_x_h * cd) * 2.0, cd, dcd};
+}
+
 /// A jet of order 1 (J = Dual<double>) or 2 (J = Dual<Dual<double>>) from its value and its
 /// first two derivatives (d2 is dropped at first order).
 template <class J>

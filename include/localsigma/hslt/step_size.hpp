@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <limits>
 #include <numbers>
 #include <span>
@@ -88,12 +89,10 @@ LOCALSIGMA_HOST_DEVICE inline SigmaOptions incident_slice() {
 /// vertex a trap for a Metropolis chain: every proposal from it to a neighbour of ordinary σ pays
 /// (s_y/s_x)² ≈ (σ/σ_max)² in the ratio and is rejected, while the states around it rarely
 /// propose into it (docs/hslt.md §3; measured in docs/results.md, "Why local σ lost").
-LOCALSIGMA_HOST_DEVICE inline double step_sigma(const LocalSigma& r, double global_sigma) {
-    const bool held = r.status == Status::ok || r.status == Status::clamped_min;
-    return held ? r.sigma : global_sigma;
-}
-/// The same for σ alone (local_sigma_only).
-LOCALSIGMA_HOST_DEVICE inline double step_sigma(const SigmaOnly& r, double global_sigma) {
+/// R: LocalSigma, or SigmaOnly (local_sigma_only).
+template <class R>
+requires std::same_as<R, LocalSigma> || std::same_as<R, SigmaOnly> LOCALSIGMA_HOST_DEVICE double step_sigma(
+    const R& r, double global_sigma) {
     const bool held = r.status == Status::ok || r.status == Status::clamped_min;
     return held ? r.sigma : global_sigma;
 }

@@ -298,7 +298,6 @@ LOCALSIGMA_HOST_DEVICE inline LocalSigma fallback(LocalSigma r, Status s, const 
     return r;
 }
 
-/// σ from the log-jet (shared by every method), into r (whose method and t are set).
 /// σ = √σ²_raw (σ²_raw > 0) clamped to [σ_min, σ_max] into r, with status ok or the clamp that
 /// applied.
 template <class R>
@@ -317,6 +316,7 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void set_clamped_sigma(R& r, double sig
     r.sigma2 = s * s;
 }
 
+/// σ from the log-jet (shared by every method), into r (whose method and t are set);
 /// R = LocalSigma (σ, k and ln k) or SigmaOnly (σ alone: no exponential).
 template <class R>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish(R& r, const LogJet& g, const SliceFrame& f,
@@ -468,6 +468,84 @@ LOCALSIGMA_HOST_DEVICE LocalSigma estimate(const M& model, Vec3<double> i, Vec3<
     return r;
 }
 
+/// A run-time choice among models (AnyBsdf, bsdf/any.hpp): m.variant() is a std::variant of
+/// them. The forms that take checked options with the run-time method, the σ-alone and the unit
+/// forms visit it once and run the held model's own estimator (with its closed forms where they
+/// apply), instead of one visit per evaluation. Host code only.
+template <class M>
+concept VisitableBsdf = requires(const M& m) {
+    m.variant().index();
+};
+
+template <Method method, bool unit, bool closed, class R, class M, class F>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE R checked_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o,
+                                                            const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
+    require_method<method, M>();
+    R r;
+    if constexpr (VisitableBsdf<M>) {
+#if LOCALSIGMA_DEVICE_PASS
+        return host_only_model_in_device_code<R>();
+#else
+        return std::visit(
+            [&](const auto& held) {
+                using H = std::remove_cvref_t<decltype(held)>;
+                R rh;
+                if constexpr (method_supported<method, H>) {
+                    estimate_into<method, unit, closed>(rh, held, vec_cast<double>(i), vec_cast<double>(o),
+                                                        opt.options(), opt.valid(), f_out);
+                } else {
+                    rh.method = method;
+                    set_fallback(rh, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(),
+                                 opt.valid());
+                }
+                return rh;
+            },
+            model.variant());
+#endif
+    } else if constexpr (method_supported<method, M>) {
+        estimate_into<method, unit, closed>(r, model, vec_cast<double>(i), vec_cast<double>(o), opt.options(),
+                                            opt.valid(), f_out);
+    }
+    return r;
+}
+
+template <bool unit, bool closed, class R, class M, class F>
+LOCALSIGMA_HOST_DEVICE R runtime_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o, Method method,
+                                          const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
+    switch (method) {
+        case Method::analytic:
+            if constexpr (AnalyticBsdf<M>)
+                return checked_estimate<Method::analytic, unit, closed, R>(model, i, o, opt, f_out);
+            break;
+        case Method::dual:
+            if constexpr (DualDifferentiableBsdf<M>)
+                return checked_estimate<Method::dual, unit, closed, R>(model, i, o, opt, f_out);
+            break;
+        case Method::finite_difference:
+            return checked_estimate<Method::finite_difference, unit, closed, R>(model, i, o, opt, f_out);
+    }
+    R r;
+    r.method = method;
+    set_fallback(r, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(), opt.valid());
+    return r;
+}
+
+/// f (from the same evaluations, as Rgb<F>) and σ: checked_estimate and runtime_estimate with f.
+template <Method method, bool unit, bool closed, class S, class M, class F>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE BsdfValueAndSigma<F, S> checked_value_and_sigma(
+    const M& model, const Vec3<F>& i, const Vec3<F>& o, const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const S s = checked_estimate<method, unit, closed, S>(model, i, o, opt, &f);
+    return {vec_cast<F>(f), s};
+}
+template <bool unit, bool closed, class S, class M, class F>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE BsdfValueAndSigma<F, S> runtime_value_and_sigma(
+    const M& model, const Vec3<F>& i, const Vec3<F>& o, Method method, const CheckedSigmaOptions& opt) {
+    Rgb<double> f(0.0);
+    const S s = runtime_estimate<unit, closed, S>(model, i, o, method, opt, &f);
+    return {vec_cast<F>(f), s};
+}
+
 }  // namespace detail
 
 /// Local Beckmann roughness of `model` at (i, o) with the method chosen at compile time
@@ -567,21 +645,7 @@ LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>
 template <Bsdf M>
 LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<double>& i, const Vec3<double>& o,
                                               Method method, const CheckedSigmaOptions& opt) {
-    switch (method) {
-        case Method::analytic:
-            if constexpr (AnalyticBsdf<M>) return local_sigma<Method::analytic>(model, i, o, opt);
-            break;
-        case Method::dual:
-            if constexpr (DualDifferentiableBsdf<M>) return local_sigma<Method::dual>(model, i, o, opt);
-            break;
-        case Method::finite_difference:
-            return local_sigma<Method::finite_difference>(model, i, o, opt);
-    }
-    LocalSigma r;
-    r.method = method;
-    detail::set_fallback(r, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(),
-                         opt.valid());
-    return r;
+    return detail::runtime_estimate<false, false, LocalSigma>(model, i, o, method, opt, nullptr);
 }
 template <Method method, Bsdf M, std::same_as<float> R>
 LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(const M& model, const Vec3<R>& i, const Vec3<R>& o,
@@ -631,7 +695,7 @@ LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, cons
 // The hot-path forms for a renderer (docs/api.md, "Paying only for what is asked"):
 //  - local_sigma_only / eval_with_sigma_only return SigmaOnly: no ln f for ln k, no exp for k.
 //    With Method::analytic, a model that has a first-order closed form (SliceDerivativeBsdf:
-//    Beckmann, GGX and their NDF lobes) uses it instead of its jets wherever the first-order
+//    Beckmann, GGX, their NDF lobes and the CTD) uses it instead of its jets wherever the first-order
 //    form applies (t ≥ t_switch); σ then equals local_sigma's to rounding
 //    (tests/sigma/sigma_only_test.cpp). With the other methods, and for models without a
 //    closed form, σ is bit for bit local_sigma's.
@@ -641,77 +705,6 @@ LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<R> eval_with_sigma(const M& model, cons
 // Options are taken checked (SigmaOptions::checked()), as a renderer builds them once. Float
 // directions are converted exactly to double. The run-time method: Status::unsupported_method
 // as for local_sigma.
-
-namespace detail {
-
-/// A run-time choice among models (AnyBsdf, bsdf/any.hpp): m.variant() is a std::variant of
-/// them. The σ-alone and unit forms visit it once and run the held model's own estimator (with
-/// its closed forms), instead of one visit per evaluation. Host code only.
-template <class M>
-concept VisitableBsdf = requires(const M& m) {
-    m.variant().index();
-};
-
-template <Method method, bool unit, bool closed, class R, class M, class F>
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE R checked_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o,
-                                                            const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
-    require_method<method, M>();
-    R r;
-    if constexpr (VisitableBsdf<M>) {
-#if LOCALSIGMA_DEVICE_PASS
-        return host_only_model_in_device_code<R>();
-#else
-        return std::visit(
-            [&](const auto& held) {
-                using H = std::remove_cvref_t<decltype(held)>;
-                R rh;
-                if constexpr (method_supported<method, H>) {
-                    estimate_into<method, unit, closed>(rh, held, vec_cast<double>(i), vec_cast<double>(o),
-                                                        opt.options(), opt.valid(), f_out);
-                } else {
-                    rh.method = method;
-                    set_fallback(rh, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(),
-                                 opt.valid());
-                }
-                return rh;
-            },
-            model.variant());
-#endif
-    } else if constexpr (method_supported<method, M>) {
-        estimate_into<method, unit, closed>(r, model, vec_cast<double>(i), vec_cast<double>(o), opt.options(),
-                                            opt.valid(), f_out);
-    }
-    return r;
-}
-
-template <bool unit, bool closed, class R, class M, class F>
-LOCALSIGMA_HOST_DEVICE R runtime_estimate(const M& model, const Vec3<F>& i, const Vec3<F>& o, Method method,
-                                          const CheckedSigmaOptions& opt, Rgb<double>* f_out) {
-    switch (method) {
-        case Method::analytic:
-            if constexpr (AnalyticBsdf<M>)
-                return checked_estimate<Method::analytic, unit, closed, R>(model, i, o, opt, f_out);
-            break;
-        case Method::dual:
-            if constexpr (DualDifferentiableBsdf<M>)
-                return checked_estimate<Method::dual, unit, closed, R>(model, i, o, opt, f_out);
-            break;
-        case Method::finite_difference:
-            return checked_estimate<Method::finite_difference, unit, closed, R>(model, i, o, opt, f_out);
-    }
-    R r;
-    r.method = method;
-    set_fallback(r, opt.valid() ? Status::unsupported_method : Status::invalid_options, opt.options(), opt.valid());
-    return r;
-}
-
-/// f from the double evaluation, as Rgb<F>.
-template <class F, class S>
-LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F, S> with_value(const Rgb<double>& f, const S& s) {
-    return {vec_cast<F>(f), s};
-}
-
-}  // namespace detail
 
 /// σ alone, the method fixed at compile time.
 template <Method method, Bsdf M, std::floating_point F>
@@ -751,16 +744,12 @@ LOCALSIGMA_HOST_DEVICE SigmaOnly local_sigma_only(AssumeUnit, const M& model, co
 template <Method method, Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
                                                                      const CheckedSigmaOptions& opt) {
-    Rgb<double> f(0.0);
-    const SigmaOnly s = detail::checked_estimate<method, false, true, SigmaOnly>(model, i, o, opt, &f);
-    return detail::with_value<F>(f, s);
+    return detail::checked_value_and_sigma<method, false, true, SigmaOnly>(model, i, o, opt);
 }
 template <Method method, Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i,
                                                                      const Vec3<F>& o, const CheckedSigmaOptions& opt) {
-    Rgb<double> f(0.0);
-    const SigmaOnly s = detail::checked_estimate<method, true, true, SigmaOnly>(model, i, o, opt, &f);
-    return detail::with_value<F>(f, s);
+    return detail::checked_value_and_sigma<method, true, true, SigmaOnly>(model, i, o, opt);
 }
 template <Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
@@ -775,17 +764,13 @@ LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit,
 template <Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(const M& model, const Vec3<F>& i, const Vec3<F>& o,
                                                                      Method method, const CheckedSigmaOptions& opt) {
-    Rgb<double> f(0.0);
-    const SigmaOnly s = detail::runtime_estimate<false, true, SigmaOnly>(model, i, o, method, opt, &f);
-    return detail::with_value<F>(f, s);
+    return detail::runtime_value_and_sigma<false, true, SigmaOnly>(model, i, o, method, opt);
 }
 template <Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigmaOnly<F> eval_with_sigma_only(AssumeUnit, const M& model, const Vec3<F>& i,
                                                                      const Vec3<F>& o, Method method,
                                                                      const CheckedSigmaOptions& opt) {
-    Rgb<double> f(0.0);
-    const SigmaOnly s = detail::runtime_estimate<true, true, SigmaOnly>(model, i, o, method, opt, &f);
-    return detail::with_value<F>(f, s);
+    return detail::runtime_value_and_sigma<true, true, SigmaOnly>(model, i, o, method, opt);
 }
 
 /// The full result (LocalSigma with k and ln k) on directions taken as unit: bit for bit
@@ -808,9 +793,7 @@ LOCALSIGMA_HOST_DEVICE LocalSigma local_sigma(AssumeUnit, const M& model, const 
 template <Method method, Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F> eval_with_sigma(AssumeUnit, const M& model, const Vec3<F>& i,
                                                             const Vec3<F>& o, const CheckedSigmaOptions& opt) {
-    Rgb<double> f(0.0);
-    const LocalSigma s = detail::checked_estimate<method, true, false, LocalSigma>(model, i, o, opt, &f);
-    return detail::with_value<F>(f, s);
+    return detail::checked_value_and_sigma<method, true, false, LocalSigma>(model, i, o, opt);
 }
 template <Bsdf M, std::floating_point F>
 LOCALSIGMA_HOST_DEVICE BsdfValueAndSigma<F> eval_with_sigma(AssumeUnit, const M& model, const Vec3<F>& i,
