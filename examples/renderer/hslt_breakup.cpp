@@ -208,14 +208,21 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
     const auto sub_steps = [&](const HsltCache& h, std::vector<hs::Step2>& L, std::vector<hs::Step2>& Lb,
                                std::vector<hs::Step2>& LL) {
         L.resize(m);
-        hs::budget_steps(std::span(h.steps).subspan(b), std::span(h.film).subspan(b), footprint, L, c.opt.split);
+        // the lobe and curvature rules share nothing: the sub-chain's steps are the whole path's
+        if (c.opt.rule != StepRule::budget)
+            std::copy(h.L.begin() + std::ptrdiff_t(b), h.L.end(), L.begin());
+        else
+            hs::budget_steps(std::span(h.steps).subspan(b), std::span(h.film).subspan(b), footprint, L, c.opt.split);
         if (c.opt.lobes && !lobe_steps(c, std::span(h.steps).subspan(b), std::span(h.lobes).subspan(b),
                                        std::span(h.film).subspan(b), LL))
             return false;
         if (mixture) {
             Lb.resize(m);
-            hs::budget_steps(std::span(h.steps_broad).subspan(b), std::span(h.film).subspan(b), footprint, Lb,
-                             c.opt.split);
+            if (c.opt.rule != StepRule::budget)
+                std::copy(h.L_broad.begin() + std::ptrdiff_t(b), h.L_broad.end(), Lb.begin());
+            else
+                hs::budget_steps(std::span(h.steps_broad).subspan(b), std::span(h.film).subspan(b), footprint, Lb,
+                                 c.opt.split);
         }
         for (std::size_t q = 0; q < m; ++q)
             if (!(std::abs(L[q].det()) > 0) || (mixture && !(std::abs(Lb[q].det()) > 0))) return false;
@@ -263,6 +270,7 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
             L = &LLx[q * K + std::size_t(drawn[q])];
         }
         target[q] = cx.h[j] + scaled_step(*L, c.scale).apply(dr.g[j]);
+        if (!dr.wide[j] && !cx.drift.empty()) target[q] += cx.drift[j];  // the curvature rule's mean
     }
     const V3 first_y = y.v[b - 1].p, last_y = y.v[n].p;
     if (m > 0) {
@@ -341,6 +349,12 @@ bool hslt_breakup_step(const HsltContext& c, const Path& x, double fx, HsltCache
             log_ratio += lobe_step_log_ratio(cx.h[b + q], cy.h[b + q], cx.lobes[b + q], &LLx[q * K],
                                              mixture ? Lbx[q] : Lx[q], cy.lobes[b + q], &LLy[q * K],
                                              mixture ? Lby[q] : Ly[q], eps, k, drawn[q], c.opt.drop_mixture_density);
+            continue;
+        }
+        if (c.opt.rule == StepRule::curvature) {
+            log_ratio += curvature_step_log_ratio(cx.h[b + q], cy.h[b + q], Lx[q], cx.drift[b + q],
+                                                  mixture ? Lbx[q] : Lx[q], Ly[q], cy.drift[b + q],
+                                                  mixture ? Lby[q] : Ly[q], eps, k, c.opt.drop_reverse_density);
             continue;
         }
         log_ratio += vertex_step_log_ratio(cx.h[b + q], cy.h[b + q], Lx[q], mixture ? Lbx[q] : Lx[q], Ly[q],

@@ -350,6 +350,25 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
     thread_local std::vector<hs::VertexStep> broad;
     broad.resize(n);
     if (c.opt.lobes) cache.lobes.resize(n);
+    // the covariance shape of the lobe and curvature rules: Σ_j (or the precision and gradient)
+    // from the BSDF's local covariance, rotated from the BSDF frame Frame::from_normal(n) into the
+    // walk's tangent frame (both share n, so slopes map by the 2×2 rotation R_ab = e_a(walk)·e_b(BSDF),
+    // a gradient by R and Σ and a precision by R·Σ·Rᵀ)
+    const bool curvature = c.opt.rule == StepRule::curvature;
+    const bool shaped = c.opt.rule != StepRule::budget && c.opt.shape == StepShape::covariance && c.covariance;
+    if (shaped && !curvature)
+        cache.cov.resize(n);
+    else
+        cache.cov.clear();
+    if (curvature) {
+        cache.prec.resize(n);
+        cache.grad.resize(n);
+        cache.drift.resize(n);
+    } else {
+        cache.prec.clear();
+        cache.grad.clear();
+        cache.drift.clear();
+    }
     for (std::size_t j = 0; j < n; ++j) {
         const Material* m = material_at(s, p.v[j].shape);
         if (!m) return false;
@@ -387,6 +406,38 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
         }
         cache.steps[j] = hs::step_from_sigma(sigma, c.step);
         broad[j] = hs::step_from_sigma(sigma_broad, c.step);
+        if (curvature) {
+            // σ's lobe: precision 2/σ²·I and gradient −(2/σ²)·h (a Gaussian in slope centred on the
+            // normal), unless the covariance shape's local lobe holds
+            const double w = 2 / (sigma * sigma);
+            cache.prec[j] = hs::Mat2(w, 0.0, 0.0, w);
+            cache.grad[j] = cache.h[j] * (-w);
+        }
+        if (shaped) {
+            const double v = 0.5 * sigma * sigma;
+            if (!curvature) cache.cov[j] = hs::Mat2(v, 0.0, 0.0, v);  // σ's isotropic Σ unless the covariance holds
+            if (!cache.diffuse[j] && !m->transmissive()) {
+                const V3 prev = j == 0 ? cam : p.v[j - 1].p;
+                const ls::Frame<double> G = ls::Frame<double>::from_normal(cache.sv[j].n);
+                const V3 ci = G.to_local(glm::normalize(prev - cache.sv[j].p));
+                const V3 co = G.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p));
+                const ls::LocalCovariance lc = c.covariance(*m, ci, co);
+                if (lc.ok() || lc.status == ls::Status::not_concave) {
+                    const ls::Frame<double> F = hs::tangent_frame(cache.sv[j]);
+                    hs::Mat2 R;  // column-major: R[b][a] = e_a(walk)·e_b(BSDF)
+                    R[0][0] = glm::dot(F.s, G.s);
+                    R[0][1] = glm::dot(F.t, G.s);
+                    R[1][0] = glm::dot(F.s, G.t);
+                    R[1][1] = glm::dot(F.t, G.t);
+                    if (curvature) {
+                        cache.prec[j] = R * lc.precision * glm::transpose(R);
+                        cache.grad[j] = R * lc.gradient;
+                    } else {
+                        cache.cov[j] = R * lc.cov * glm::transpose(R);
+                    }
+                }
+            }
+        }
         if (c.opt.lobes && cache.diffuse[j]) {  // a diffuse vertex: one lobe, its own σ
             cache.lobes[j] = ls::LocalLobes{};
             cache.lobes[j].add(1, sigma);
@@ -401,15 +452,29 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
     film.resize(n);
     lu.inverse_row(0, row);
     for (std::size_t j = 0; j < n; ++j) film[j] = M * row[j];
-    const double footprint = footprint_px(c);
-    hs::budget_steps(cache.steps, film, footprint, cache.L, c.opt.split);
+    if (curvature) {
+        const double footprint = footprint_px(c);
+        for (std::size_t j = 0; j < n; ++j) {
+            if (!(cache.steps[j].s > 0)) {  // specular: no step, as under the budget
+                cache.L[j] = hs::Step2{};
+                cache.drift[j] = Vec2(0.0);
+                continue;
+            }
+            const hs::CurvatureStep cs =
+                hs::curvature_step(cache.prec[j], cache.grad[j], film[j], footprint, c.step.s_max);
+            cache.L[j] = scaled_step(cs.L, c.step.scale);
+            cache.drift[j] = cs.mean;
+        }
+    } else {
+        rule_steps(c, cache.steps, cache.cov, film, cache.L);
+    }
     if (c.opt.lobes && !lobe_steps(c, cache.steps, cache.lobes, film, cache.L_lobes)) return false;
     if (c.opt.chain == HsltChain::breakup && !breakup_prepare(c, p, broad, cache)) return false;
     for (const auto& L : cache.L)
         if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
     if (mixture) {
         cache.L_broad.resize(n);
-        hs::budget_steps(broad, film, footprint, cache.L_broad, c.opt.split);
+        rule_steps(c, broad, {}, film, cache.L_broad);
         for (const auto& L : cache.L_broad)
             if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
     }
@@ -504,6 +569,7 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
             L = &cx.L_lobes[j * ls::LocalLobes::capacity + std::size_t(drawn[j])];
         }
         target[j] = cx.h[j] + scaled_step(*L, c.scale).apply(g[j]);
+        if (!wide[j] && !cx.drift.empty()) target[j] += cx.drift[j];  // the curvature rule's mean
     }
     std::vector<WalkSurface> geo(n);
     for (std::size_t j = 0; j < n; ++j) {
@@ -582,6 +648,12 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
                 &cy.L_lobes[j * K], mix ? cy.L_broad[j] : cy.L[j], eps, k, drawn[j], c.opt.drop_mixture_density);
             continue;
         }
+        if (c.opt.rule == StepRule::curvature) {
+            log_ratio += curvature_step_log_ratio(cx.h[j], cy.h[j], cx.L[j], cx.drift[j], mix ? cx.L_broad[j] : cx.L[j],
+                                                  cy.L[j], cy.drift[j], mix ? cy.L_broad[j] : cy.L[j], eps, k,
+                                                  c.opt.drop_reverse_density);
+            continue;
+        }
         log_ratio += vertex_step_log_ratio(cx.h[j], cy.h[j], cx.L[j], mix ? cx.L_broad[j] : cx.L[j], cy.L[j],
                                            mix ? cy.L_broad[j] : cy.L[j], eps, k, c.opt.drop_mixture_density);
     }
@@ -591,22 +663,31 @@ bool hslt_step(const HsltContext& c, const Path& x, double fx, HsltCache& cx, Pa
 SmallStepResult hslt_small_step(const MltContext& c, State& x, State& y, Rng& rng, MoveScratch& scratch,
                                 RenderStats& stats) {
     // the run's σ source at glossy vertices (mlt_state.hpp); the steps as the driver set them up
-    const HsltContext hc{
-        c.s,
-        c.opt.hslt,
-        c.step,
-        c.pixel_sigma,
-        [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); },
-        [&c](const Material& m) { return c.sigma_table.global[std::size_t(&m - c.s.materials.data())]; },
-        [&c](const Material& m, const V3& i, const V3& o) {
-            return mode_lobes(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
-        },
-        [&c](const Material& m, const V3& i, const V3& o) {
-            FusedVertex r;
-            r.sigma = vertex_sigma_with_f(c, m, i, o, r.f);
-            return r;
-        },
-        scratch.hslt_scale};
+    HsltContext hc{c.s,
+                   c.opt.hslt,
+                   c.step,
+                   c.pixel_sigma,
+                   [&c](const Material& m, const V3& i, const V3& o) { return vertex_sigma(c, m, i, o); },
+                   [&c](const Material& m) { return c.sigma_table.global[std::size_t(&m - c.s.materials.data())]; },
+                   [&c](const Material& m, const V3& i, const V3& o) {
+                       return mode_lobes(c.sigma_table, c.opt, c.s, int(&m - c.s.materials.data()), i, o);
+                   },
+                   [&c](const Material& m, const V3& i, const V3& o) {
+                       FusedVertex r;
+                       r.sigma = vertex_sigma_with_f(c, m, i, o, r.f);
+                       return r;
+                   },
+                   scratch.hslt_scale};
+    if (c.opt.hslt.rule != StepRule::budget && c.opt.hslt.shape == StepShape::covariance)
+        hc.covariance = [&c](const Material& m, const V3& i, const V3& o) {
+            // σ's measure, bounds and channel weights; the best method of the held model
+            ls::CovarianceOptions co;
+            co.measure = c.opt.sigma_options.measure;
+            co.sigma_min = c.opt.sigma_options.sigma_min;
+            co.sigma_max = c.opt.sigma_options.sigma_max;
+            co.channel_weights = c.opt.sigma_options.channel_weights;
+            return ls::local_covariance(m.bsdf, i, o, co);
+        };
     SmallStepResult r;
     r.valid = hslt_step(hc, x.path, x.f, x.hslt, y.path, y.f, y.rgb, y.hslt, rng, r.log_ratio, stats.hslt);
     // every mode: the σ the forward step used at the glossy inner vertices (as the retrace move)
@@ -658,6 +739,15 @@ double vertex_step_log_ratio(const Vec2& h_x, const Vec2& h_y, const hs::Step2& 
     return hs::log_proposal_ratio(h_x, h_y, scaled_step(L_x, k), scaled_step(L_y, k));
 }
 
+double curvature_step_log_ratio(const Vec2& h_x, const Vec2& h_y, const hs::Step2& L_x, const Vec2& mu_x,
+                                const hs::Step2& Lb_x, const hs::Step2& L_y, const Vec2& mu_y, const hs::Step2& Lb_y,
+                                double eps, double k, bool drop_reverse) {
+    const double forward =
+        hs::log_drift_mixture_density(h_y, h_x, mu_x, scaled_step(L_x, k), scaled_step(Lb_x, k), eps);
+    if (drop_reverse) return -forward;
+    return hs::log_drift_mixture_density(h_x, h_y, mu_y, scaled_step(L_y, k), scaled_step(Lb_y, k), eps) - forward;
+}
+
 bool lobe_steps(const HsltContext& c, std::span<const hs::VertexStep> steps, std::span<const ls::LocalLobes> lobes,
                 std::span<const hs::Mat2> film, std::vector<hs::Step2>& out) {
     constexpr std::size_t K = ls::LocalLobes::capacity;
@@ -675,6 +765,26 @@ bool lobe_steps(const HsltContext& c, std::span<const hs::VertexStep> steps, std
             if (!(std::abs(L.det()) > 0) || !std::isfinite(L.det())) return false;
         }
     return true;
+}
+
+void rule_steps(const HsltContext& c, std::span<const hs::VertexStep> steps, std::span<const hs::Mat2> cov,
+                std::span<const hs::Mat2> film, std::span<hs::Step2> out) {
+    const double footprint = footprint_px(c);
+    if (c.opt.rule == StepRule::budget) {
+        hs::budget_steps(steps, film, footprint, out, c.opt.split);
+        return;
+    }
+    // Σ scales with the step factor squared, as the budget's cap s = scale·√(2/π)·σ does
+    const double k2 = c.step.scale * c.step.scale;
+    for (std::size_t j = 0; j < steps.size(); ++j) {
+        if (!(steps[j].s > 0)) {  // specular: no step, as under the budget
+            out[j] = hs::Step2{};
+            continue;
+        }
+        const double v = 0.5 * steps[j].sigma * steps[j].sigma * k2;
+        const hs::Mat2 S = j < cov.size() ? cov[j] * k2 : hs::Mat2(v, 0.0, 0.0, v);
+        out[j] = hs::lobe_rule_step(S, film[j], footprint, c.step.s_max);
+    }
 }
 
 std::size_t pick_lobe(const ls::LocalLobes& l, double u) {

@@ -13,6 +13,7 @@
 #include "surface_param.hpp"
 
 #include <localsigma/hslt/manifold.hpp>
+#include <localsigma/sigma/covariance.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -45,6 +46,9 @@ struct HsltContext {
     /// The chain's step factor (adapted during burn-in, RenderOptions::adapt_steps): every step
     /// L_j of the proposal, both mixture components, is scale·L_j, at x and at y alike.
     double scale = 1;
+    /// The local covariance at a glossy vertex of a reflecting material, directions as for
+    /// `sigma` in the BSDF frame Frame::from_normal(n) (HsltOptions::shape == covariance).
+    std::function<localsigma::LocalCovariance(const Material&, const V3& i, const V3& o)> covariance{};
 };
 
 /// Whether the cache was computed for path p (film point and vertex positions equal).
@@ -188,6 +192,16 @@ double vertex_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsig
                              const localsigma::hslt::Step2& L_y, const localsigma::hslt::Step2& Lb_y, double eps,
                              double k, bool drop_mixture);
 
+/// ln q(h_x | h_y) − ln q(h_y | h_x) of one vertex under the curvature rule: q(to | from) the
+/// drifted Gaussian N(to; from + μ_from, k·L_from), in a defensive mixture with the broad step
+/// k·Lb_from (ε > 0; localsigma::hslt::log_drift_mixture_density). drop_reverse (tests only):
+/// −ln q(h_y | h_x) alone.
+double curvature_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsigma::Vec2<double>& h_y,
+                                const localsigma::hslt::Step2& L_x, const localsigma::Vec2<double>& mu_x,
+                                const localsigma::hslt::Step2& Lb_x, const localsigma::hslt::Step2& L_y,
+                                const localsigma::Vec2<double>& mu_y, const localsigma::hslt::Step2& Lb_y, double eps,
+                                double k, bool drop_reverse);
+
 /// The lobe draw's steps of vertices steps[0 …] (HsltOptions::lobes): out[q·K + k], K =
 /// LocalLobes::capacity, the budget step of vertex q with lobe k's σ (localsigma::hslt::budget_step:
 /// its share against the others' σ-mode σ, its cap √(2/π)·σ_k); a diffuse vertex keeps its step.
@@ -195,6 +209,14 @@ double vertex_step_log_ratio(const localsigma::Vec2<double>& h_x, const localsig
 bool lobe_steps(const HsltContext& c, std::span<const localsigma::hslt::VertexStep> steps,
                 std::span<const localsigma::LocalLobes> lobes, std::span<const localsigma::hslt::Mat2> film,
                 std::vector<localsigma::hslt::Step2>& out);
+
+/// The steps of vertices steps[0 …] under HsltOptions::rule: the image budget split
+/// (localsigma::hslt::budget_steps) or, for the lobe rule and the curvature rule's broad step, the lobe rule (localsigma::hslt::lobe_rule_step with Σ_j =
+/// cov[j] for the covariance shape at a glossy vertex, else (σ_j²/2)·I, σ_j = steps[j].sigma; a
+/// specular vertex a zero step). cov may be empty (isotropic everywhere).
+void rule_steps(const HsltContext& c, std::span<const localsigma::hslt::VertexStep> steps,
+                std::span<const localsigma::hslt::Mat2> cov, std::span<const localsigma::hslt::Mat2> film,
+                std::span<localsigma::hslt::Step2> out);
 
 /// The lobe a uniform u ∈ [0, 1) selects by the weights (the last one within rounding of 1).
 std::size_t pick_lobe(const localsigma::LocalLobes& l, double u);

@@ -21,6 +21,19 @@ namespace lsr {
 /// sub-chain x_b … light walked on the manifold with the light vertex perturbed on the emitter.
 enum class HsltChain { whole, breakup };
 
+/// How an inner vertex's half-vector step is sized (docs/renderer.md §5.12): the HSLT authors'
+/// image-space budget split over the vertices in proportion to σ, each capped at √(2/π)·σ
+/// (`budget`), or the local lobe's own Gaussian N(0, Σ_j), the image footprint only an upper cap
+/// per vertex (`lobe`; localsigma::hslt::lobe_rule_step), or the Gaussian of the lobe's
+/// second-order expansion with the footprint as a prior, its mean drifted towards the lobe's peak
+/// (`curvature`; localsigma::hslt::curvature_step).
+enum class StepRule { budget, lobe, curvature };
+/// The lobe of the lobe and curvature rules: from the σ mode's σ alone (`isotropic`: Σ_j =
+/// (σ_j²/2)·I, precision 2/σ_j²·I, gradient −(2/σ_j²)·h_j), or the local 2×2 covariance of the BSDF
+/// in slope space with its precision and gradient (`covariance`, localsigma::local_covariance;
+/// --sigma local only).
+enum class StepShape { isotropic, covariance };
+
 /// Settings of the HSLT move (the defaults are the HSLT authors' where they have one).
 struct HsltOptions {
     double footprint = 0.02;          ///< image-space budget: this × max(W, H) pixels (authors: 2 %)
@@ -51,9 +64,12 @@ struct HsltOptions {
     /// density is λ² × the uniform density (the HSLT authors' "probFactor", 50): σ_film =
     /// √(W·H/(2π))/λ pixels, σ_light = √(A/(2π))/λ on an emitter of area A.
     double lambda = 50;
+    StepRule rule = StepRule::budget;
+    StepShape shape = StepShape::isotropic;
     bool drop_mixture_density = false;  ///< TESTS ONLY: the ratio of the σ-mode component alone (biased on purpose)
     bool drop_determinant = false;      ///< TESTS ONLY: leave out the determinant ratio (biased on purpose)
     bool skip_reverse_walk = false;     ///< TESTS ONLY: no reversibility check (biased on purpose)
+    bool drop_reverse_density = false;  ///< TESTS ONLY: the curvature rule's ratio without q(x | y) (biased on purpose)
     bool drop_breakup_pmf = false;      ///< TESTS ONLY: leave out P_b(y)/P_b(x) (biased on purpose)
     bool drop_lens_density = false;     ///< TESTS ONLY: leave out the lens re-trace Jacobians (biased on purpose)
     bool drop_light_density = false;  ///< TESTS ONLY: leave out the light perturbation's densities (biased on purpose)
@@ -119,6 +135,12 @@ struct HsltCache {
     std::vector<localsigma::LocalLobes> lobes;     ///< the lobe view per inner vertex (a diffuse one: its own σ)
     std::vector<localsigma::hslt::Step2> L_lobes;  ///< whole-path steps, L_lobes[j·capacity + k] for lobe k of x_j
     double log_det = 0;  ///< ln|∂(u, x_2 … x_{k−1})/∂h| = ln|det ∂u/∂x_1| − ln|det J|
+    // the covariance shape of the lobe rule (HsltOptions::shape == covariance only)
+    std::vector<localsigma::hslt::Mat2> cov;  ///< Σ_j in the walk's slope coordinates (hslt::tangent_frame)
+    // the curvature rule (HsltOptions::rule == curvature only), in the walk's slope coordinates
+    std::vector<localsigma::hslt::Mat2> prec;     ///< the lobe's precision −∇² ln f
+    std::vector<localsigma::Vec2<double>> grad;   ///< ∇ ln f
+    std::vector<localsigma::Vec2<double>> drift;  ///< μ_j, the mean of the step (0 for the other rules)
 };
 
 }  // namespace lsr

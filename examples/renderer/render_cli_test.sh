@@ -130,7 +130,11 @@ sigma_modes)
   expect_usage_error "--sigma Local" "--sigma lobes" "--sigma" "--global-fit moment" "--median-probe-paths 0" ;;
 bad_args)
   expect_usage_error "--integrator bdpt" "--spp -3" "--spp abc" "--spp nan" "--sigma medium" "--small-step bogus" \
-                     "--frobnicate" "--time" "--s-min 1 --s-max 0.5" ;;
+                     "--frobnicate" "--time" "--s-min 1 --s-max 0.5" "--step-rule wide" "--shape round" \
+                     "--shape covariance" "--step-rule lobe --shape covariance --sigma global" \
+                     "--step-rule lobe --hslt-lobes"
+  "$R" --step-rule lobe --shape covariance --sigma global --out "$T/x" 2>"$T/err"
+  grep -q "needs --sigma local" "$T/err" || fail "no reason for --shape covariance with --sigma global: $(cat "$T/err")" ;;
 bad_scene)
   printf '{"camera": {"position": [0,0,1], "look_at": [0,0,0]}, "materials": {"m": {"type": "beckmann", "alpha": -2}}, "shapes": []}' > "$T/s.json"
   "$R" --scene "$T/s.json" --out "$T/x" 2>"$T/err"; rc=$?

@@ -171,6 +171,14 @@ int main(int argc, char** argv) {
                "hslt: walk the whole path between camera and light, or break it up at an inner vertex drawn "
                "from the HSLT authors' pmf: lens sub-path re-traced, sub-chain walked, light vertex perturbed "
                "(docs/renderer.md §5.11) [breakup]");
+    add_choice(app, "--step-rule", opt.hslt.rule,
+               "hslt: size each half-vector step by the image budget split in proportion to σ and capped at "
+               "√(2/π)·σ (the HSLT authors' rule), by the local lobe's Gaussian N(0, Σ_j) with the footprint "
+               "only an upper cap per vertex, or by the lobe's second-order expansion with the footprint as a "
+               "prior and the mean drifted towards the lobe's peak (docs/renderer.md §5.12) [budget]");
+    add_choice(app, "--shape", opt.hslt.shape,
+               "hslt --step-rule lobe|curvature: the lobe from σ alone (Σ_j = (σ_j²/2)·I), or the BSDF's local "
+               "2×2 covariance in slope space (localsigma::local_covariance; needs --sigma local) [isotropic]");
     add_number(
         app, "--hslt-lambda", 1e-3, 1e6, [&](double v) { opt.hslt.lambda = v; },
         "hslt break-up: film and light steps with peak density λ² × the uniform one [50]", "LAMBDA");
@@ -249,6 +257,12 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
         if (opt.step.s_min > opt.step.s_max) throw CLI::ValidationError("--s-min must not exceed --s-max");
+        if (opt.hslt.shape == lsr::StepShape::covariance && opt.hslt.rule == lsr::StepRule::budget)
+            throw CLI::ValidationError("--shape covariance needs --step-rule lobe or curvature");
+        if (opt.hslt.shape == lsr::StepShape::covariance && opt.sigma != lsr::SigmaSource::local)
+            throw CLI::ValidationError("--shape covariance needs --sigma local (the covariance is the local lobe's)");
+        if (opt.hslt.rule != lsr::StepRule::budget && opt.hslt.lobes)
+            throw CLI::ValidationError("--hslt-lobes draws its steps from the budget rule: use --step-rule budget");
     } catch (const CLI::CallForHelp&) {
         std::cout << app.help();
         return 0;
@@ -350,7 +364,11 @@ int main(int argc, char** argv) {
             js["small_acceptance"] = double(stats.small_accepted) / std::max<double>(1, double(stats.small_steps));
             js["perturbed_vertices_per_small_step"] =
                 double(stats.perturbed_vertices) / std::max<double>(1, double(stats.small_steps));
-            if (opt.small_step == lsr::SmallStep::hslt) js["hslt"] = lsr::hslt_stats_json(stats.hslt);
+            if (opt.small_step == lsr::SmallStep::hslt) {
+                js["hslt"] = lsr::hslt_stats_json(stats.hslt);
+                js["hslt"]["step_rule"] = std::string(lsr::to_string(opt.hslt.rule));
+                js["hslt"]["shape"] = std::string(lsr::to_string(opt.hslt.shape));
+            }
             js["mixing"] = lsr::mixing_json(stats.mixing, threads);
             nlohmann::json mats = nlohmann::json::array();
             for (std::size_t m = 0; m < scene.materials.size(); ++m) {

@@ -54,6 +54,16 @@ struct EnumNames<localsigma::hslt::BudgetSplit> {
         {{localsigma::hslt::BudgetSplit::chain, "chain"}, {localsigma::hslt::BudgetSplit::per_class, "class"}}};
 };
 template <>
+struct EnumNames<StepRule> {
+    static constexpr NameTable<StepRule, 3> values{
+        {{StepRule::budget, "budget"}, {StepRule::lobe, "lobe"}, {StepRule::curvature, "curvature"}}};
+};
+template <>
+struct EnumNames<StepShape> {
+    static constexpr NameTable<StepShape, 2> values{
+        {{StepShape::isotropic, "isotropic"}, {StepShape::covariance, "covariance"}}};
+};
+template <>
 struct EnumNames<HsltChain> {
     static constexpr NameTable<HsltChain, 2> values{{{HsltChain::whole, "whole"}, {HsltChain::breakup, "breakup"}}};
 };

@@ -20,6 +20,7 @@
 #include "bsdf/mixture.hpp"
 #include "bsdf/ndf_lobe.hpp"
 
+#include "sigma/covariance.hpp"
 #include "sigma/global.hpp"
 #include "sigma/lobe.hpp"
 #include "sigma/lobes.hpp"

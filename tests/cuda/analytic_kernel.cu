@@ -3,7 +3,7 @@
 // mixtures (MixtureView, with a lobe type beyond the built-ins), MERL lookups from a
 // caller-owned table (MerlView, both lookups) and the rough dielectric (RoughDielectric, Beckmann
 // and GGX, reflection and transmission with i on either side) — in float and double, with every
-// method, from a __global__ kernel (tests/CMakeLists.txt builds this file only when CMake finds a
+// method, and their local covariance (dual and finite differences), from a __global__ kernel (tests/CMakeLists.txt builds this file only when CMake finds a
 // CUDA compiler).
 //
 //   test_cuda_analytic --host    the kernel's body (a LOCALSIGMA_HOST_DEVICE function) run on
@@ -37,6 +37,7 @@
 #include <localsigma/bsdf/mixture.hpp>
 #include <localsigma/bsdf/ndf_lobe.hpp>
 #include <localsigma/io/merl_bake.hpp>
+#include <localsigma/sigma/covariance.hpp>
 #include <localsigma/sigma/local_sigma.hpp>
 
 using namespace localsigma;
@@ -53,6 +54,8 @@ struct Result {
     double sigma[kMethods];
     int status[kMethods];
     double eval[3];
+    double cov[2][3];  ///< local_covariance, dual (run-time form) and finite differences: Σ00, Σ01, Σ11
+    int cov_status[2];
 };
 
 template <Method method, class M, class R>
@@ -73,6 +76,14 @@ LOCALSIGMA_HOST_DEVICE void body(const M& m, const Vec3<R>* in_i, const Vec3<R>*
     one_method<Method::finite_difference>(m, in_i[k], in_o[k], r);
     const Rgb<R> f = m.eval(in_i[k], in_o[k]);
     for (int c = 0; c < 3; ++c) r.eval[c] = double(f[c]);
+    const LocalCovariance cov[2] = {local_covariance(m, in_i[k], in_o[k], Method::dual),
+                                    local_covariance<Method::finite_difference>(m, in_i[k], in_o[k])};
+    for (int j = 0; j < 2; ++j) {
+        r.cov[j][0] = cov[j].cov[0][0];
+        r.cov[j][1] = cov[j].cov[0][1];
+        r.cov[j][2] = cov[j].cov[1][1];
+        r.cov_status[j] = static_cast<int>(cov[j].status);
+    }
     out[k] = r;
 }
 
@@ -162,6 +173,16 @@ void run_on(const char* name, const M& body_model, const H& reference, const M& 
             }
             for (int c = 0; c < 3; ++c)
                 check(host[k].eval[c] == double(f[c]), name, "eval", k, host[k].eval[c], double(f[c]));
+            const LocalCovariance cref[2] = {local_covariance(m, in_i[k], in_o[k], Method::dual),
+                                             local_covariance<Method::finite_difference>(m, in_i[k], in_o[k])};
+            for (int j = 0; j < 2; ++j) {
+                const double ref_cov[3] = {cref[j].cov[0][0], cref[j].cov[0][1], cref[j].cov[1][1]};
+                for (int c = 0; c < 3; ++c)
+                    check(host[k].cov[j][c] == ref_cov[c], name, "covariance (host body vs library)", k,
+                          host[k].cov[j][c], ref_cov[c]);
+                check(host[k].cov_status[j] == int(cref[j].status), name, "covariance status", k, host[k].cov_status[j],
+                      int(cref[j].status));
+            }
             Rgb<double> fi;
             if (independent_f(reference, in_i[k], in_o[k], fi))
                 for (int c = 0; c < 3; ++c)
@@ -210,6 +231,17 @@ void run_on(const char* name, const M& body_model, const H& reference, const M& 
         for (int c = 0; c < 3; ++c)
             check(close(dev[k].eval[c], host[k].eval[c], rel_f), name, "eval (device vs host)", k, dev[k].eval[c],
                   host[k].eval[c]);
+        for (int j = 0; j < 2; ++j) {
+            // second differences divide libm's last-bit differences by δ² ≈ 1.5e-8
+            const double rel_cov = j == 1 ? 1e-6 : 1e-9;
+            for (int c = 0; c < 3; ++c)
+                check(close(dev[k].cov[j][c], host[k].cov[j][c], rel_cov) ||
+                          std::abs(dev[k].cov[j][c] - host[k].cov[j][c]) <=
+                              rel_cov * (std::abs(host[k].cov[j][0]) + std::abs(host[k].cov[j][2])),
+                      name, "covariance (device vs host)", k, dev[k].cov[j][c], host[k].cov[j][c]);
+            check(dev[k].cov_status[j] == host[k].cov_status[j], name, "covariance status (device vs host)", k,
+                  dev[k].cov_status[j], host[k].cov_status[j]);
+        }
     }
 }
 

@@ -972,3 +972,126 @@ TEST_CASE("breakup_pmf: weights to a normalised pmf with the whole-path entry", 
     std::vector<double> wrong(2);
     CHECK_THROWS_AS(breakup_pmf(p, wrong), std::invalid_argument);
 }
+
+TEST_CASE("lobe_rule_step: the lobe's Gaussian where the footprint allows it, capped per axis", "[hslt][manifold]") {
+    // Independent oracle: L·Lᵀ against Σ where no cap binds (the covariance of L·g, g ~ N(0, I)),
+    // and each column's film displacement |film·L·e_k| against the whole footprint where one does,
+    // measured from the returned L; the columns orthogonal.
+    std::mt19937_64 rng(91);
+    std::normal_distribution<double> g(0, 1);
+    std::uniform_real_distribution<double> u(0, 1);
+    int free_cases = 0, capped_axes = 0;
+    for (int rep = 0; rep < 400; ++rep) {
+        // Σ = R·diag(v1, v2)·Rᵀ, an isotropic one every fifth draw
+        const double th = 6 * u(rng), v1 = std::exp(-8 + 6 * u(rng));
+        const double v2 = rep % 5 == 0 ? v1 : std::exp(-8 + 6 * u(rng));
+        const double c = std::cos(th), s = std::sin(th);
+        const Mat2 cov(c * c * v1 + s * s * v2, c * s * (v1 - v2), c * s * (v1 - v2), s * s * v1 + c * c * v2);
+        const Mat2 film = Mat2(g(rng), g(rng), g(rng), g(rng)) * std::exp(8 * u(rng) - 2);
+        const double footprint = 10 * u(rng) + 0.5, s_max = 1.7;
+        const Step2 L = lobe_rule_step(cov, film, footprint, s_max);
+        const V2 col[2] = {V2(L.a, L.c), V2(L.b, L.d)};
+        CHECK(std::abs(col[0].x * col[1].x + col[0].y * col[1].y) <=
+              1e-12 * (std::hypot(col[0].x, col[0].y) * std::hypot(col[1].x, col[1].y) + 1e-300));
+        bool any_cap = false;
+        for (int k = 0; k < 2; ++k) {
+            const V2 df = film * col[k];
+            const double disp = std::hypot(df.x, df.y);
+            CHECK(disp <= footprint * (1 + 1e-9));
+            CHECK(std::hypot(col[k].x, col[k].y) <= s_max * (1 + 1e-12));
+            if (disp >= footprint * (1 - 1e-9)) {
+                any_cap = true;
+                ++capped_axes;
+            }
+        }
+        if (!any_cap) {
+            ++free_cases;
+            // L·Lᵀ = Σ
+            const double s00 = L.a * L.a + L.b * L.b, s01 = L.a * L.c + L.b * L.d, s11 = L.c * L.c + L.d * L.d;
+            const double scale = v1 + v2;
+            CHECK(std::abs(s00 - cov[0][0]) <= 1e-12 * scale);
+            CHECK(std::abs(s01 - cov[0][1]) <= 1e-12 * scale);
+            CHECK(std::abs(s11 - cov[1][1]) <= 1e-12 * scale);
+        }
+    }
+    CHECK(free_cases > 50);
+    CHECK(capped_axes > 50);
+    // An isotropic Σ takes the film's singular axes: the cap is budget_steps' with the whole
+    // footprint (w = 1) and the cap √(v).
+    const Mat2 film(3.0, 1.0, -0.5, 0.2);
+    const double v = 0.02;
+    const Step2 L = lobe_rule_step(Mat2(v, 0.0, 0.0, v), film, 1.0, 1.7);
+    std::vector<VertexStep> one = {step_from_sigma(1.0)};
+    one[0].s = std::sqrt(v);
+    std::vector<Mat2> f1 = {film};
+    std::vector<Step2> ref(1);
+    budget_steps(one, f1, 1.0, ref);
+    CHECK(std::abs(L.det()) == Approx(std::abs(ref[0].det())).epsilon(1e-12));
+    CHECK((L.a * L.a + L.b * L.b) == Approx(ref[0].a * ref[0].a + ref[0].b * ref[0].b).epsilon(1e-12));
+    // Non-finite input: a NaN Σ gives s_max capped by the footprint; a NaN film leaves √v and s_max.
+    const Step2 nan_cov = lobe_rule_step(Mat2(NAN), Mat2(1.0), 0.5, 1.7);
+    CHECK(nan_cov.a == Approx(0.5));
+    CHECK(nan_cov.d == Approx(0.5));
+    const Step2 nan_film = lobe_rule_step(Mat2(4.0, 0.0, 0.0, 4.0), Mat2(NAN), 0.5, 1.7);
+    CHECK(std::abs(nan_film.det()) == Approx(1.7 * 1.7));
+}
+
+TEST_CASE("curvature_step: the precision-weighted Newton step and its covariance", "[hslt][manifold]") {
+    // Independent oracle: P = P_lobe + filmᵀfilm/footprint² and its explicit 2×2 inverse; L·Lᵀ =
+    // P⁻¹ and μ = P⁻¹g where no clamp binds.
+    std::mt19937_64 rng(92);
+    std::normal_distribution<double> g(0, 1);
+    std::uniform_real_distribution<double> u(0, 1);
+    int checked = 0;
+    for (int rep = 0; rep < 300; ++rep) {
+        const double th = 6 * u(rng), l1 = std::exp(6 * u(rng)), l2 = std::exp(6 * u(rng));
+        const double c = std::cos(th), s = std::sin(th);
+        const Mat2 P_lobe(c * c * l1 + s * s * l2, c * s * (l1 - l2), c * s * (l1 - l2), s * s * l1 + c * c * l2);
+        const Mat2 film = Mat2(g(rng), g(rng), g(rng), g(rng)) * std::exp(4 * u(rng));
+        const double footprint = 2 + 3 * u(rng);
+        const V2 grad(g(rng), g(rng));
+        const CurvatureStep cs = curvature_step(P_lobe, grad, film, footprint, 1.7);
+        const Mat2 P = P_lobe + glm::transpose(film) * film * (1 / (footprint * footprint));
+        const double det = P[0][0] * P[1][1] - P[0][1] * P[1][0];
+        const Mat2 C = Mat2(P[1][1], -P[0][1], -P[1][0], P[0][0]) * (1 / det);
+        const V2 mu = C * grad;
+        if (std::hypot(mu.x, mu.y) > 1.6 || C[0][0] + C[1][1] > 2.8) continue;  // a clamp would bind
+        ++checked;
+        const Step2& L = cs.L;
+        const double s00 = L.a * L.a + L.b * L.b, s01 = L.a * L.c + L.b * L.d, s11 = L.c * L.c + L.d * L.d;
+        const double scale = C[0][0] + C[1][1];
+        CHECK(std::abs(s00 - C[0][0]) <= 1e-10 * scale);
+        CHECK(std::abs(s01 - C[0][1]) <= 1e-10 * scale);
+        CHECK(std::abs(s11 - C[1][1]) <= 1e-10 * scale);
+        CHECK(std::abs(cs.mean.x - mu.x) <= 1e-10 * (std::abs(mu.x) + std::abs(mu.y) + 1e-12));
+        CHECK(std::abs(cs.mean.y - mu.y) <= 1e-10 * (std::abs(mu.x) + std::abs(mu.y) + 1e-12));
+    }
+    CHECK(checked > 100);
+    // A saddle without a film prior: the negative direction gets s_max and no drift, the other
+    // its variance 1/λ and drift g/λ.
+    const CurvatureStep sd = curvature_step(Mat2(-1.0, 0.0, 0.0, 4.0), V2(0.3, 0.8), Mat2(0.0), 1.0, 1.7);
+    const double sx = std::hypot(sd.L.a, sd.L.c), sy = std::hypot(sd.L.b, sd.L.d);
+    CHECK(std::max(sx, sy) == Approx(1.7));
+    CHECK(std::min(sx, sy) == Approx(0.5));
+    CHECK(sd.mean.x == Approx(0.0).margin(1e-15));
+    CHECK(sd.mean.y == Approx(0.2));
+    // Non-finite lobe data: a flat lobe, the film prior alone (isotropic film λ·I: variance fp²/λ²).
+    const CurvatureStep nf = curvature_step(Mat2(NAN), V2(NAN, 0.0), Mat2(4.0), 2.0, 1.7);
+    CHECK(std::abs(nf.L.det()) == Approx(0.25));
+    CHECK(nf.mean.x == 0.0);
+}
+
+TEST_CASE("log_drift_mixture_density against the mixture written out", "[hslt][proposal]") {
+    const V2 to(0.1, -0.2), from(0.05, 0.0), mean(0.02, -0.1);
+    const Step2 a = Step2::anisotropic(0.3, 0.05, 0.02), b = Step2::isotropic(0.3);
+    const auto gauss = [](const V2& d, const Step2& L) {
+        const V2 z = L.solve(d);
+        return std::exp(-0.5 * (z.x * z.x + z.y * z.y)) / (2 * std::numbers::pi * std::abs(L.det()));
+    };
+    for (double eps : {0.0, 0.2, 1.0}) {
+        const double ref = std::log((1 - eps) * gauss(to - from - mean, a) + eps * gauss(to - from, b));
+        CHECK(log_drift_mixture_density(to, from, mean, a, b, eps) == Approx(ref).epsilon(1e-12));
+    }
+    CHECK(std::isinf(log_drift_mixture_density(to, from, mean, a, b, NAN)));
+    CHECK(log_drift_mixture_density(to, from, V2(0.0), a, b, 0.2) == Approx(log_mixture_density(to, from, a, b, 0.2)));
+}

@@ -563,3 +563,66 @@ TEST_CASE("mlt with short chains converges to the pt reference", "[renderer][sta
     CHECK(v.p > 1e-3);
     CHECK(v.relmse <= 2 * v.relmse_noise);
 }
+
+TEST_CASE("the lobe step rule keeps the pt reference, isotropic and with the local covariance",
+          "[renderer][statistical]") {
+    // --step-rule lobe (docs/renderer.md §5.12): each inner vertex's step is its lobe's Gaussian
+    // N(0, Σ_j), the footprint only a cap per axis, with Σ_j = (σ_j²/2)·I or the BSDF's local 2×2
+    // covariance in slope space, rotated into the walk's frame. The proposal is asymmetric (Σ at
+    // x and at y differ), so the acceptance's densities at both states carry it. Break-up chains,
+    // indirect light: ring (a MERL table: the covariance by finite differences) with both shapes,
+    // coated (coats over Lambertian and copper bases: by second-order duals) with the covariance.
+    for (const char* name : {"ring", "coated"}) {
+        const lsr::Scene scene = small_scene(name);
+        lsr::RenderOptions o = base_options();
+        o.indirect_only = true;
+        o.integrator = lsr::Integrator::pt;
+        const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+        o.hslt.rule = lsr::StepRule::lobe;
+        for (const auto shape : {lsr::StepShape::isotropic, lsr::StepShape::covariance}) {
+            if (std::string(name) == "coated" && shape == lsr::StepShape::isotropic) continue;
+            o.hslt.shape = shape;
+            check_breakup_against_pt(
+                std::string(name) +
+                    (shape == lsr::StepShape::covariance ? ", lobe rule, covariance" : ", lobe rule, isotropic"),
+                scene, o, ref);
+        }
+    }
+}
+
+TEST_CASE("the curvature step rule keeps the pt reference and its reverse density is tested",
+          "[renderer][statistical]") {
+    // --step-rule curvature (docs/renderer.md §5.12): Δh_j ~ N(μ_j, C_j) from the lobe's
+    // second-order expansion with the footprint as a prior, μ_j the Newton step towards the lobe's
+    // peak. The drift makes the proposal strongly asymmetric: the chain whose ratio leaves out the
+    // reverse density q(x | y) must fail where the complete one passes. Break-up chains, indirect
+    // light: ring with σ's lobe (isotropic) and with the covariance, coated with the covariance.
+    for (const char* name : {"ring", "coated"}) {
+        const lsr::Scene scene = small_scene(name);
+        lsr::RenderOptions o = base_options();
+        o.indirect_only = true;
+        o.integrator = lsr::Integrator::pt;
+        const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
+        o.hslt.rule = lsr::StepRule::curvature;
+        for (const auto shape : {lsr::StepShape::isotropic, lsr::StepShape::covariance}) {
+            if (std::string(name) == "coated" && shape == lsr::StepShape::isotropic) continue;
+            o.hslt.shape = shape;
+            check_breakup_against_pt(
+                std::string(name) + (shape == lsr::StepShape::covariance ? ", curvature rule, covariance"
+                                                                         : ", curvature rule, isotropic"),
+                scene, o, ref);
+        }
+        if (std::string(name) == "ring") {
+            lsr::RenderOptions d = o;
+            d.integrator = lsr::Integrator::mlt;
+            d.small_step = lsr::SmallStep::hslt;
+            d.sigma = lsr::SigmaSource::local;
+            d.hslt.chain = lsr::HsltChain::breakup;
+            d.hslt.shape = lsr::StepShape::isotropic;
+            d.hslt.drop_reverse_density = true;
+            const Verdict v = compare(run(scene, d, 4000 + kSeedShift), ref);
+            report("ring, curvature rule, reverse density dropped", v);
+            CHECK(v.p < 1e-3);
+        }
+    }
+}

@@ -8,6 +8,9 @@
 //  SliceDerivativeBsdf<M>    m.eval_d1(SliceFrame, Slice) -> SliceValue1: f and df/dε at the
 //                            frame's configuration from per-factor closed forms (optional; the
 //                            first-order path of local_sigma_only / eval_with_sigma_only, analytic).
+//  SlopeHessianBsdf<M>       m.slope_log_hessian(i, s) -> SlopeLogJet2: ln(f·cos⁴θh), its gradient and
+//                            Hessian in the half vector's slope s with i held, in closed form
+//                            (optional; Method::analytic of local_covariance).
 //  SamplableBsdf<M>          m.sample(i, u1, u2, u_lobe) -> optional<BsdfSample>, m.pdf(i, o).
 //  TransmissiveBsdf<M>       m.transmission_eta() -> double: the model also transmits (directions
 //                            on both sides of the surface are valid for the σ estimators).
@@ -59,6 +62,23 @@ concept SliceDerivativeBsdf = Bsdf<M> && requires(const M& m, const SliceFrame& 
     { m.eval_d1(f, s) } -> std::same_as<SliceValue1>;
 };
 
+/// ln m, m = f·cos⁴θh (the slope measure), as a function of the slope s = (h_x, h_y)/h_z of the
+/// half vector (the sign convention of hslt/half_vector_space.hpp; h = normalize(s_x, s_y, 1)) with i held (o follows h): f at s, the gradient and the Hessian of ln m in s.
+/// For models whose channels are proportional (every channel the same function of (i, o) up to
+/// a constant factor), so that ln of any weighted sum of the channels has these derivatives.
+struct SlopeLogJet2 {
+    Rgb<double> f{0.0};
+    Vec2<double> grad{0.0};
+    Mat2 hess{0.0};
+};
+
+/// m.slope_log_hessian(const Vec3<double>& i, const Vec2<double>& s) -> SlopeLogJet2: the
+/// closed-form second-order jet of ln(f·cos⁴θh) in slope space (bsdf/ndf_lobe.hpp).
+template <class M>
+concept SlopeHessianBsdf = Bsdf<M> && requires(const M& m, const Vec3<double>& i, const Vec2<double>& s) {
+    { m.slope_log_hessian(i, s) } -> std::same_as<SlopeLogJet2>;
+};
+
 /// sample/pdf with directions and random numbers of the model's parameter scalar T.
 template <class M, class T>
 concept SamplableWith = requires(const M& m, const Vec3<T>& v, T u) {
@@ -100,6 +120,11 @@ struct model_call_needs_LOCALSIGMA_HOST_DEVICE {
     template <class M>
     LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static SliceValue1 eval_d1(const M& m, const SliceFrame& f, Slice s) {
         return m.eval_d1(f, s);
+    }
+    template <class M>
+    LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static SlopeLogJet2 slope_log_hessian(const M& m, const Vec3<double>& i,
+                                                                                   const Vec2<double>& s) {
+        return m.slope_log_hessian(i, s);
     }
     template <class M>
     LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE static double transmission_eta(const M& m) {

@@ -65,6 +65,30 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void ndf_d1(const Distribution& dist, c
     dln = dist.ln_p22_u1(ua) * (2 * t * (1 + t * t) * k_phi) + 4 * t;
 }
 
+/// ln P22 in the slope s = (m_x, m_y)/m_z of the normal, to second order, for the anisotropic
+/// closed-form distributions below: with A = diag(1/αx², 1/αy²) and q = sᵀAs (the stretched
+/// squared slope), ∇ ln P22 = l₁·2As and ∇² ln P22 = l₁·2A + l₂·(2As)(2As)ᵀ, l₁, l₂ the first two
+/// derivatives of ln P22 in q (ln_p22_u1/u2). Beckmann (l₁ = −1, l₂ = 0): ∇² = −2A; GGX
+/// (l₁ = −2/(1 + q), l₂ = 2/(1 + q)²): ∇² = −4A/(1 + q) + 8(As)(As)ᵀ/(1 + q)². A distribution
+/// without (αx, αy) writes ln P22 in q = |s|² itself (A = I; the exponential-power distribution
+/// of bsdf/epd.hpp, whose β is inside its ln_p22_u1/u2).
+template <class Distribution>
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void ndf_slope_log_hessian(const Distribution& dist, const Vec2<double>& s,
+                                                                    Vec2<double>& grad, Mat2& hess) {
+    double ax2 = 1, ay2 = 1;
+    if constexpr (requires { dist.alpha_x; }) {
+        ax2 = double(dist.alpha_x * dist.alpha_x);
+        ay2 = double(dist.alpha_y * dist.alpha_y);
+    }
+    const double gx = 2 * s.x / ax2, gy = 2 * s.y / ay2;  // ∇q = 2As
+    const double q = s.x * s.x / ax2 + s.y * s.y / ay2;
+    const double l1 = dist.ln_p22_u1(q), l2 = dist.ln_p22_u2(q);
+    grad = Vec2<double>(l1 * gx, l1 * gy);
+    hess[0][0] = l1 * 2 / ax2 + l2 * gx * gx;
+    hess[1][1] = l1 * 2 / ay2 + l2 * gy * gy;
+    hess[0][1] = hess[1][0] = l2 * gx * gy;
+}
+
 /// The two quadratic forms of an anisotropic slope distribution with roughness (αx, αy)
 /// (Heitz 2014, "Understanding the masking-shadowing function", JCGT 3(2), Eq. 73 and 80), shared
 /// by every distribution below,

@@ -46,6 +46,18 @@ public:
         return r;
     }
 
+    /// ln(f·cos⁴θh) = ln P22(s) in the half vector's slope s, to second order in closed form
+    /// (SlopeHessianBsdf; detail::ndf_slope_log_hessian): D depends on h alone, so i does not
+    /// enter. f = 0 (and zero derivatives) when o = reflect(i, h(s)) is at or below the horizon.
+    LOCALSIGMA_HOST_DEVICE SlopeLogJet2 slope_log_hessian(const Vec3<double>& i, const Vec2<double>& s) const {
+        SlopeLogJet2 r;
+        const Vec3<double> h = normalize(Vec3<double>(s.x, s.y, 1.0));  // slope s = (h_x, h_y)/h_z
+        if (!(i.z > 0) || !(reflect(i, h).z > 0)) return r;
+        r.f = Rgb<double>(double(distribution.D(vec_cast<T>(h))));
+        detail::ndf_slope_log_hessian(distribution, s, r.grad, r.hess);
+        return r;
+    }
+
     /// Sampling by visible normals of i (a valid proposal for any positive f); pdf as for the
     /// microfacet reflection.
     LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T /*u_lobe*/ = T(0)) const {

@@ -10,6 +10,7 @@
 
 LOCALSIGMA_BEGIN_GLM_INCLUDES
 #include <glm/geometric.hpp>
+#include <glm/mat2x2.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 LOCALSIGMA_END_GLM_INCLUDES
@@ -25,6 +26,9 @@ using Vec3 = glm::vec<3, S, glm::defaultp>;
 /// Linear RGB triple (the colour space of the inputs: sRGB primaries unless documented).
 template <Scalar S>
 using Rgb = glm::vec<3, S, glm::defaultp>;
+/// A 2×2 matrix of doubles (GLM's dmat2, column-major: m[column][row]): the local covariance in
+/// slope space (sigma/covariance.hpp) and the HSLT helper's Jacobian blocks and film maps.
+using Mat2 = glm::mat<2, 2, double, glm::defaultp>;
 
 // GLM's dot/cross/length/normalize work for Dual<T> (numeric_limits is specialised in dual.hpp);
 // these thin wrappers exist so that model code reads the same for every scalar and so that

@@ -36,7 +36,7 @@ LOCALSIGMA_END_GLM_INCLUDES
 
 namespace localsigma::hslt {
 
-using Mat2 = glm::dmat2;
+using localsigma::Mat2;  // glm::dmat2 (core/vector.hpp)
 
 /// Differential geometry of an inner path vertex on a surface parametrised by (u, v).
 /// n is the unit SHADING normal, already flipped by the caller to the side the path arrives
@@ -487,6 +487,109 @@ inline Step2 budget_step(std::span<const VertexStep> steps, std::size_t j, const
     };
     const double total = detail::budget_total(steps, split) - counted(steps[j]) + counted(own);
     return detail::budget_step2(detail::budget_weight(own, total, split), own.s, film, footprint_px);
+}
+
+/// The lobe rule's step of one vertex (docs/hslt.md §8): Δh ~ N(0, Σ), drawn as L·g with
+/// g ~ N(0, I₂), where Σ is the lobe's covariance in the walk's slope coordinates ((σ²/2)·I for a
+/// σ alone; sigma/covariance.hpp for the 2×2 one). L = V·diag(s₁, s₂) over an orthonormal basis
+/// V = (e₁, e₂), each axis capped so that this vertex alone moves the image by at most the whole
+/// footprint along it: s_k = min(√(e_kᵀΣe_k), footprint_px/|film·e_k|, s_max). V is the
+/// eigenbasis of Σ, or for an isotropic Σ the right singular vectors of film (so that the cap is
+/// budget_steps' with the whole footprint for every vertex: the footprint caps, it is not
+/// shared). A Σ with a non-finite entry or a non-positive variance gives s_max on that axis; a
+/// non-finite film or footprint leaves √(e_kᵀΣe_k) and s_max; a negative footprint counts as 0.
+inline Step2 lobe_rule_step(const Mat2& cov, const Mat2& film, double footprint_px, double s_max) {
+    const double a = cov[0][0], c = cov[1][1], b = 0.5 * (cov[0][1] + cov[1][0]);
+    const bool film_ok = std::isfinite(film[0][0] + film[0][1] + film[1][0] + film[1][1]) && !std::isnan(footprint_px);
+    Vec2<double> e1(1.0, 0.0), e2(0.0, 1.0);
+    if (b == 0 && a == c) {
+        if (film_ok) {
+            const detail::Svd2 d = detail::svd2(film);
+            e1 = d.v1;
+            e2 = d.v2;
+        }
+    } else if (std::isfinite(a + b + c)) {
+        const double theta = 0.5 * std::atan2(2.0 * b, a - c);
+        e1 = Vec2<double>(std::cos(theta), std::sin(theta));
+        e2 = Vec2<double>(-e1.y, e1.x);
+    }
+    const double fp = std::max(footprint_px, 0.0);
+    const auto axis = [&](const Vec2<double>& e) {
+        const Vec2<double> ce = cov * e;
+        const double v = e.x * ce.x + e.y * ce.y;
+        double s = std::isfinite(v) && v > 0 ? std::sqrt(v) : s_max;
+        if (s > s_max) s = s_max;
+        if (film_ok) {
+            const Vec2<double> m = film * e;
+            const double px = std::sqrt(m.x * m.x + m.y * m.y);  // pixels per unit slope along e
+            if (px > 0 && s * px > fp) s = fp / px;
+        }
+        return s;
+    };
+    const double s1 = axis(e1), s2 = axis(e2);
+    // L = V·diag(s1, s2); Step2 is [[a, b], [c, d]] by rows.
+    return Step2{e1.x * s1, e2.x * s2, e1.y * s1, e2.y * s2};
+}
+
+/// The curvature rule's proposal of one vertex (docs/hslt.md §3): Δh ~ N(μ, C).
+struct CurvatureStep {
+    Step2 L;                 ///< C = L·Lᵀ
+    Vec2<double> mean{0.0};  ///< μ
+};
+
+/// The Gaussian of the lobe's second-order expansion with the image footprint as a prior, as
+/// Hessian-Hamiltonian MC builds its proposal from the Hessian of ln f (Li, Lehtinen,
+/// Ramamoorthi, Jakob, Durand 2015): ln f(h + Δ) ≈ ln f + gᵀΔ − ½ΔᵀP_lobeΔ, and the footprint
+/// contributes the precision P_film = filmᵀfilm/footprint_px² (a Gaussian on the vertex's image
+/// motion of one footprint's width). With P = P_lobe⁺ + P_film (P_lobe⁺: the lobe's precision
+/// with its negative eigenvalues set to 0: no precision where the lobe is not concave),
+/// C = P⁻¹ and μ = C·g, the Newton step towards the lobe's peak under that prior. In P's
+/// eigenbasis (λ_k, e_k): c_k = min(1/λ_k, s_max²) (λ_k ≤ 0 or not finite: s_max²), μ's component
+/// e_kᵀg/λ_k clamped to ±s_max (0 where λ_k ≤ 0), L = V·diag(√c_k). A non-finite film or footprint
+/// counts as no prior; a non-finite precision or gradient as a flat lobe (P_lobe = 0, g = 0).
+inline CurvatureStep curvature_step(const Mat2& precision, const Vec2<double>& gradient, const Mat2& film,
+                                    double footprint_px, double s_max) {
+    Mat2 P(0.0);
+    // the lobe's part, its negative eigenvalues dropped
+    const double pa = precision[0][0], pc = precision[1][1], pb = 0.5 * (precision[0][1] + precision[1][0]);
+    const bool lobe_ok = std::isfinite(pa + pb + pc) && std::isfinite(gradient.x + gradient.y);
+    if (lobe_ok) {
+        const double theta = 0.5 * std::atan2(2.0 * pb, pa - pc);
+        const Vec2<double> e1(std::cos(theta), std::sin(theta)), e2(-e1.y, e1.x);
+        const double l1 = std::max(0.0, pa * e1.x * e1.x + 2 * pb * e1.x * e1.y + pc * e1.y * e1.y);
+        const double l2 = std::max(0.0, pa * e2.x * e2.x + 2 * pb * e2.x * e2.y + pc * e2.y * e2.y);
+        P[0][0] = l1 * e1.x * e1.x + l2 * e2.x * e2.x;
+        P[1][1] = l1 * e1.y * e1.y + l2 * e2.y * e2.y;
+        P[0][1] = P[1][0] = l1 * e1.x * e1.y + l2 * e2.x * e2.y;
+    }
+    if (std::isfinite(film[0][0] + film[0][1] + film[1][0] + film[1][1]) && footprint_px > 0 &&
+        std::isfinite(footprint_px)) {
+        // filmᵀfilm: column-major, (filmᵀfilm)_ab = (film·e_a)·(film·e_b)
+        const Vec2<double> c0 = film[0], c1 = film[1];
+        const double w = 1 / (footprint_px * footprint_px);
+        P[0][0] += w * (c0.x * c0.x + c0.y * c0.y);
+        P[1][1] += w * (c1.x * c1.x + c1.y * c1.y);
+        const double off = w * (c0.x * c1.x + c0.y * c1.y);
+        P[0][1] += off;
+        P[1][0] += off;
+    }
+    const Vec2<double> g = lobe_ok ? gradient : Vec2<double>(0.0);
+    const double a = P[0][0], c = P[1][1], b = P[0][1];
+    const double theta = 0.5 * std::atan2(2.0 * b, a - c);
+    const Vec2<double> e1(std::cos(theta), std::sin(theta)), e2(-e1.y, e1.x);
+    CurvatureStep r;
+    double sk[2];
+    const Vec2<double> e[2] = {e1, e2};
+    for (int k = 0; k < 2; ++k) {
+        const Vec2<double> Pe = P * e[k];
+        const double lambda = e[k].x * Pe.x + e[k].y * Pe.y;
+        const bool ok = lambda > 0 && std::isfinite(lambda);
+        sk[k] = ok ? std::min(1 / std::sqrt(lambda), s_max) : s_max;
+        const double m = ok ? std::clamp((e[k].x * g.x + e[k].y * g.y) / lambda, -s_max, s_max) : 0.0;
+        r.mean += e[k] * m;
+    }
+    r.L = Step2{e1.x * sk[0], e2.x * sk[1], e1.y * sk[0], e2.y * sk[1]};
+    return r;
 }
 
 /// Break-up weight of an inner vertex, the HSLT authors' rule for where a path is cut into a

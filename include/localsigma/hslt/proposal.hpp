@@ -106,6 +106,22 @@ LOCALSIGMA_HOST_DEVICE inline double log_mixture_density(const Vec2<double>& to,
     return hi + std::log1p(std::exp(std::min(la, lb) - hi));
 }
 
+/// ln q for a defensive mixture whose main component is drifted: with probability 1 − ε
+/// N(to; from + mean, L_a), with probability ε N(to; from, L_b) (the curvature rule's proposal
+/// with the broad step beside it). ε ≤ 0: the drifted Gaussian alone; ε ≥ 1: L_b alone; NaN ε: −∞.
+LOCALSIGMA_HOST_DEVICE inline double log_drift_mixture_density(const Vec2<double>& to, const Vec2<double>& from,
+                                                               const Vec2<double>& mean, const Step2& step_a,
+                                                               const Step2& step_b, double eps) {
+    if (std::isnan(eps)) return -std::numeric_limits<double>::infinity();
+    if (eps <= 0) return log_proposal_density(to, from + mean, step_a);
+    if (eps >= 1) return log_proposal_density(to, from, step_b);
+    const double la = std::log1p(-eps) + log_proposal_density(to, from + mean, step_a);
+    const double lb = std::log(eps) + log_proposal_density(to, from, step_b);
+    const double m = std::max(la, lb);
+    if (m == -std::numeric_limits<double>::infinity()) return m;
+    return m + std::log(std::exp(la - m) + std::exp(lb - m));
+}
+
 /// ln q for a K-component mixture of Gaussian steps from `from`, Σ_k w_k·q(to | from; L_k), by
 /// log-sum-exp: the density of a step whose σ is drawn from a lobe view (sigma/lobes.hpp,
 /// `local_lobes`: component k with probability w_k, then the step L_k its σ gives). As for

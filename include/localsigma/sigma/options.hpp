@@ -36,6 +36,8 @@ enum class Status {
     non_finite,          ///< the model returned NaN/inf value or derivative; σ = σ_max, k = 0
     unsupported_method,  ///< Method::analytic/dual requested for a model that lacks it; σ = σ_max, k = 0
     invalid_options,     ///< σ_min/σ_max/weights/step not finite, not positive or not ordered; σ = σ_max or 1
+    not_concave,         ///< local_covariance: ln m does not fall off along some direction (flat or a saddle);
+                         ///< that direction's variance is σ_max²/2 (sigma/covariance.hpp)
 };
 
 struct SigmaOptions {
@@ -160,6 +162,8 @@ constexpr std::string_view to_string(Status s) {
             return "unsupported_method";
         case Status::invalid_options:
             return "invalid_options";
+        case Status::not_concave:
+            return "not_concave";
     }
     return "unknown";
 }
