@@ -8,8 +8,9 @@ reference-free error of a pair is relMSE(a, b)/2, symmetrised: (relMSE(a, b) + r
 (localsigma-imgcompare --json, ε = 0.01), an estimate of one run's relMSE that needs no reference
 (independent seeds, unbiased estimators). A design's error is the geometric mean over its pairs.
 Speed-up against the baseline at equal time = baseline error / design error (relMSE ∝ 1/time),
-with the range over the pairs matched by seed. The mixing columns are means over the runs of the
-"mixing" object of --stats (docs/renderer.md §5.10).
+with the range over the pairs matched by seed, and the noise band of each ratio (the
+two-standard-error band of ln(ratio) over the matched pairs). The mixing columns are means over
+the runs of the "mixing" object of --stats (docs/renderer.md §5.10).
 """
 import argparse
 import collections
@@ -112,6 +113,32 @@ def main():
             row.append("%.2f (%.2f–%.2f)" % (geometric_mean([base[s] for s in common]) /
                                              geometric_mean([e[s] for s in common]), min(r), max(r)))
         print("| %s | %s |" % (scene, " | ".join(row)))
+    # The noise band of each ratio: over the n seed-matched pairs, the standard deviation sd of
+    # ln(ratio) and the two-standard-error band exp(±2·sd/√n) around the ratio of geometric means
+    # (on the null control, where every design's σ is the same, the band a ratio must leave to
+    # count as a difference).
+    print()
+    print("Noise band of the speed-ups against `%s`: pairs n, sd of ln(ratio) over the matched pairs, and the"
+          " two-standard-error band exp(±2·sd/√n):" % a.baseline)
+    print()
+    print("| scene | design | n | ratio | sd ln | ±2 SE band |")
+    print("|---|---|---|---|---|---|")
+    for scene in sorted({s for s, _ in cells}):
+        base = cells.get((scene, a.baseline))
+        if not base:
+            continue
+        for d in designs:
+            e = cells.get((scene, d))
+            common = [s for s in (e or {}) if s in base]
+            if len(common) < 2:
+                continue
+            lr = [math.log(base[s] / e[s]) for s in common]
+            mean = sum(lr) / len(lr)
+            sd = math.sqrt(sum((x - mean) ** 2 for x in lr) / (len(lr) - 1))
+            half = 2 * sd / math.sqrt(len(lr))
+            print("| %s | %s | %d | %.2f | %.2f | %.2f–%.2f (±%.0f %%) |" % (
+                scene, d, len(lr), math.exp(mean), sd, math.exp(mean - half), math.exp(mean + half),
+                100 * (math.exp(half) - 1)))
     return 0
 
 
