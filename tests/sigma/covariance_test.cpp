@@ -26,29 +26,16 @@
 
 #include <localsigma/localsigma.hpp>
 
+#include "../support/analytic_models.hpp"
 #include "../support/merl_test_support.hpp"
 
 using namespace localsigma;
 
 namespace {
 
-Fresnel<double> gold() { return Fresnel<double>::conductor({0.143, 0.374, 1.442}, {3.983, 2.386, 1.603}); }
+Fresnel<double> gold() { return localsigma::test::gold_fresnel(); }
 
-std::vector<std::pair<std::string, AnyBsdf<double>>> models() {
-    std::vector<std::pair<std::string, AnyBsdf<double>>> v;
-    v.emplace_back("beckmann", Beckmann<double>(BeckmannDistribution<double>{0.08, 0.3}, gold()));
-    v.emplace_back("ggx", Ggx<double>(0.2, Fresnel<double>::dielectric(1.5), Masking::separable));
-    v.emplace_back("beckmann_ndf", BeckmannNdf<double>(0.3));
-    v.emplace_back("ggx_ndf", GgxNdf<double>(GgxDistribution<double>{0.1, 0.25}));
-    v.emplace_back("mixture",
-                   Mixture<double>({{0.4, Lambert<double>(Rgb<double>(0.5))}, {0.6, Beckmann<double>(0.2)}}));
-    v.emplace_back("coat",
-                   Layered<double, AnyBsdf<double>>(std::make_shared<const AnyBsdf<double>>(Ggx<double>(0.25, gold())),
-                                                    0.1, 1.5, Rgb<double>(0.5, 1, 2), 0.25));
-    v.emplace_back("ctd", Ctd<double>(ctd_presets::glossy_plastic<double>()));
-    v.emplace_back("glass", RoughDielectric<double>(0.25, 1.5, MicrofacetDistribution::ggx));
-    return v;
-}
+std::vector<std::pair<const char*, AnyBsdf<double>>> models() { return localsigma::test::analytic_models(); }
 
 Vec3<double> direction(double theta, double phi) {
     return {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};

@@ -24,6 +24,7 @@
 
 #include <localsigma/localsigma.hpp>
 
+#include "../support/analytic_models.hpp"
 #include "../support/sigma_compare.hpp"
 
 using namespace localsigma;
@@ -33,26 +34,9 @@ using localsigma::test::same;
 
 namespace {
 
-Fresnel<double> gold() { return Fresnel<double>::conductor({0.143, 0.374, 1.442}, {3.983, 2.386, 1.603}); }
+Fresnel<double> gold() { return localsigma::test::gold_fresnel(); }
 
-/// Every analytic alternative of AnyBsdf (MERL tables take the finite-difference path, which is
-/// the same code for every model).
-std::vector<std::pair<const char*, AnyBsdf<double>>> models() {
-    std::vector<std::pair<const char*, AnyBsdf<double>>> v;
-    v.emplace_back("lambert", Lambert<double>(Rgb<double>(0.6, 0.5, 0.4)));
-    v.emplace_back("beckmann", Beckmann<double>(BeckmannDistribution<double>{0.05, 0.3}, gold()));
-    v.emplace_back("ggx", Ggx<double>(0.2, Fresnel<double>::dielectric(1.5), Masking::separable));
-    v.emplace_back("beckmann_ndf", BeckmannNdf<double>(0.3));
-    v.emplace_back("ggx_ndf", GgxNdf<double>(GgxDistribution<double>{0.1, 0.25}));
-    v.emplace_back("mixture",
-                   Mixture<double>({{0.4, Lambert<double>(Rgb<double>(0.5))}, {0.6, Beckmann<double>(0.2)}}));
-    v.emplace_back("coat",
-                   Layered<double, AnyBsdf<double>>(std::make_shared<const AnyBsdf<double>>(Ggx<double>(0.25, gold())),
-                                                    0.1, 1.5, Rgb<double>(0.5, 1, 2), 0.25));
-    v.emplace_back("ctd", Ctd<double>(ctd_presets::glossy_plastic<double>()));
-    v.emplace_back("glass", RoughDielectric<double>(0.25, 1.5, MicrofacetDistribution::ggx));
-    return v;
-}
+std::vector<std::pair<const char*, AnyBsdf<double>>> models() { return localsigma::test::analytic_models(); }
 
 bool has_closed_form(const AnyBsdf<double>& m) {
     return std::visit([](const auto& x) { return SliceDerivativeBsdf<std::remove_cvref_t<decltype(x)>>; }, m.variant());

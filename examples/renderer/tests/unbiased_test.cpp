@@ -564,56 +564,55 @@ TEST_CASE("mlt with short chains converges to the pt reference", "[renderer][sta
     CHECK(v.relmse <= 2 * v.relmse_noise);
 }
 
-TEST_CASE("the lobe step rule keeps the pt reference, isotropic and with the local covariance",
-          "[renderer][statistical]") {
-    // --step-rule lobe (docs/renderer.md §5.12): each inner vertex's step is its lobe's Gaussian
-    // N(0, Σ_j), the footprint only a cap per axis, with Σ_j = (σ_j²/2)·I or the BSDF's local 2×2
-    // covariance in slope space, rotated into the walk's frame. The proposal is asymmetric (Σ at
-    // x and at y differ), so the acceptance's densities at both states carry it. Break-up chains,
-    // indirect light: ring (a MERL table: the covariance by finite differences) with both shapes,
-    // coated (coats over Lambertian and copper bases: by second-order duals) with the covariance.
+namespace {
+
+/// Break-up chains under a step rule (docs/renderer.md §5.12) against pt, indirect light: ring
+/// with both shapes (a MERL table: its covariance by finite differences) and coated with the
+/// covariance (coats over Lambertian and copper bases: by second-order duals); `after(name,
+/// scene, options, ref)` runs on each scene after its checks.
+template <class After>
+void check_rule_against_pt(lsr::StepRule rule, const std::string& label, After&& after) {
     for (const char* name : {"ring", "coated"}) {
         const lsr::Scene scene = small_scene(name);
         lsr::RenderOptions o = base_options();
         o.indirect_only = true;
         o.integrator = lsr::Integrator::pt;
         const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-        o.hslt.rule = lsr::StepRule::lobe;
+        o.hslt.rule = rule;
         for (const auto shape : {lsr::StepShape::isotropic, lsr::StepShape::covariance}) {
             if (std::string(name) == "coated" && shape == lsr::StepShape::isotropic) continue;
             o.hslt.shape = shape;
-            check_breakup_against_pt(
-                std::string(name) +
-                    (shape == lsr::StepShape::covariance ? ", lobe rule, covariance" : ", lobe rule, isotropic"),
-                scene, o, ref);
+            check_breakup_against_pt(std::string(name) + ", " + label +
+                                         (shape == lsr::StepShape::covariance ? ", covariance" : ", isotropic"),
+                                     scene, o, ref);
         }
+        after(std::string(name), scene, o, ref);
     }
+}
+
+}  // namespace
+
+TEST_CASE("the lobe step rule keeps the pt reference isotropic and with the local covariance",
+          "[renderer][statistical]") {
+    // --step-rule lobe: each inner vertex's step is its lobe's Gaussian N(0, Σ_j), the footprint
+    // only a cap per axis, with Σ_j = (σ_j²/2)·I or the BSDF's local 2×2 covariance in slope space,
+    // rotated into the walk's frame. The proposal is asymmetric (Σ at x and at y differ), so the
+    // acceptance's densities at both states carry it. (Measured when written: ring p = 0.90
+    // isotropic, 0.061 covariance; coated 0.20.)
+    check_rule_against_pt(lsr::StepRule::lobe, "lobe rule", [](auto&&...) {});
 }
 
 TEST_CASE("the curvature step rule keeps the pt reference and its reverse density is tested",
           "[renderer][statistical]") {
-    // --step-rule curvature (docs/renderer.md §5.12): Δh_j ~ N(μ_j, C_j) from the lobe's
-    // second-order expansion with the footprint as a prior, μ_j the Newton step towards the lobe's
-    // peak. The drift makes the proposal strongly asymmetric: the chain whose ratio leaves out the
-    // reverse density q(x | y) must fail where the complete one passes. Break-up chains, indirect
-    // light: ring with σ's lobe (isotropic) and with the covariance, coated with the covariance.
-    for (const char* name : {"ring", "coated"}) {
-        const lsr::Scene scene = small_scene(name);
-        lsr::RenderOptions o = base_options();
-        o.indirect_only = true;
-        o.integrator = lsr::Integrator::pt;
-        const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
-        o.hslt.rule = lsr::StepRule::curvature;
-        for (const auto shape : {lsr::StepShape::isotropic, lsr::StepShape::covariance}) {
-            if (std::string(name) == "coated" && shape == lsr::StepShape::isotropic) continue;
-            o.hslt.shape = shape;
-            check_breakup_against_pt(
-                std::string(name) + (shape == lsr::StepShape::covariance ? ", curvature rule, covariance"
-                                                                         : ", curvature rule, isotropic"),
-                scene, o, ref);
-        }
-        if (std::string(name) == "ring") {
-            lsr::RenderOptions d = o;
+    // --step-rule curvature: Δh_j ~ N(μ_j, C_j) from the lobe's second-order expansion with the
+    // footprint as a prior, μ_j the Newton step towards the lobe's peak. The drift makes the
+    // proposal strongly asymmetric: on ring the chain whose ratio leaves out the reverse density
+    // q(x | y) must fail where the complete one passes. (Measured when written: ring p = 0.049
+    // isotropic, 0.42 covariance, dropped 1.4e-15; coated 0.26.)
+    check_rule_against_pt(
+        lsr::StepRule::curvature, "curvature rule",
+        [](const std::string& name, const lsr::Scene& scene, lsr::RenderOptions d, const BlockMeans& ref) {
+            if (name != "ring") return;
             d.integrator = lsr::Integrator::mlt;
             d.small_step = lsr::SmallStep::hslt;
             d.sigma = lsr::SigmaSource::local;
@@ -623,6 +622,5 @@ TEST_CASE("the curvature step rule keeps the pt reference and its reverse densit
             const Verdict v = compare(run(scene, d, 4000 + kSeedShift), ref);
             report("ring, curvature rule, reverse density dropped", v);
             CHECK(v.p < 1e-3);
-        }
-    }
+        });
 }
