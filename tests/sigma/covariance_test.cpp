@@ -348,7 +348,7 @@ TEST_CASE("covariance: a MERL table, dual through its lookup against finite diff
     // stated as a fraction). Against the Beckmann conductor the table was baked from, the
     // gradient of ln m agrees closely; the precision only coarsely (a second derivative of
     // piecewise-quadratic interpolation: measured when written, relative differences of 0.08–1.7
-    // with a median of 0.2 over these configurations), so it is not checked against the model.
+    // with a median near 0.3 over these configurations), so it is not checked against the model.
     const Beckmann<double> model = lsmerl::beckmann_conductor(0.3);
     const MerlBsdf<double> merl(lsmerl::baked(model));
     int agree = 0, total = 0, gradient_close = 0;
