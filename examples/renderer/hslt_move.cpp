@@ -374,6 +374,9 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
         if (!m) return false;
         double sigma = c.opt.diffuse_sigma, sigma_broad = c.opt.diffuse_sigma;
         cache.diffuse[j] = m->kind == localsigma::hslt::VertexClass::diffuse;
+        ls::LocalCovariance lc;  // the covariance shape's local lobe (a glossy reflecting vertex)
+        lc.status = ls::Status::unsupported_method;
+        const bool covariance = shaped && !m->transmissive();
         if (!cache.diffuse[j]) {
             // the walk's local directions in the BSDF's frame: a transmitting material seen from
             // inside is mirrored (Material::eval)
@@ -395,12 +398,13 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
                     const VertexLocal L = vertex_local(s, p, int(j) + 1);
                     sigma = c.sigma(*m, L.i, L.o);
                 }
-                if (c.opt.lobes) walk_local(wi, wo);
+                if (c.opt.lobes || covariance) walk_local(wi, wo);
             } else {
                 walk_local(wi, wo);
                 sigma = c.sigma(*m, wi, wo);
             }
             if (c.opt.lobes) cache.lobes[j] = c.lobes(*m, wi, wo);
+            if (covariance) lc = c.covariance(*m, wi, wo);
             if (mixture || c.opt.temper != 1) sigma_broad = c.global_sigma(*m);
             if (c.opt.temper != 1) sigma = hs::tempered_sigma(sigma, sigma_broad, c.opt.temper);
         }
@@ -416,25 +420,20 @@ bool hslt_prepare(const HsltContext& c, const Path& p, HsltCache& cache, const s
         if (shaped) {
             const double v = 0.5 * sigma * sigma;
             if (!curvature) cache.cov[j] = hs::Mat2(v, 0.0, 0.0, v);  // σ's isotropic Σ unless the covariance holds
-            if (!cache.diffuse[j] && !m->transmissive()) {
-                const V3 prev = j == 0 ? cam : p.v[j - 1].p;
+            if (lc.ok() || lc.status == ls::Status::not_concave) {
+                // walk_local's BSDF frame G, the walk's tangent frame F
                 const ls::Frame<double> G = ls::Frame<double>::from_normal(cache.sv[j].n);
-                const V3 ci = G.to_local(glm::normalize(prev - cache.sv[j].p));
-                const V3 co = G.to_local(glm::normalize(p.v[j + 1].p - cache.sv[j].p));
-                const ls::LocalCovariance lc = c.covariance(*m, ci, co);
-                if (lc.ok() || lc.status == ls::Status::not_concave) {
-                    const ls::Frame<double> F = hs::tangent_frame(cache.sv[j]);
-                    hs::Mat2 R;  // column-major: R[b][a] = e_a(walk)·e_b(BSDF)
-                    R[0][0] = glm::dot(F.s, G.s);
-                    R[0][1] = glm::dot(F.t, G.s);
-                    R[1][0] = glm::dot(F.s, G.t);
-                    R[1][1] = glm::dot(F.t, G.t);
-                    if (curvature) {
-                        cache.prec[j] = R * lc.precision * glm::transpose(R);
-                        cache.grad[j] = R * lc.gradient;
-                    } else {
-                        cache.cov[j] = R * lc.cov * glm::transpose(R);
-                    }
+                const ls::Frame<double> F = hs::tangent_frame(cache.sv[j]);
+                hs::Mat2 R;  // column-major: R[b][a] = e_a(walk)·e_b(BSDF)
+                R[0][0] = glm::dot(F.s, G.s);
+                R[0][1] = glm::dot(F.t, G.s);
+                R[1][0] = glm::dot(F.s, G.t);
+                R[1][1] = glm::dot(F.t, G.t);
+                if (curvature) {
+                    cache.prec[j] = R * lc.precision * glm::transpose(R);
+                    cache.grad[j] = R * lc.gradient;
+                } else {
+                    cache.cov[j] = R * lc.cov * glm::transpose(R);
                 }
             }
         }

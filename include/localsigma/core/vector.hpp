@@ -15,6 +15,8 @@ LOCALSIGMA_BEGIN_GLM_INCLUDES
 #include <glm/vec3.hpp>
 LOCALSIGMA_END_GLM_INCLUDES
 
+#include <cmath>
+
 #include "scalar.hpp"
 
 namespace localsigma {
@@ -29,6 +31,27 @@ using Rgb = glm::vec<3, S, glm::defaultp>;
 /// A 2×2 matrix of doubles (GLM's dmat2, column-major: m[column][row]): the local covariance in
 /// slope space (sigma/covariance.hpp) and the HSLT helper's Jacobian blocks and film maps.
 using Mat2 = glm::mat<2, 2, double, glm::defaultp>;
+
+namespace detail {
+/// The eigen-decomposition of the symmetric part [[a, b], [b, c]] of m (b = ½(m[0][1] + m[1][0])):
+/// unit eigenvectors e1 ⟂ e2 with eigenvalues l1 ≥ l2. θ = ½·atan2(2b, a − c), e1 = (cos θ, sin θ),
+/// l1,2 = (a + c)/2 ± √(((a − c)/2)² + b²); e1 = x̂ when m ∝ I. NaN entries give NaN results.
+struct SymmetricEigen2 {
+    Vec2<double> e1{1.0, 0.0}, e2{0.0, 1.0};
+    double l1 = 0, l2 = 0;
+};
+LOCALSIGMA_HOST_DEVICE inline SymmetricEigen2 symmetric_eigen2(const Mat2& m) {
+    const double a = m[0][0], c = m[1][1], b = 0.5 * (m[0][1] + m[1][0]);
+    const double theta = 0.5 * std::atan2(2.0 * b, a - c);
+    const double half_tr = 0.5 * (a + c), disc = std::hypot(0.5 * (a - c), b);
+    SymmetricEigen2 r;
+    r.e1 = Vec2<double>(std::cos(theta), std::sin(theta));
+    r.e2 = Vec2<double>(-r.e1.y, r.e1.x);
+    r.l1 = half_tr + disc;
+    r.l2 = half_tr - disc;
+    return r;
+}
+}  // namespace detail
 
 // GLM's dot/cross/length/normalize work for Dual<T> (numeric_limits is specialised in dual.hpp);
 // these thin wrappers exist so that model code reads the same for every scalar and so that

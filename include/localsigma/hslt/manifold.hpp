@@ -509,9 +509,9 @@ inline Step2 lobe_rule_step(const Mat2& cov, const Mat2& film, double footprint_
             e2 = d.v2;
         }
     } else if (std::isfinite(a + b + c)) {
-        const double theta = 0.5 * std::atan2(2.0 * b, a - c);
-        e1 = Vec2<double>(std::cos(theta), std::sin(theta));
-        e2 = Vec2<double>(-e1.y, e1.x);
+        const localsigma::detail::SymmetricEigen2 eig = localsigma::detail::symmetric_eigen2(cov);
+        e1 = eig.e1;
+        e2 = eig.e2;
     }
     const double fp = std::max(footprint_px, 0.0);
     const auto axis = [&](const Vec2<double>& e) {
@@ -551,13 +551,12 @@ inline CurvatureStep curvature_step(const Mat2& precision, const Vec2<double>& g
                                     double footprint_px, double s_max) {
     Mat2 P(0.0);
     // the lobe's part, its negative eigenvalues dropped
-    const double pa = precision[0][0], pc = precision[1][1], pb = 0.5 * (precision[0][1] + precision[1][0]);
-    const bool lobe_ok = std::isfinite(pa + pb + pc) && std::isfinite(gradient.x + gradient.y);
+    const bool lobe_ok = std::isfinite(precision[0][0] + precision[0][1] + precision[1][0] + precision[1][1]) &&
+                         std::isfinite(gradient.x + gradient.y);
     if (lobe_ok) {
-        const double theta = 0.5 * std::atan2(2.0 * pb, pa - pc);
-        const Vec2<double> e1(std::cos(theta), std::sin(theta)), e2(-e1.y, e1.x);
-        const double l1 = std::max(0.0, pa * e1.x * e1.x + 2 * pb * e1.x * e1.y + pc * e1.y * e1.y);
-        const double l2 = std::max(0.0, pa * e2.x * e2.x + 2 * pb * e2.x * e2.y + pc * e2.y * e2.y);
+        const localsigma::detail::SymmetricEigen2 eig = localsigma::detail::symmetric_eigen2(precision);
+        const Vec2<double> e1 = eig.e1, e2 = eig.e2;
+        const double l1 = std::max(0.0, eig.l1), l2 = std::max(0.0, eig.l2);
         P[0][0] = l1 * e1.x * e1.x + l2 * e2.x * e2.x;
         P[1][1] = l1 * e1.y * e1.y + l2 * e2.y * e2.y;
         P[0][1] = P[1][0] = l1 * e1.x * e1.y + l2 * e2.x * e2.y;
@@ -574,21 +573,18 @@ inline CurvatureStep curvature_step(const Mat2& precision, const Vec2<double>& g
         P[1][0] += off;
     }
     const Vec2<double> g = lobe_ok ? gradient : Vec2<double>(0.0);
-    const double a = P[0][0], c = P[1][1], b = P[0][1];
-    const double theta = 0.5 * std::atan2(2.0 * b, a - c);
-    const Vec2<double> e1(std::cos(theta), std::sin(theta)), e2(-e1.y, e1.x);
+    const localsigma::detail::SymmetricEigen2 eig = localsigma::detail::symmetric_eigen2(P);
     CurvatureStep r;
     double sk[2];
-    const Vec2<double> e[2] = {e1, e2};
+    const Vec2<double> e[2] = {eig.e1, eig.e2};
     for (int k = 0; k < 2; ++k) {
-        const Vec2<double> Pe = P * e[k];
-        const double lambda = e[k].x * Pe.x + e[k].y * Pe.y;
+        const double lambda = k == 0 ? eig.l1 : eig.l2;
         const bool ok = lambda > 0 && std::isfinite(lambda);
         sk[k] = ok ? std::min(1 / std::sqrt(lambda), s_max) : s_max;
         const double m = ok ? std::clamp((e[k].x * g.x + e[k].y * g.y) / lambda, -s_max, s_max) : 0.0;
         r.mean += e[k] * m;
     }
-    r.L = Step2{e1.x * sk[0], e2.x * sk[1], e1.y * sk[0], e2.y * sk[1]};
+    r.L = Step2{e[0].x * sk[0], e[1].x * sk[1], e[0].y * sk[0], e[1].y * sk[1]};
     return r;
 }
 

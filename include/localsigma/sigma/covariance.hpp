@@ -77,11 +77,7 @@ LOCALSIGMA_HOST_DEVICE constexpr Method best_covariance_method() {
 namespace detail {
 
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr bool valid_covariance_options(const CovarianceOptions& o) {
-    constexpr double inf = std::numeric_limits<double>::infinity();
-    const auto& w = o.channel_weights;
-    return (o.sigma_min > 0) & (o.sigma_max >= o.sigma_min) & (o.sigma_max < inf) & (o.fd_step >= 0) &
-           (o.fd_step < inf) & (w.x >= 0) & (w.x < inf) & (w.y >= 0) & (w.y < inf) & (w.z >= 0) & (w.z < inf) &
-           ((w.x + w.y + w.z) > 0);
+    return valid_bounds(o.sigma_min, o.sigma_max, o.fd_step, o.channel_weights);
 }
 
 /// The fallback: Σ = v·I with v = σ_max²/2 (1/2 when the options are invalid), P = 0, ∇ = 0.
@@ -127,7 +123,7 @@ struct DualPass {
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE DualPass covariance_dual_pass(const M& model, const SliceFrame& f,
                                                                        const Vec2<double>& s, int a, int b,
-                                                                       const Rgb<double>& w, Rgb<double>* f_out) {
+                                                                       const Rgb<double>& w) {
     const Dual2 sx(Dual1(s.x, b == 0 ? 1.0 : 0.0), Dual1(a == 0 ? 1.0 : 0.0, 0.0));
     const Dual2 sy(Dual1(s.y, b == 1 ? 1.0 : 0.0), Dual1(a == 1 ? 1.0 : 0.0, 0.0));
     Vec3<Dual2> o = outgoing_of_slope(f.i, sx, sy, f.refraction, f.eta);
@@ -137,18 +133,17 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE DualPass covariance_dual_pass(const M& 
     set_value(o.y, f.o.y);
     set_value(o.z, f.o.z);
     const Vec3<Dual2> i(Dual2(f.i.x), Dual2(f.i.y), Dual2(f.i.z));
-    const Rgb<Dual2> fj = model_call::eval(model, i, o);
-    store_value(fj, f_out);
-    const Dual2 m = reduce(fj, w);
+    const Dual2 m = reduce(model_call::eval(model, i, o), w);
     return {m.v.v, m.d.v, m.v.d, m.d.d};
 }
 
-/// The log-jet of the reduced f in slope space: status, ∇ ln m, ∇² ln m (the measure's term
-/// not yet added).
+/// The log-jet of the reduced f in slope space: status, ∇ ln m, ∇² ln m, of f·cos⁴θh when
+/// slope_measure (a model's closed form), else of f.
 struct SlopeLog {
     Status status = Status::ok;
     Vec2<double> grad{0.0};
     Mat2 hess{0.0};
+    bool slope_measure = false;
 };
 
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Status value_status(double m) {
@@ -159,14 +154,13 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE Status value_status(double m) {
 
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlopeLog slope_log_dual(const M& model, const SliceFrame& f,
-                                                                 const Vec2<double>& s, const CovarianceOptions& opt,
-                                                                 Rgb<double>* f_out) {
+                                                                 const Vec2<double>& s, const CovarianceOptions& opt) {
     SlopeLog g;
-    const DualPass xx = covariance_dual_pass(model, f, s, 0, 0, opt.channel_weights, f_out);
+    const DualPass xx = covariance_dual_pass(model, f, s, 0, 0, opt.channel_weights);
     g.status = value_status(xx.m);
     if (g.status != Status::ok) return g;
-    const DualPass yy = covariance_dual_pass(model, f, s, 1, 1, opt.channel_weights, nullptr);
-    const DualPass xy = covariance_dual_pass(model, f, s, 0, 1, opt.channel_weights, nullptr);
+    const DualPass yy = covariance_dual_pass(model, f, s, 1, 1, opt.channel_weights);
+    const DualPass xy = covariance_dual_pass(model, f, s, 0, 1, opt.channel_weights);
     const double inv = 1 / xx.m;
     const double lx = xx.da * inv, ly = yy.da * inv;  // (ln m)_a = m_a/m
     g.grad = Vec2<double>(lx, ly);
@@ -180,17 +174,14 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlopeLog slope_log_dual(const M& model,
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlopeLog slope_log_analytic(const M& model, const SliceFrame& f,
                                                                      const Vec2<double>& s,
-                                                                     const CovarianceOptions& opt, Rgb<double>* f_out) {
+                                                                     const CovarianceOptions& opt) {
     SlopeLog g;
     const SlopeLogJet2 j = model_call::slope_log_hessian(model, f.i, s);
-    if (f_out) *f_out = j.f;
     g.status = value_status(reduce(j.f, opt.channel_weights));
     if (g.status != Status::ok) return g;
     g.grad = j.grad;
     g.hess = j.hess;
-    // The hook gives ln(f·cos⁴θh); its measure term is taken out, so that g is ln f as from the
-    // other methods (covariance_estimate adds the term back for the slope measure).
-    add_slope_measure(s, -1.0, g.grad, g.hess);
+    g.slope_measure = true;  // the hook gives ln(f·cos⁴θh)
     return g;
 }
 
@@ -198,12 +189,9 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlopeLog slope_log_analytic(const M& mo
 /// ∂_xy ≈ (L₊₊ − L₊₋ − L₋₊ + L₋₋)/4δ², each L − L₀ taken as the logarithm of a ratio of values.
 template <class M>
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE SlopeLog slope_log_fd(const M& model, const SliceFrame& f,
-                                                               const Vec2<double>& s, const CovarianceOptions& opt,
-                                                               Rgb<double>* f_out) {
+                                                               const Vec2<double>& s, const CovarianceOptions& opt) {
     SlopeLog g;
-    const Rgb<double> f0 = model_call::eval(model, f.i, f.o);
-    if (f_out) *f_out = f0;
-    const double m0 = reduce(f0, opt.channel_weights);
+    const double m0 = reduce(model_call::eval(model, f.i, f.o), opt.channel_weights);
     g.status = value_status(m0);
     if (g.status != Status::ok) return g;
     const double d =
@@ -264,24 +252,17 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish_covariance(LocalCovariance&
     r.precision = Mat2(a, b, b, c);
     r.gradient = g.grad;
     const double vmin = 0.5 * opt.sigma_min * opt.sigma_min, vmax = 0.5 * opt.sigma_max * opt.sigma_max;
-    const double half_tr = 0.5 * (a + c), disc = std::hypot(0.5 * (a - c), b);
-    const double l1 = half_tr + disc, l2 = half_tr - disc;  // l1 ≥ l2
+    const SymmetricEigen2 eig = symmetric_eigen2(r.precision);
     const double det = a * c - b * b;
-    if (l2 > 0 && det > 0 && 1 / l1 >= vmin && 1 / l2 <= vmax) {
+    if (eig.l2 > 0 && det > 0 && 1 / eig.l1 >= vmin && 1 / eig.l2 <= vmax) {
         const double id = 1 / det;
         r.cov = Mat2(c * id, -b * id, -b * id, a * id);
         r.status = Status::ok;
         return;
     }
-    // Unit eigenvector of l1: (b, l1 − a) or (l1 − c, b), whichever is longer (both are
-    // eigenvectors; the longer one is the well-conditioned one); any direction when P ∝ I.
-    Vec2<double> e1(1.0, 0.0);
-    const Vec2<double> u(b, l1 - a), v(l1 - c, b);
-    const double nu = u.x * u.x + u.y * u.y, nv = v.x * v.x + v.y * v.y;
-    if (nu > 0 || nv > 0) e1 = nu >= nv ? u * (1 / std::sqrt(nu)) : v * (1 / std::sqrt(nv));
-    const Vec2<double> e2(-e1.y, e1.x);
     Status status = Status::ok;
-    const double v1 = clamped_variance(l1, vmin, vmax, status), v2 = clamped_variance(l2, vmin, vmax, status);
+    const double v1 = clamped_variance(eig.l1, vmin, vmax, status), v2 = clamped_variance(eig.l2, vmin, vmax, status);
+    const Vec2<double> e1 = eig.e1, e2 = eig.e2;
     r.cov[0][0] = v1 * e1.x * e1.x + v2 * e2.x * e2.x;
     r.cov[1][1] = v1 * e1.y * e1.y + v2 * e2.y * e2.y;
     r.cov[0][1] = r.cov[1][0] = v1 * e1.x * e1.y + v2 * e2.x * e2.y;
@@ -290,8 +271,9 @@ LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE void finish_covariance(LocalCovariance&
 
 /// One estimate with the method fixed at compile time (supported by M).
 template <Method method, class M>
-LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LocalCovariance
-covariance_estimate(const M& model, Vec3<double> i, Vec3<double> o, const CovarianceOptions& opt, Rgb<double>* f_out) {
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE LocalCovariance covariance_estimate(const M& model, Vec3<double> i,
+                                                                             Vec3<double> o,
+                                                                             const CovarianceOptions& opt) {
     LocalCovariance r;
     r.method = method;
     if (!valid_covariance_options(opt)) {
@@ -319,16 +301,18 @@ covariance_estimate(const M& model, Vec3<double> i, Vec3<double> o, const Covari
     r.t = f.t;
     SlopeLog g;
     if constexpr (method == Method::analytic)
-        g = slope_log_analytic(model, f, r.slope, opt, f_out);
+        g = slope_log_analytic(model, f, r.slope, opt);
     else if constexpr (method == Method::dual)
-        g = slope_log_dual(model, f, r.slope, opt, f_out);
+        g = slope_log_dual(model, f, r.slope, opt);
     else
-        g = slope_log_fd(model, f, r.slope, opt, f_out);
+        g = slope_log_fd(model, f, r.slope, opt);
     if (g.status != Status::ok) {
         set_covariance_fallback(r, g.status, opt, true);
         return r;
     }
-    if (opt.measure == Measure::slope) add_slope_measure(r.slope, 1.0, g.grad, g.hess);
+    // the measure's own term where g lacks (slope measure) or carries (bsdf measure) it
+    if ((opt.measure == Measure::slope) != g.slope_measure)
+        add_slope_measure(r.slope, g.slope_measure ? -1.0 : 1.0, g.grad, g.hess);
     finish_covariance(r, g, opt);
     return r;
 }
@@ -356,15 +340,13 @@ LOCALSIGMA_HOST_DEVICE LocalCovariance covariance_runtime(const M& model, const 
         if (!method_given) method = best_covariance_method<M>();
         switch (method) {
             case Method::analytic:
-                if constexpr (SlopeHessianBsdf<M>)
-                    return covariance_estimate<Method::analytic>(model, i, o, opt, nullptr);
+                if constexpr (SlopeHessianBsdf<M>) return covariance_estimate<Method::analytic>(model, i, o, opt);
                 break;
             case Method::dual:
-                if constexpr (DualDifferentiableBsdf<M>)
-                    return covariance_estimate<Method::dual>(model, i, o, opt, nullptr);
+                if constexpr (DualDifferentiableBsdf<M>) return covariance_estimate<Method::dual>(model, i, o, opt);
                 break;
             case Method::finite_difference:
-                return covariance_estimate<Method::finite_difference>(model, i, o, opt, nullptr);
+                return covariance_estimate<Method::finite_difference>(model, i, o, opt);
         }
         LocalCovariance r;
         r.method = method;
@@ -389,7 +371,7 @@ LOCALSIGMA_HOST_DEVICE LocalCovariance local_covariance(const M& model, const Ve
     if constexpr (detail::VisitableBsdf<M>)
         return detail::covariance_runtime(model, vec_cast<double>(i), vec_cast<double>(o), method, true, opt);
     else if constexpr (detail::covariance_method_supported<method, M>)
-        return detail::covariance_estimate<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt, nullptr);
+        return detail::covariance_estimate<method>(model, vec_cast<double>(i), vec_cast<double>(o), opt);
     else
         return LocalCovariance{};
 }

@@ -66,15 +66,21 @@ struct SigmaOptions {
 };
 
 namespace detail {
+/// The checks every estimator's options share: 0 < σ_min ≤ σ_max < ∞, the finite-difference step
+/// finite and ≥ 0, the weights finite, ≥ 0 and not all 0.
+LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr bool valid_bounds(double sigma_min, double sigma_max, double fd_step,
+                                                                     const Rgb<double>& w) {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    return (sigma_min > 0) & (sigma_max >= sigma_min) & (sigma_max < inf) & (fd_step >= 0) & (fd_step < inf) &
+           (w.x >= 0) & (w.x < inf) & (w.y >= 0) & (w.y < inf) & (w.z >= 0) & (w.z < inf) & ((w.x + w.y + w.z) > 0);
+}
 /// Whether the options are usable: σ_min > 0, σ_min ≤ σ_max < ∞, t_switch, fd_t_switch, fd_step
 /// finite and ≥ 0, weights finite, ≥ 0 and not all 0. Branch-free: `x >= 0 & x < ∞` is false for
 /// NaN and ±∞, so no separate isfinite is needed (σ_min is finite by σ_min ≤ σ_max < ∞).
 LOCALSIGMA_HOST_DEVICE LOCALSIGMA_INLINE constexpr bool valid_options(const SigmaOptions& o) {
     constexpr double inf = std::numeric_limits<double>::infinity();
-    const auto& w = o.channel_weights;
-    return (o.sigma_min > 0) & (o.sigma_max >= o.sigma_min) & (o.sigma_max < inf) & (o.t_switch >= 0) &
-           (o.t_switch < inf) & (o.fd_t_switch >= 0) & (o.fd_t_switch < inf) & (o.fd_step >= 0) & (o.fd_step < inf) &
-           (w.x >= 0) & (w.x < inf) & (w.y >= 0) & (w.y < inf) & (w.z >= 0) & (w.z < inf) & ((w.x + w.y + w.z) > 0);
+    return valid_bounds(o.sigma_min, o.sigma_max, o.fd_step, o.channel_weights) & (o.t_switch >= 0) &
+           (o.t_switch < inf) & (o.fd_t_switch >= 0) & (o.fd_t_switch < inf);
 }
 }  // namespace detail
 
