@@ -16,6 +16,7 @@ option(LOCALSIGMA_BUILD_EXAMPLES   "Build the localsigma examples"   ${PROJECT_I
 option(LOCALSIGMA_BUILD_BENCHMARKS "Build the localsigma benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(LOCALSIGMA_BUILD_PROBE      "Build localsigma-probe (needs nlohmann/json only, not the other examples' dependencies)"
   ${PROJECT_IS_TOP_LEVEL})
+option(LOCALSIGMA_BUILD_PYTHON     "Build the Python module localsigma (pybind11, NumPy; docs/python.md)" OFF)
 option(LOCALSIGMA_WARNINGS_AS_ERRORS "Treat warnings as errors in localsigma's own targets" OFF)
 option(LOCALSIGMA_SANITIZE "Build localsigma's own targets with ASan + UBSan" OFF)
 
@@ -126,6 +127,10 @@ endif()
 
 if(LOCALSIGMA_BUILD_EXAMPLES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/examples/CMakeLists.txt)
   add_subdirectory(examples)
+endif()
+
+if(LOCALSIGMA_BUILD_PYTHON AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
+  add_subdirectory(python)
 endif()
 
 if(LOCALSIGMA_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt)

@@ -64,3 +64,20 @@ if(TARGET lsr_render)
       PASS_REGULAR_EXPRESSION "local/global cost per mutation")
   endif()
 endif()
+
+# The C++ side of the Python module's speed check (benchmarks/python_sigma.py, docs/python.md):
+# the module's local_sigma loop without Python. Needs nlohmann/json (material text).
+find_package(nlohmann_json 3 QUIET)
+if(nlohmann_json_FOUND)
+  add_executable(localsigma-bench-python-baseline python_baseline.cpp)
+  target_link_libraries(localsigma-bench-python-baseline PRIVATE
+    localsigma::localsigma nlohmann_json::nlohmann_json localsigma_project_warnings benchmark::benchmark)
+  target_compile_features(localsigma-bench-python-baseline PRIVATE cxx_std_20)
+  if(LOCALSIGMA_BUILD_TESTS AND TARGET localsigma_python_core)
+    add_test(NAME bench_python_smoke
+      COMMAND ${LOCALSIGMA_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_sigma.py --rows 2000 --repeats 1
+              --baseline $<TARGET_FILE:localsigma-bench-python-baseline>)
+    set_tests_properties(bench_python_smoke PROPERTIES LABELS "benchmarks;python" TIMEOUT 120
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python" PASS_REGULAR_EXPRESSION "python/c\\+\\+")
+  endif()
+endif()

@@ -8,6 +8,7 @@ LOCALSIGMA_PACKAGES=(
   cmake g++ clang libclang-rt-14-dev libglm-dev catch2 libbenchmark-dev
   nlohmann-json3-dev libpng-dev libopenexr-dev libcli11-dev ninja-build clang-format
   libembree-dev libtinyobjloader-dev libpugixml-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 
 missing=()

@@ -2,13 +2,16 @@
 # localsigma CI: install dependencies (if missing), check the formatting (.clang-format), then
 # build, test with the CMakePresets.json presets
 #   1. ci    build/ci: RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
-#            -Werror, all tests; the doc tools (no tests) are built by scripts/demo.sh
+#            -Werror, all tests, the Python module for /usr/bin/python3 (LOCALSIGMA_BUILD_PYTHON)
+#            and its pytest suite (label "python"); the doc tools (no tests) are built by
+#            scripts/demo.sh
 #   2. asan  build/asan: ASan + UBSan (-O0 -g1: line tables for reports, asserts on; the tests
 #            that run longest are compiled at -O1, see tests/CMakeLists.txt), benchmarks
 #            off, all tests except the labels "statistical" (the renderer's convergence tests),
 #            "packaging" and "consumer" (compile-time and CMake checks that build nothing with the
 #            sanitizers: their verdicts are those of build/ci) (no -Werror there: GCC's sanitizer
-#            instrumentation causes false-positive warnings; build/ci is the warning gate)
+#            instrumentation causes false-positive warnings; build/ci is the warning gate); the
+#            Python module is not built there (docs/python.md, "Tests" says why)
 #   3. scripts/fuzz.sh, if it exists
 # Exits non-zero on any failure; the last line is a summary.
 set -euo pipefail
