@@ -7,7 +7,8 @@
 #            scripts/demo.sh
 #   2. asan  build/asan: ASan + UBSan (-O0 -g1: line tables for reports, asserts on; the tests
 #            that run longest are compiled at -O1, see tests/CMakeLists.txt), benchmarks
-#            off, all tests except the labels "statistical" (the renderer's convergence tests),
+#            off, all tests except the float-against-double and σ-alone identities (not built
+#            there, tests/CMakeLists.txt) and the labels "statistical" (the renderer's convergence tests),
 #            "packaging" and "consumer" (compile-time and CMake checks that build nothing with the
 #            sanitizers: their verdicts are those of build/ci) (no -Werror there: GCC's sanitizer
 #            instrumentation causes false-positive warnings; build/ci is the warning gate); the

@@ -82,6 +82,13 @@ list(SORT LOCALSIGMA_TEST_SOURCES)
 set(LOCALSIGMA_SANITIZE_O1_TESTS test_bsdf_layered test_bsdf_ctd test_bsdf_furnace test_bsdf_sampling
   test_bsdf_microfacet)
 
+# Tests whose verdicts are identities between two numerical routes through the same code — float
+# against double for every model and method (sigma/float_test.cpp), σ alone against the full
+# estimator bit for bit (sigma/sigma_only_test.cpp) — are built and run in the optimised build
+# only: they are the two longest compiles of the sanitizer build (48 s and 42 s on one core), and
+# the estimator and model code they call runs under the sanitizers in the other tests.
+set(LOCALSIGMA_SANITIZE_SKIPPED_TESTS test_sigma_float test_sigma_sigma_only)
+
 set(LOCALSIGMA_TEST_TARGETS "")
 foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)
   file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
@@ -101,6 +108,9 @@ foreach(src IN LISTS LOCALSIGMA_TEST_SOURCES)
     message(FATAL_ERROR "Two test sources map to the same target name '${exe}' (${rel})")
   endif()
 
+  if(LOCALSIGMA_SANITIZE AND exe IN_LIST LOCALSIGMA_SANITIZE_SKIPPED_TESTS)
+    continue()
+  endif()
   add_executable(${exe} ${src})
   localsigma_test_setup(${exe})
   target_link_libraries(${exe} PRIVATE localsigma_catch_main)
