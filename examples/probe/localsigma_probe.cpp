@@ -46,7 +46,8 @@ Material:
                           file name (schema: docs/materials.md), e.g.
                           '{"type":"beckmann","alpha":0.1,"fresnel":{"type":"conductor","preset":"gold"}}'
                           types: lambert, beckmann, ggx, beckmann_ndf, ggx_ndf, mix, layered,
-                          merl, ctd (e.g. '{"type":"ctd","preset":"satin_gold"}'), dielectric
+                          merl, ctd (e.g. '{"type":"ctd","preset":"satin_gold"}'), blend,
+                          principled (e.g. '{"type":"principled","metallic":1,"clearcoat":1}'), dielectric
                           (a rough interface that transmits: '{"type":"dielectric","eta":1.5,"alpha":0.1}')
 
 Estimator options (defaults in brackets):

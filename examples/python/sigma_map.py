@@ -40,13 +40,20 @@ def directions(theta_h, theta_d, phi_d=math.pi / 2):
     return wi, wo
 
 
-def sigma_map(material, n_h=181, n_d=91):
+def sigma_map(material, n_h=181, n_d=91, theta_max=80.0):
     """theta_h, theta_d grids (degrees) and the local sigma on them (NaN where there is none)."""
-    th = np.radians(np.linspace(0, 80, n_h))
+    th = np.radians(np.linspace(0, theta_max, n_h))
     td = np.radians(np.linspace(0, 80, n_d))
     wi, wo = directions(th[None, :], td[:, None])
     r = material.local_sigma(wi, wo)
     return np.degrees(th), np.degrees(td), np.where(r.ok, r.sigma, np.nan)
+
+
+def responsible_lobes(material, n_h=181, n_d=91, theta_max=80.0):
+    """The responsible lobe's nominal roughness (lobe_roughness) on the same grid as sigma_map."""
+    th = np.radians(np.linspace(0, theta_max, n_h))
+    td = np.radians(np.linspace(0, 80, n_d))
+    return material.lobe_roughness(*directions(th[None, :], td[:, None]))
 
 
 def local_gaussian(material, theta_h_anchor, theta_d, theta_h):
@@ -62,6 +69,8 @@ def main():
     ap.add_argument("--material", help="a JSON material description (default: the two-lobe mixture)")
     ap.add_argument("--theta-d", type=float, default=20.0, help="theta_d of the f panel, degrees [20]")
     ap.add_argument("--anchors", type=float, nargs=2, default=[2.0, 30.0], help="theta_h of the two Gaussians [2 30]")
+    ap.add_argument("--theta-max", type=float, default=80.0, help="largest theta_h of the map, degrees [80]")
+    ap.add_argument("--lobe-boundaries", action="store_true", help="draw where the responsible lobe changes")
     ap.add_argument("--output", default="sigma_map.png")
     args = ap.parse_args()
 
@@ -72,17 +81,29 @@ def main():
     from matplotlib.colors import LogNorm
 
     material = ls.material(json.loads(args.material) if args.material else TWO_LOBES)
-    th, td, sig = sigma_map(material)
+    th, td, sig = sigma_map(material, theta_max=args.theta_max)
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
     im = a.pcolormesh(th, td, sig, shading="auto", norm=LogNorm(vmin=np.nanmin(sig), vmax=np.nanmax(sig)), cmap="viridis")
     fig.colorbar(im, ax=a, label="local σ")
+    if args.lobe_boundaries:
+        lobe = responsible_lobes(material, theta_max=args.theta_max)
+        values = np.unique(lobe)
+        ids = np.searchsorted(values, lobe)
+        if len(values) > 1:
+            a.contour(th, td, ids, levels=np.arange(len(values) - 1) + 0.5, colors="white", linewidths=1.2)
+        for k, v in enumerate(values):  # label each region at its largest extent in theta_h
+            rows, cols = np.nonzero(ids == k)
+            r = rows[len(rows) // 2]
+            c = int(np.median(cols[rows == r]))
+            edge = "left" if c < len(th) // 10 else "center"  # (a region at the left edge: start the label there)
+            a.text(th[c], td[r], f"lobe α {v:g}", color="white", fontsize=8, ha=edge)
     a.set_xlabel("θh (degrees)")
     a.set_ylabel("θd (degrees)")
     a.set_title("local Beckmann roughness σ(θh, θd), φd = 90°")
 
     theta_d = math.radians(args.theta_d)
-    grid = np.radians(np.linspace(0, 60, 601))
+    grid = np.radians(np.linspace(0, min(60.0, args.theta_max), 601))
     f = material.eval(*directions(grid, theta_d)) @ LUMINANCE
     b.semilogy(np.degrees(grid), f, "k", lw=2, label="f (luminance)")
     for anchor, colour in zip(args.anchors, ("tab:blue", "tab:orange")):

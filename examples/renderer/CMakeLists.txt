@@ -75,7 +75,7 @@ if(NOT pugixml_FOUND)
 endif()
 message(STATUS "localsigma-render: Embree ${embree_VERSION}, tinyobjloader ${tinyobjloader_VERSION}, pugixml ${pugixml_VERSION}")
 # The built-in scenes are the files examples/scenes/<name>.json, compiled in by embed_scenes.cmake.
-set(LSR_BUILTIN_SCENES ring coated ctd null ring_mesh coated_mesh car)
+set(LSR_BUILTIN_SCENES ring coated ctd null ring_mesh coated_mesh car car_paint)
 set(_scene_files "")
 foreach(_n IN LISTS LSR_BUILTIN_SCENES)
   list(APPEND _scene_files ${PROJECT_SOURCE_DIR}/examples/scenes/${_n}.json)

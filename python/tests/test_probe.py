@@ -48,6 +48,15 @@ MATERIALS = {
     "ctd": {"type": "ctd", "preset": "satin_gold"},
     "coat": {"type": "layered", "coat": {"alpha": 0.1, "eta": 1.5}, "base": {"type": "lambert", "reflectance": 0.4}},
     "dielectric": {"type": "dielectric", "eta": 1.5, "alpha": 0.2},
+    "principled": {
+        "type": "principled",
+        "base_color": [0.6, 0.05, 0.05],
+        "metallic": 0.9,
+        "roughness": 0.35,
+        "clearcoat": 1,
+        "clearcoat_gloss": 0.9,
+        "specular_transmission": 0.3,
+    },
 }
 
 

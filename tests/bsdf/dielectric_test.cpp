@@ -173,20 +173,7 @@ TEST_CASE("dielectric: non-symmetric reciprocity f(i, o)/eta_o^2 = f(o, i)/eta_i
 
 namespace {
 
-/// Cells over the whole sphere of o: DirectionBinning (tests/support/chi2_binning.hpp) on the
-/// upper hemisphere and on the mirror image of the lower one.
-struct SphereBinning {
-    lstest::DirectionBinning hemi;
-    int size() const { return 2 * hemi.size(); }
-    int index(const V3& o) const { return o.z > 0 ? hemi.index(o) : hemi.size() + hemi.index(V3(o.x, o.y, -o.z)); }
-    template <class Pdf>
-    std::vector<double> probabilities(Pdf&& pdf) const {
-        std::vector<double> p = hemi.probabilities(pdf);
-        const std::vector<double> lower = hemi.probabilities([&](const V3& o) { return pdf(V3(o.x, o.y, -o.z)); });
-        p.insert(p.end(), lower.begin(), lower.end());
-        return p;
-    }
-};
+using lstest::SphereBinning;
 
 struct SamplingCase {
     Dist dist;

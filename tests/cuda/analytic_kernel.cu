@@ -1,7 +1,8 @@
 // localsigma in CUDA device code: f and σ of every analytic model — Lambert, Beckmann, GGX, the
 // bare Beckmann, GGX and EPD lobes, CTD, coats over a value base (LayeredValue, one stacked),
 // mixtures (MixtureView, with a lobe type beyond the built-ins), MERL lookups from a
-// caller-owned table (MerlView, both lookups) and the rough dielectric (RoughDielectric, Beckmann
+// caller-owned table (MerlView, both lookups), the principled BSDF (Principled, reflected and
+// transmitted) and the rough dielectric (RoughDielectric, Beckmann
 // and GGX, reflection and transmission with i on either side) — in float and double, with every
 // method, and their local covariance (dual and finite differences), from a __global__ kernel (tests/CMakeLists.txt builds this file only when CMake finds a
 // CUDA compiler).
@@ -36,6 +37,7 @@
 #include <localsigma/bsdf/microfacet_reflection.hpp>
 #include <localsigma/bsdf/mixture.hpp>
 #include <localsigma/bsdf/ndf_lobe.hpp>
+#include <localsigma/bsdf/principled.hpp>
 #include <localsigma/io/merl_bake.hpp>
 #include <localsigma/sigma/covariance.hpp>
 #include <localsigma/sigma/local_sigma.hpp>
@@ -368,6 +370,30 @@ void run_all(bool device, bool& ran) {
         transmitted<T>(m.transmission_eta(), ti, to);
         std::snprintf(n, sizeof n, "RoughDielectric<%s> %s transmission", s, d);
         run_on<T>(n, m, m, m, ti, to, device, ran);
+    }
+
+    // the principled BSDF: a car paint (clearcoat over metal), and every lobe with a share of
+    // transmission, reflected and transmitted
+    const Principled<T> paint(PrincipledParams<T>{.base_color = Rgb<T>(T(0.6), T(0.05), T(0.05)),
+                                                  .metallic = T(0.9),
+                                                  .roughness = T(0.35),
+                                                  .clearcoat = T(1),
+                                                  .clearcoat_gloss = T(0.9)});
+    run_plain<T>(name("Principled paint"), paint, device, ran);
+    const Principled<T> every(PrincipledParams<T>{.base_color = Rgb<T>(T(0.7), T(0.5), T(0.3)),
+                                                  .metallic = T(0.3),
+                                                  .roughness = T(0.4),
+                                                  .anisotropic = T(0.5),
+                                                  .specular_tint = T(0.5),
+                                                  .sheen = T(0.5),
+                                                  .clearcoat = T(0.5),
+                                                  .clearcoat_gloss = T(0.5),
+                                                  .specular_transmission = T(0.5)});
+    run_plain<T>(name("Principled reflection"), every, device, ran);
+    {
+        std::vector<Vec3<T>> ti, to;
+        transmitted<T>(every.transmission_eta(), ti, to);
+        run_on<T>(name("Principled transmission"), every, every, every, ti, to, device, ran);
     }
 }
 

@@ -106,6 +106,19 @@ Blend<T, AnyBsdf<T>> instance(std::type_identity<Blend<T, AnyBsdf<T>>>) {
     auto b = std::make_shared<const AnyBsdf<T>>(Ggx<T>(T(0.25), gold<T>()));
     return Blend<T, AnyBsdf<T>>(a, b, T(0.75));
 }
+template <class T>
+Principled<T> instance(std::type_identity<Principled<T>>) {
+    return Principled<T>(PrincipledParams<T>{.base_color = Rgb<T>(T(0.75), T(0.5), T(0.25)),
+                                             .metallic = T(0.25),
+                                             .roughness = T(0.5),
+                                             .anisotropic = T(0.5),
+                                             .specular = T(0.5),
+                                             .specular_tint = T(0.25),
+                                             .sheen = T(0.5),
+                                             .clearcoat = T(0.5),
+                                             .clearcoat_gloss = T(0.5),
+                                             .specular_transmission = T(0.25)});
+}
 /// A table baked from a Beckmann conductor, rounded to float once; both storages hold those values.
 const std::vector<float>& merl_raw() {
     static const std::vector<float> raw = [] {

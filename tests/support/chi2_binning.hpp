@@ -123,6 +123,21 @@ struct HalfSlopeBinning {
     }
 };
 
+/// Cells over the whole sphere of o, for models that transmit: DirectionBinning on the upper
+/// hemisphere and on the mirror image of the lower one.
+struct SphereBinning {
+    DirectionBinning hemi;
+    int size() const { return 2 * hemi.size(); }
+    int index(const V3& o) const { return o.z > 0 ? hemi.index(o) : hemi.size() + hemi.index(V3(o.x, o.y, -o.z)); }
+    template <class Pdf>
+    std::vector<double> probabilities(Pdf&& pdf) const {
+        std::vector<double> p = hemi.probabilities(pdf);
+        const std::vector<double> lower = hemi.probabilities([&](const V3& o) { return pdf(V3(o.x, o.y, -o.z)); });
+        p.insert(p.end(), lower.begin(), lower.end());
+        return p;
+    }
+};
+
 /// Pearson's χ² of n samples of m.sample(i, ·) against ∫_cell pdf dω over `bins`, plus one
 /// cell for the samples sample() rejects, expected n·(1 − ∫pdf). `total_pdf` receives ∫pdf over
 /// the hemisphere; `worst_pdf` the largest relative difference between the pdf sample() reports

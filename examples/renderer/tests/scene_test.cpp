@@ -125,7 +125,7 @@ TEST_CASE("the built-in scenes equal examples/scenes/*.json and parse", "[render
 #if defined(__SANITIZE_ADDRESS__)
         // the mesh scenes take ≈ 6 s together at -O0 (their meshes; the materials of ring and
         // coated): the sanitizer build parses them coarsened in mesh_test.cpp instead
-        if (name == "ring_mesh" || name == "coated_mesh" || name == "car") continue;
+        if (name == "ring_mesh" || name == "coated_mesh" || name == "car" || name == "car_paint") continue;
 #endif
         const lsr::Scene s = lsr::load_scene(name);
         CHECK(s.lights.size() >= 1);

@@ -1,6 +1,6 @@
 // localsigma — a run-time choice among the built-in models (what material descriptions,
 // the probe tool and renderers hold). Every alternative supports all three σ methods.
-// RoughDielectric is the one alternative that transmits (transmission_eta() > 0).
+// RoughDielectric transmits (transmission_eta() > 0), and Principled with specular transmission.
 // Coats stack: Layered<T, AnyBsdf<T>> may have any AnyBsdf as its base; Blend<T, AnyBsdf<T>> blends
 // any two. MERL tables are held by
 // shared_ptr, so copies are cheap. Ctd copies share the EPD's Λ table (and carry three 32-term
@@ -24,6 +24,7 @@
 #include "microfacet_reflection.hpp"
 #include "mixture.hpp"
 #include "ndf_lobe.hpp"
+#include "principled.hpp"
 
 namespace localsigma {
 
@@ -32,8 +33,9 @@ class AnyBsdf {
 public:
     /// Layered holds its base through a shared_ptr, so coats over any AnyBsdf (including other
     /// coats) are representable.
-    using Variant = std::variant<Lambert<T>, Beckmann<T>, Ggx<T>, BeckmannNdf<T>, GgxNdf<T>, Mixture<T>,
-                                 Layered<T, AnyBsdf<T>>, MerlBsdf<T>, Ctd<T>, RoughDielectric<T>, Blend<T, AnyBsdf<T>>>;
+    using Variant =
+        std::variant<Lambert<T>, Beckmann<T>, Ggx<T>, BeckmannNdf<T>, GgxNdf<T>, Mixture<T>, Layered<T, AnyBsdf<T>>,
+                     MerlBsdf<T>, Ctd<T>, RoughDielectric<T>, Blend<T, AnyBsdf<T>>, Principled<T>>;
 
     AnyBsdf() = default;
     template <class M>

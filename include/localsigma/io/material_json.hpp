@@ -15,6 +15,9 @@
 //    "thickness":d, "internal_reflections":true|false, "base":{any material}}
 //   {"type":"merl", "path":"file.binary", "lookup":..., "negative":...}
 //   {"type":"blend", "weight":w, "bsdfs":[{any material}, {any material}]}   ((1 − w)·first + w·second)
+//   {"type":"principled", "base_color":c | [r,g,b], "metallic":m, "roughness":r, "anisotropic":a,
+//    "specular":s, "specular_tint":…, "sheen":…, "sheen_tint":…, "clearcoat":…, "clearcoat_gloss":…,
+//    "specular_transmission":…, "ior":η}   (Disney/pbrt-v3; every key optional)
 //   {"type":"dielectric", "eta":η, "alpha":a | "alpha_x":ax,"alpha_y":ay,
 //    "distribution":"beckmann"|"ggx", "masking":...}   (a rough interface that transmits)
 //   {"type":"ctd", "preset":NAME, "beta":β, "p":p, "fresnel":{...}, "masking":...,
@@ -533,6 +536,9 @@ inline Layered<double, AnyBsdf<double>> parse_layered(const json& v, const std::
             fail(key_path(key_path(path, "base"), "type"),
                  "a dielectric interface transmits; it cannot be the base of a coat (a reflection model is needed)");
     auto b = std::make_shared<const AnyBsdf<double>>(parse_any(*base, key_path(path, "base"), depth + 1));
+    if (b->transmission_eta() > 0)
+        fail(key_path(path, "base"),
+             "a transmitting material (a principled one with specular_transmission > 0) cannot be the base of a coat");
     if (form != CoatForm::localsigma)
         return Layered<double, AnyBsdf<double>>(std::move(b), alpha, eta, sigma_a, thickness, ggx, form);
     return Layered<double, AnyBsdf<double>>(std::move(b), alpha, eta, sigma_a, thickness, ggx, internal);
@@ -572,6 +578,10 @@ inline Blend<double, AnyBsdf<double>> parse_blend(const json& v, const std::stri
                 t && t->is_string() && t->get_ref<const std::string&>() == "dielectric")
                 fail(key_path(kp, "type"), "a dielectric interface transmits; a blend holds reflection models");
         m[k] = std::make_shared<const AnyBsdf<double>>(parse_any(e, kp, depth + 1));
+        if (m[k]->transmission_eta() > 0)
+            fail(kp,
+                 "a transmitting material (a principled one with specular_transmission > 0); a blend holds "
+                 "reflection models");
     }
     return Blend<double, AnyBsdf<double>>(m[0], m[1], weight);
 }
@@ -607,6 +617,32 @@ inline RoughDielectric<double> parse_dielectric(const json& v, const std::string
     }
     return RoughDielectric<double>(
         ax, ay, eta, dist, m ? parse_masking(*m, key_path(path, "masking")) : Masking::height_correlated, multiple);
+}
+
+/// {"type":"principled", "base_color":c | [r,g,b], "metallic":…, …} (Principled, pbrt-v3's
+/// defaults; docs/materials.md): every key optional, each number in [0, 1], ior in (1, 4].
+inline Principled<double> parse_principled(const json& v, const std::string& path) {
+    check_keys(v, path,
+               {"type", "name", "base_color", "metallic", "roughness", "anisotropic", "specular", "specular_tint",
+                "sheen", "sheen_tint", "clearcoat", "clearcoat_gloss", "specular_transmission", "ior"});
+    check_name(v, path);
+    PrincipledParams<double> p;
+    if (const json* c = find(v, "base_color")) p.base_color = rgb_in(*c, key_path(path, "base_color"), kUnitRange);
+    const auto unit = [&](std::string_view key, double& out) {
+        if (const json* x = find(v, key)) out = number_in(*x, key_path(path, key), kUnitRange);
+    };
+    unit("metallic", p.metallic);
+    unit("roughness", p.roughness);
+    unit("anisotropic", p.anisotropic);
+    unit("specular", p.specular);
+    unit("specular_tint", p.specular_tint);
+    unit("sheen", p.sheen);
+    unit("sheen_tint", p.sheen_tint);
+    unit("clearcoat", p.clearcoat);
+    unit("clearcoat_gloss", p.clearcoat_gloss);
+    unit("specular_transmission", p.specular_transmission);
+    if (const json* e = find(v, "ior")) p.ior = number_in(*e, key_path(path, "ior"), kCoatEtaRange);
+    return Principled<double>(p);
 }
 
 /// {"type":"merl","path":P,"lookup":"interpolated"|"nearest","negative":"keep"|"zero"|"error"}:
@@ -696,7 +732,7 @@ inline AnyBsdf<double> parse_any(const json& j, const std::string& path, std::si
     require_object(j, path);
     const std::string type = type_of(j, path,
                                      {"lambert", "beckmann", "ggx", "beckmann_ndf", "ggx_ndf", "mix", "layered", "merl",
-                                      "ctd", "dielectric", "blend"},
+                                      "ctd", "dielectric", "blend", "principled"},
                                      "material");
     if (type == "lambert") return parse_lambert(j, path);
     if (type == "beckmann") return parse_microfacet<BeckmannDistribution>(j, path);
@@ -708,6 +744,7 @@ inline AnyBsdf<double> parse_any(const json& j, const std::string& path, std::si
     if (type == "ctd") return parse_ctd(j, path);
     if (type == "dielectric") return parse_dielectric(j, path);
     if (type == "blend") return parse_blend(j, path, depth);
+    if (type == "principled") return parse_principled(j, path);
     return parse_mix(j, path);
 }
 

@@ -233,6 +233,21 @@ void lobe_candidates(const Layered<T, Base>& m, const Vec3<T>& i, const Vec3<T>&
     lobe_candidates(m.base(), v.ip, v.op, f, opt, ch);
 }
 
+/// The principled model's components: the Burley diffuse, retro-reflection and sheen together
+/// (diffuse), the specular lobe (its mean α), the clearcoat (GTR1's α) and the transmission (the
+/// specular lobe's α).
+template <class T>
+void lobe_candidates(const Principled<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobeFrame& fr,
+                     const LobeRoughnessOptions& opt, LobeChoice& ch) {
+    const auto& d = m.specular_lobe().distribution;
+    const double a = 0.5 * double(d.alpha_x + d.alpha_y);
+    ch.offer(lobe_reduce(to_double_rgb(m.specular_term(i, o)), fr, opt), fr.roughness_factor * a);
+    ch.offer(lobe_reduce(to_double_rgb(m.clearcoat_term(i, o)), fr, opt),
+             fr.roughness_factor * double(m.clearcoat_alpha()));
+    ch.offer(lobe_reduce(to_double_rgb(m.transmission_term(i, o)), fr, opt), fr.roughness_factor * a);
+    ch.offer(lobe_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
+}
+
 /// A blend's two models, each with its share of the sum.
 template <class T, class M>
 void lobe_candidates(const Blend<T, M>& m, const Vec3<T>& i, const Vec3<T>& o, const LobeFrame& fr,
@@ -254,7 +269,7 @@ void lobe_candidates(const AnyBsdf<T>& m, const Vec3<T>& i, const Vec3<T>& o, co
 
 /// The roughness of the lobe responsible for f(i, o) (header comment). Overloads for every model
 /// of AnyBsdf (Lambert, Beckmann, Ggx, BeckmannNdf, GgxNdf, Mixture, Layered, MerlBsdf, Ctd,
-/// RoughDielectric, Blend), EpdNdfLobe and AnyBsdf itself.
+/// RoughDielectric, Blend, Principled), EpdNdfLobe and AnyBsdf itself.
 template <class M>
 double lobe_roughness(const M& model, const Vec3<double>& i, const Vec3<double>& o,
                       const LobeRoughnessOptions& opt = {}) {

@@ -20,6 +20,9 @@
 //                               base at the refracted pair (i′, o′), its σ seen from outside by the
 //                               refracted-lobe factor η(cos θi′ + cos θo′)/(cos θi + cos θo)
 //                               (docs/layered.md §2), weighed by what it contributes outside
+//   Principled                  the diffuse family (diffuse, retro-reflection, sheen) as one diffuse
+//                               component; specular, clearcoat and transmission each with the local
+//                               σ of the model reduced to it (Principled::only)
 //   MERL table                  two local Gaussians fitted to the slope-space density f·cos⁴θh
 //                               along the σ slice through (i, o) (detail::fit_two_gaussians): the
 //                               weights their values at the configuration, σ their widths
@@ -356,6 +359,26 @@ void lobes_of(const RoughDielectric<T>& m, const Vec3<T>& i, const Vec3<T>& o, c
     ch.add(lobes_reduce(to_double_rgb(m.eval(i, o)) - comp, fr, opt),
            fr.sigma_factor * component_sigma(m, vec_cast<double>(i), vec_cast<double>(o), a, opt));
     ch.add(lobes_reduce(comp, fr, opt), opt.diffuse);
+}
+
+/// The principled model: the diffuse family (Burley diffuse, retro-reflection, sheen) as one
+/// diffuse component; the specular lobe, the clearcoat and the transmission each with the local σ
+/// of the model reduced to that component (Principled::only).
+template <class T>
+void lobes_of(const Principled<T>& m, const Vec3<T>& i, const Vec3<T>& o, const LobesFrame& fr,
+              const LocalLobesOptions& opt, LocalLobes& ch) {
+    const auto& d = m.specular_lobe().distribution;
+    const double a = 0.5 * double(d.alpha_x + d.alpha_y);
+    const Vec3<double> id = vec_cast<double>(i), od = vec_cast<double>(o);
+    const auto component = [&](PrincipledLobe l, double nominal) {
+        const Principled<T> c = m.only(l);
+        const double f = lobes_reduce(to_double_rgb(c.eval(i, o)), fr, opt);
+        if (f > 0) ch.add(f, fr.sigma_factor * component_sigma(c, id, od, nominal, opt));
+    };
+    component(PrincipledLobe::specular, a);
+    component(PrincipledLobe::clearcoat, double(m.clearcoat_alpha()));
+    component(PrincipledLobe::transmission, a);
+    ch.add(lobes_reduce(to_double_rgb(m.diffuse_term(i, o)), fr, opt), opt.diffuse);
 }
 
 /// The slope-space density f·cos⁴θh along the σ slice through (i, o), fitted by two Gaussians.
