@@ -183,8 +183,11 @@ TEST_CASE("principled: the transmission is the rough dielectric's Walter lobe ti
         const Rgb<double> back = m.eval(o, i), wb = walter.eval(o, i);
         CHECK(back.y == Approx(0.8 * std::sqrt(0.6) * wb.y).epsilon(1e-14));
         through += f.y > 0;
-        // both below: the reflection lobes mirrored
+        // both below: the reflection lobes mirrored, and so are their lobe views
         CHECK(m.eval(-i, V3(-o.x, -o.y, o.z)).y == Approx(m.eval(i, V3(o.x, o.y, -o.z)).y).epsilon(1e-14));
+        const V3 up(o.x, o.y, -o.z);
+        CHECK(lobe_roughness(m, -i, -up) == lobe_roughness(m, i, up));
+        CHECK(local_lobes(m, -i, -up).size() == local_lobes(m, i, up).size());
     }
     CHECK(through > 40);  // (random pairs: most do not refract into each other)
 }

@@ -116,11 +116,12 @@ public:
     LOCALSIGMA_HOST_DEVICE const Ggx<T>& specular_lobe() const { return spec_; }
     LOCALSIGMA_HOST_DEVICE T clearcoat_alpha() const { return clearcoat_alpha_; }
     LOCALSIGMA_HOST_DEVICE T specular_eta() const { return eta_spec_; }
+    /// Whether the material transmits (specular_transmission > 0): directions on both sides are
+    /// valid, and from inside the reflection lobes are mirrored. A property of the material, kept
+    /// by only().
+    LOCALSIGMA_HOST_DEVICE bool transmits() const { return p_.specular_transmission > 0; }
     /// The transmitting model's index, 0 without specular transmission (TransmissiveBsdf).
-    LOCALSIGMA_HOST_DEVICE double transmission_eta() const {
-        return (lobes_ & std::uint8_t(PrincipledLobe::transmission)) && p_.specular_transmission > 0 ? double(p_.ior)
-                                                                                                     : 0.0;
-    }
+    LOCALSIGMA_HOST_DEVICE double transmission_eta() const { return transmits() ? double(p_.ior) : 0.0; }
     /// The same model with only the given components (PrincipledLobe flags or-ed as an integer);
     /// the others evaluate to 0 and are not sampled.
     LOCALSIGMA_HOST_DEVICE Principled only(std::uint8_t lobes) const {
@@ -140,12 +141,13 @@ public:
             const Vec3<S> h = normalize(i + o);
             return reflection(i, o, h, distribution_d(h));
         }
-        if (transmission_eta() > 0) {
+        if (transmits()) {
             if (ci < 0 && co < 0) {
                 const Vec3<S> im = -i, om = -o;
                 return reflection(im, om, normalize(im + om), distribution_d(normalize(im + om)));
             }
-            if (ci * co < 0) return transmission_color<S>() * dielectric_.eval(i, o);
+            if (ci * co < 0 && has(PrincipledLobe::transmission))
+                return transmission_color<S>() * dielectric_.eval(i, o);
         }
         return Rgb<S>(S(0));
     }
@@ -158,12 +160,13 @@ public:
     LOCALSIGMA_HOST_DEVICE Rgb<J> eval_jet(const SliceJet<J>& j) const {
         const double ci = value_of(j.p.i.z), co = value_of(j.p.o.z);
         if (ci > 0 && co > 0) return reflection(j.p.i, j.p.o, j.p.h, jet_terms(j));
-        if (transmission_eta() > 0) {
+        if (transmits()) {
             if (ci < 0 && co < 0) {
                 const Vec3<J> h = value_of(j.p.h.z) < 0 ? -j.p.h : j.p.h;
                 return reflection(-j.p.i, -j.p.o, h, jet_terms(j));
             }
-            if (ci * co < 0) return transmission_color<J>() * dielectric_.eval_jet(j);
+            if (ci * co < 0 && has(PrincipledLobe::transmission))
+                return transmission_color<J>() * dielectric_.eval_jet(j);
         }
         return Rgb<J>(J(0));
     }
@@ -191,7 +194,7 @@ public:
     /// the weight is f·|cos θo|/pdf with the mixture's pdf.
     LOCALSIGMA_HOST_DEVICE std::optional<BsdfSample> sample(const Vec3<T>& i, T u1, T u2, T u_lobe) const {
         const int n = component_count();
-        if (n == 0 || !(i.z != 0) || (i.z < 0 && !(transmission_eta() > 0))) return std::nullopt;
+        if (n == 0 || !(i.z != 0) || (i.z < 0 && !transmits())) return std::nullopt;
         const T s = i.z > 0 ? T(1) : T(-1);
         const Vec3<T> iu = i * s;  // the reflection lobes sample on i's side, mirrored from inside
         int k = int(u_lobe * T(n));
@@ -230,7 +233,7 @@ public:
     /// The mixture's pdf: the average of the active components' pdfs at o.
     LOCALSIGMA_HOST_DEVICE T pdf(const Vec3<T>& i, const Vec3<T>& o) const {
         const int n = component_count();
-        if (n == 0 || !(i.z != 0) || (i.z < 0 && !(transmission_eta() > 0))) return T(0);
+        if (n == 0 || !(i.z != 0) || (i.z < 0 && !transmits())) return T(0);
         T sum = T(0);
         if (i.z * o.z > 0) {
             const T s = i.z > 0 ? T(1) : T(-1);
@@ -243,7 +246,7 @@ public:
                 if (dh > 0) sum += gtr1(h.z, clearcoat_alpha_) * h.z / (T(4) * dh);
             }
         }
-        if (transmission_eta() > 0) sum += dielectric_.pdf(i, o);
+        if (has_transmission()) sum += dielectric_.pdf(i, o);
         return sum / T(n);
     }
 
@@ -251,13 +254,15 @@ private:
     enum class Component { cosine_diffuse, cosine_retro, cosine_sheen, specular, clearcoat, transmission };
 
     LOCALSIGMA_HOST_DEVICE bool has(PrincipledLobe l) const { return (lobes_ & std::uint8_t(l)) != 0; }
+    /// The transmission component is active (the material transmits and only() kept it).
+    LOCALSIGMA_HOST_DEVICE bool has_transmission() const { return transmits() && has(PrincipledLobe::transmission); }
     LOCALSIGMA_HOST_DEVICE int cosine_components() const {
         if (!(diffuse_weight_ > 0)) return 0;
         return (has(PrincipledLobe::diffuse) ? 2 : 0) + (has(PrincipledLobe::sheen) && p_.sheen > 0 ? 1 : 0);
     }
     LOCALSIGMA_HOST_DEVICE int component_count() const {
         return cosine_components() + (has(PrincipledLobe::specular) ? 1 : 0) +
-               (has(PrincipledLobe::clearcoat) && p_.clearcoat > 0 ? 1 : 0) + (transmission_eta() > 0 ? 1 : 0);
+               (has(PrincipledLobe::clearcoat) && p_.clearcoat > 0 ? 1 : 0) + (has_transmission() ? 1 : 0);
     }
     /// The k-th active component, in the order of Component.
     LOCALSIGMA_HOST_DEVICE Component component(int k) const {
@@ -266,7 +271,7 @@ private:
                                 diffuse_weight_ > 0 && has(PrincipledLobe::sheen) && p_.sheen > 0,
                                 has(PrincipledLobe::specular),
                                 has(PrincipledLobe::clearcoat) && p_.clearcoat > 0,
-                                transmission_eta() > 0};
+                                has_transmission()};
         for (int c = 0; c < 6; ++c)
             if (active[c] && k-- == 0) return Component(c);
         return Component::transmission;
