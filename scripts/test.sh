@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # localsigma CI: install dependencies (if missing), check the formatting (.clang-format), then
 # build, test with the CMakePresets.json presets
-#   1. ci    build/ci: RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG),
-#            -Werror, all tests, the Python module for /usr/bin/python3 (LOCALSIGMA_BUILD_PYTHON)
+#   1. ci    build/ci: RelWithDebInfo flags without debug info (-O2, asserts on: no NDEBUG; the
+#            unit tests of tests/ at -O1, tests/CMakeLists.txt), -Werror, all tests, the Python
+#            module for /usr/bin/python3 (LOCALSIGMA_BUILD_PYTHON)
 #            and its pytest suite (label "python"); the doc tools (no tests) are built by
 #            scripts/demo.sh
 #   2. asan  build/asan: ASan + UBSan (-O0 -g1: line tables for reports, asserts on; the tests

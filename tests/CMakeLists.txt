@@ -32,9 +32,18 @@ if(LOCALSIGMA_TEST_PCH)
   add_library(localsigma_catch_pch OBJECT catch_pch.cpp)
 endif()
 
+# The unit tests at -O1 (the ci preset): GCC 12 compiles them in about 30 % less time than at -O2
+# (sigma/float_test.cpp: 22.5 s against 31.7 s on one core) and they run for about a minute in all
+# either way; -O1 keeps the flow analysis that -Wmaybe-uninitialized needs. The renderer's tests
+# (examples/renderer) keep the build's flags: their statistical runs are the CI's longest.
+option(LOCALSIGMA_UNIT_TESTS_O1 "Compile the unit tests (tests/) at -O1 (not with LOCALSIGMA_SANITIZE)" OFF)
+
 # localsigma_test_setup(<target>): what every unit test target links and its compile definitions;
 # the precompiled header target is set up the same way, so that its header is valid for them.
 function(localsigma_test_setup tgt)
+  if(LOCALSIGMA_UNIT_TESTS_O1 AND NOT LOCALSIGMA_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${tgt} PRIVATE -O1)
+  endif()
   target_link_libraries(${tgt} PRIVATE
     localsigma::localsigma
     localsigma_project_warnings

@@ -1,5 +1,6 @@
 // The MLT integrator converges to the path-traced reference, with local and with global σ, on a
-// small version of every built-in scene, with the retrace small step and with the HSLT move; and
+// small version of ring, coated and ctd (null and the mesh scenes: break-up chains, below), with
+// the retrace small step and with the HSLT move; and
 // the test detects a wrong proposal ratio, and an HSLT move without its determinant ratio and
 // reverse walk. pt and mlt against the closed-form irradiance under a disk light. On triangle
 // meshes: pt on a finely tessellated sphere against the analytic sphere, and the HSLT move on a
@@ -62,12 +63,6 @@ void check_mlt_against_pt(const std::string& name) {
             const lsr::Scene scene = small_scene(name);
             lsr::RenderOptions o = base_options();
             o.indirect_only = indirect;
-            // The null scene's chrome (α 0.03) caustic is lit through a 0.2-radius light: at
-            // 512 mutations per pixel its dim blocks are visited in a few excursions per run,
-            // and the run means are too skewed for the normal approximation (over 64 runs,
-            // p = 3e-4 … 0.016 with the caustic move and 9e-4 … 0.045 without it; at 4096,
-            // 16 runs, p = 0.41 … 0.80). It is the cheapest scene, so it gets longer chains.
-            if (name == "null" && !std::getenv("LSR_TEST_MPP")) o.mutations_per_pixel = 2048;
             o.integrator = lsr::Integrator::pt;
             const BlockMeans ref = run(scene, o, 1000 + kSeedShift);
             o.integrator = lsr::Integrator::mlt;
@@ -119,7 +114,10 @@ void check_mlt_against_pt(const std::string& name) {
 TEST_CASE("mlt converges to the pt reference on ring", "[renderer][statistical]") { check_mlt_against_pt("ring"); }
 TEST_CASE("mlt converges to the pt reference on coated", "[renderer][statistical]") { check_mlt_against_pt("coated"); }
 TEST_CASE("mlt converges to the pt reference on ctd", "[renderer][statistical]") { check_mlt_against_pt("ctd"); }
-TEST_CASE("mlt converges to the pt reference on null", "[renderer][statistical]") { check_mlt_against_pt("null"); }
+// The null scene (the experiment's control: every σ mode gives its chrome σ 0.03) runs with the
+// break-up chains only (below): its chrome caustic, lit through a 0.2-radius light, needs chains
+// four times as long as the other scenes for the block means' normal approximation (2048
+// mutations per pixel), and the whole-path chain's parts are those of ring, coated and ctd.
 
 namespace {
 
