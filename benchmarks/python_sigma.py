@@ -35,6 +35,14 @@ MATERIALS = {
         "coat": {"alpha": 0.1, "eta": 1.5},
         "base": {"type": "beckmann", "alpha": 0.3, "fresnel": {"type": "conductor", "preset": "copper"}},
     },
+    "principled": {
+        "type": "principled",
+        "base_color": [0.6, 0.05, 0.05],
+        "metallic": 0.9,
+        "roughness": 0.35,
+        "clearcoat": 1,
+        "clearcoat_gloss": 0.9,
+    },
     "mix": {
         "type": "mix",
         "lobes": [
