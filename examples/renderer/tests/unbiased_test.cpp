@@ -415,6 +415,9 @@ TEST_CASE("break-up chains converge to the pt reference on null", "[renderer][st
     check_breakup_on("null");
 }
 TEST_CASE("break-up chains converge to the pt reference on car", "[renderer][statistical]") { check_breakup_on("car"); }
+TEST_CASE("break-up chains converge to the pt reference on car_paint", "[renderer][statistical][mesh]") {
+    check_breakup_on("car_paint");  // the principled materials (docs/principled.md)
+}
 TEST_CASE("break-up chains converge to the pt reference on ring_mesh", "[renderer][statistical][mesh]") {
     check_breakup_on("ring_mesh");
 }
