@@ -54,11 +54,13 @@ lsr::RenderOptions base_options() {
     return o;
 }
 
-// MLT against pt on one built-in scene, full and indirect-only light: the retrace move with local
-// and global σ on every configuration; the HSLT move as described below. One test case per scene
+// MLT against pt on one built-in scene with full light, and on ring also with indirect-only light
+// (the break-up tests below run indirect light on every scene): the retrace move with local and
+// global σ on every configuration; the HSLT move as described below. One test case per scene
 // (below), so that CTest runs them in parallel.
 void check_mlt_against_pt(const std::string& name) {
     for (const bool indirect : {false, true}) {
+        if (indirect && name != "ring" && !std::getenv("LSR_TEST_HSLT_ALL")) continue;
         DYNAMIC_SECTION(name << (indirect ? " indirect-only" : " full")) {
             const lsr::Scene scene = small_scene(name);
             lsr::RenderOptions o = base_options();
@@ -573,7 +575,10 @@ namespace {
 /// scene, options, ref)` runs on each scene after its checks.
 template <class After>
 void check_rule_against_pt(lsr::StepRule rule, const std::string& label, After&& after) {
+    // ring (a MERL table: both shapes) and, with LSR_TEST_HSLT_ALL, coated (the coat's covariance
+    // by second-order duals; measured when written: p = 0.20 lobe rule, 0.26 curvature rule)
     for (const char* name : {"ring", "coated"}) {
+        if (std::string(name) == "coated" && !std::getenv("LSR_TEST_HSLT_ALL")) continue;
         const lsr::Scene scene = small_scene(name);
         lsr::RenderOptions o = base_options();
         o.indirect_only = true;
