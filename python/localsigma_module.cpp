@@ -64,7 +64,7 @@ std::optional<ls::Vec3<double>> unit(const ls::Vec3<double>& v) {
     return v * (1.0 / std::sqrt(len2));
 }
 
-ls::Method method_of(const std::string& s, const ls::AnyBsdf<double>&) {
+ls::Method method_of(const std::string& s) {
     if (s == "best") return ls::best_method<ls::AnyBsdf<double>>();
     if (s == "analytic") return ls::Method::analytic;
     if (s == "dual") return ls::Method::dual;
@@ -138,7 +138,7 @@ py::tuple local_sigma_batch(const Material& m, const InArray& wi, const InArray&
                             const std::array<double, 3>& weights) {
     const py::ssize_t n = rows_of(wi, 3, "wi");
     same_rows(n, rows_of(wo, 3, "wo"), "local_sigma");
-    const ls::Method method = method_of(method_name, m.model);
+    const ls::Method method = method_of(method_name);
     const ls::CheckedSigmaOptions opt = sigma_options(slice, measure, sigma_min, sigma_max, weights);
     auto sigma = new_array<double>(n), raw = new_array<double>(n), k = new_array<double>(n),
          ln_k = new_array<double>(n), t = new_array<double>(n);

@@ -82,30 +82,27 @@ void check_mlt_against_pt(const std::string& name) {
                 // the chain without the proposal ratio gives 3.4 (next test case).
                 CHECK(v.relmse <= 2 * v.relmse_noise);
             }
-            // The HSLT move (docs/renderer.md §5.8), local σ, on every scene with full light
-            // and on ring with indirect light (LSR_TEST_HSLT_ALL: every configuration), against
-            // the same reference. On coated (full light) the chain without the determinant
-            // ratio and without the reverse walk must fail the same test.
-            if (!indirect || name == "ring" || std::getenv("LSR_TEST_HSLT_ALL")) {
-                o.small_step = lsr::SmallStep::hslt;
-                o.hslt.chain = lsr::HsltChain::whole;  // the break-up chains: the test cases below
-                o.sigma = lsr::SigmaSource::local;
-                const BlockMeans m = run(scene, o, 3000 + kSeedShift);
-                const lsr::HsltStats& hs = m.first_stats.hslt;
-                CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
-                CHECK(hs.accepted > hs.steps / 10);  // the move does move
-                const Verdict v = compare(m, ref);
-                report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
-                CHECK(v.p > 1e-3);
-                CHECK(v.relmse <= 2 * v.relmse_noise);
-                if ((name == "coated" && !indirect) || std::getenv("LSR_TEST_HSLT_ALL")) {
-                    o.hslt.drop_determinant = true;
-                    o.hslt.skip_reverse_walk = true;
-                    const Verdict broken = compare(run(scene, o, 3000 + kSeedShift), ref);
-                    report((name + (indirect ? " indirect" : " full") + " hslt, no det., no reverse").c_str(), broken);
-                    CHECK(broken.p < 1e-3);
-                    CHECK(broken.relmse > 2 * broken.relmse_noise);
-                }
+            // The HSLT move (docs/renderer.md §5.8), local σ, on every configuration above, against
+            // the same reference. On coated (full light) the chain without the determinant ratio
+            // and without the reverse walk must fail the same test.
+            o.small_step = lsr::SmallStep::hslt;
+            o.hslt.chain = lsr::HsltChain::whole;  // the break-up chains: the test cases below
+            o.sigma = lsr::SigmaSource::local;
+            const BlockMeans m = run(scene, o, 3000 + kSeedShift);
+            const lsr::HsltStats& hs = m.first_stats.hslt;
+            CHECK(hs.steps + hs.film_only == m.first_stats.small_steps);
+            CHECK(hs.accepted > hs.steps / 10);  // the move does move
+            const Verdict v = compare(m, ref);
+            report((name + (indirect ? " indirect" : " full") + " hslt local").c_str(), v);
+            CHECK(v.p > 1e-3);
+            CHECK(v.relmse <= 2 * v.relmse_noise);
+            if ((name == "coated" && !indirect) || std::getenv("LSR_TEST_HSLT_ALL")) {
+                o.hslt.drop_determinant = true;
+                o.hslt.skip_reverse_walk = true;
+                const Verdict broken = compare(run(scene, o, 3000 + kSeedShift), ref);
+                report((name + (indirect ? " indirect" : " full") + " hslt, no det., no reverse").c_str(), broken);
+                CHECK(broken.p < 1e-3);
+                CHECK(broken.relmse > 2 * broken.relmse_noise);
             }
         }
     }

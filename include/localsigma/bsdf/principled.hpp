@@ -103,6 +103,8 @@ public:
         spec0_ = (Rgb<T>(T(1)) * (T(1) - p.specular_tint) + tint_ * p.specular_tint) * (r0 * (T(1) - p.metallic)) +
                  p.base_color * p.metallic;
         clearcoat_alpha_ = T(0.1) * (T(1) - p.clearcoat_gloss) + T(0.001) * p.clearcoat_gloss;
+        const T a2 = clearcoat_alpha_ * clearcoat_alpha_;
+        gtr1_norm_ = (a2 - T(1)) / (std::numbers::pi_v<T> * std::log(a2));
         transmission_color_ = Rgb<T>(std::sqrt(p.base_color.x), std::sqrt(p.base_color.y), std::sqrt(p.base_color.z)) *
                               p.specular_transmission;
         if (p.specular_transmission > 0)
@@ -143,8 +145,8 @@ public:
         }
         if (transmits()) {
             if (ci < 0 && co < 0) {
-                const Vec3<S> im = -i, om = -o;
-                return reflection(im, om, normalize(im + om), distribution_d(normalize(im + om)));
+                const Vec3<S> im = -i, om = -o, h = normalize(im + om);
+                return reflection(im, om, h, distribution_d(h));
             }
             if (ci * co < 0 && has(PrincipledLobe::transmission))
                 return transmission_color<S>() * dielectric_.eval(i, o);
@@ -153,7 +155,7 @@ public:
     }
 
     /// Analytic jets along the slice: the GGX D and Λ by their closed-form derivatives (as
-    /// MicrofacetReflection), the GTR1 clearcoat in closed form in u = tan²θh (clearcoat_d), the
+    /// MicrofacetReflection), the GTR1 clearcoat in closed form in u = tan²θh (jet_terms), the
     /// polynomial and algebraic factors of cos θi, cos θo, cos θd on the slice's jets, the
     /// transmission by the rough dielectric's own jets.
     template <class J>
@@ -240,10 +242,10 @@ public:
             const Vec3<T> iu = i * s, ou = o * s;
             sum += T(cosine_components()) * ou.z / std::numbers::pi_v<T>;
             if (has(PrincipledLobe::specular)) sum += spec_.pdf(iu, ou);
-            if (has(PrincipledLobe::clearcoat) && p_.clearcoat > 0) {
+            if (has_clearcoat()) {
                 const Vec3<T> h = normalize(iu + ou);
                 const T dh = dot(ou, h);
-                if (dh > 0) sum += gtr1(h.z, clearcoat_alpha_) * h.z / (T(4) * dh);
+                if (dh > 0) sum += gtr1(h.z) * h.z / (T(4) * dh);
             }
         }
         if (has_transmission()) sum += dielectric_.pdf(i, o);
@@ -261,8 +263,8 @@ private:
         return (has(PrincipledLobe::diffuse) ? 2 : 0) + (has(PrincipledLobe::sheen) && p_.sheen > 0 ? 1 : 0);
     }
     LOCALSIGMA_HOST_DEVICE int component_count() const {
-        return cosine_components() + (has(PrincipledLobe::specular) ? 1 : 0) +
-               (has(PrincipledLobe::clearcoat) && p_.clearcoat > 0 ? 1 : 0) + (has_transmission() ? 1 : 0);
+        return cosine_components() + (has(PrincipledLobe::specular) ? 1 : 0) + (has_clearcoat() ? 1 : 0) +
+               (has_transmission() ? 1 : 0);
     }
     /// The k-th active component, in the order of Component.
     LOCALSIGMA_HOST_DEVICE Component component(int k) const {
@@ -270,7 +272,7 @@ private:
                                 diffuse_weight_ > 0 && has(PrincipledLobe::diffuse),
                                 diffuse_weight_ > 0 && has(PrincipledLobe::sheen) && p_.sheen > 0,
                                 has(PrincipledLobe::specular),
-                                has(PrincipledLobe::clearcoat) && p_.clearcoat > 0,
+                                has_clearcoat(),
                                 has_transmission()};
         for (int c = 0; c < 6; ++c)
             if (active[c] && k-- == 0) return Component(c);
@@ -282,30 +284,33 @@ private:
         return {S(transmission_color_.x), S(transmission_color_.y), S(transmission_color_.z)};
     }
 
-    /// The two distributions' values at h: the specular D and the clearcoat's D_GTR1.
+    LOCALSIGMA_HOST_DEVICE bool has_clearcoat() const { return has(PrincipledLobe::clearcoat) && p_.clearcoat > 0; }
+
+    /// The two distributions' values at h: the specular D and the clearcoat's D_GTR1, each only
+    /// when its lobe is active (0 otherwise).
     template <class S>
     struct Terms {
         S d_spec, d_clearcoat;
     };
     template <Scalar S>
     LOCALSIGMA_HOST_DEVICE Terms<S> distribution_d(const Vec3<S>& h) const {
-        return {spec_.distribution.D(h), gtr1(h.z, S(clearcoat_alpha_))};
+        return {has(PrincipledLobe::specular) ? spec_.distribution.D(h) : S(0), has_clearcoat() ? gtr1(h.z) : S(0)};
     }
     /// The same along a slice: GGX's D by its closed-form jet, D_GTR1 in u = tan²θh:
     /// 1 + (α² − 1)cos²θh = (α² + u)/(1 + u), so D_GTR1 = (α² − 1)(1 + u)/(π ln α²·(α² + u)).
     template <class J>
     LOCALSIGMA_HOST_DEVICE Terms<J> jet_terms(const SliceJet<J>& j) const {
         const double a2 = double(clearcoat_alpha_) * double(clearcoat_alpha_);
-        const J dc = (J(1) + j.u) * J((a2 - 1) / (std::numbers::pi * std::log(a2))) / (J(a2) + j.u);
-        return {spec_.distribution.slice_d_jet(j), dc};
+        return {has(PrincipledLobe::specular) ? spec_.distribution.slice_d_jet(j) : J(0),
+                has_clearcoat() ? (J(1) + j.u) * J(double(gtr1_norm_)) / (J(a2) + j.u) : J(0)};
     }
 
-    /// D_GTR1(cos θh; α) (Burley 2012, Eq. 4 with γ = 1, normalised: ∫ D cos θh dω = 1).
+    /// D_GTR1(cos θh; α_c) = (α² − 1)/(π ln α²·(1 + (α² − 1)cos²θh)) (Burley 2012, Eq. 4 with
+    /// γ = 1, normalised: ∫ D cos θh dω = 1); the constant (α² − 1)/(π ln α²) is gtr1_norm_.
     template <class S>
-    LOCALSIGMA_HOST_DEVICE static S gtr1(const S& cos_h, const S& alpha) {
-        using std::log;
-        const S a2 = alpha * alpha;
-        return (a2 - S(1)) / (S(std::numbers::pi) * log(a2) * (S(1) + (a2 - S(1)) * cos_h * cos_h));
+    LOCALSIGMA_HOST_DEVICE S gtr1(const S& cos_h) const {
+        const S a2m1 = S(clearcoat_alpha_ * clearcoat_alpha_ - T(1));
+        return S(gtr1_norm_) / (S(1) + a2m1 * cos_h * cos_h);
     }
     /// G1 of GGX at α = ¼ divided by 2 cos θ: 1/(cos θ + √(α² + cos²θ − α² cos²θ)) (pbrt-v3's
     /// smithG_GGX, the clearcoat's fixed masking).
@@ -352,7 +357,7 @@ private:
                            (fdiel + m * (S(spec0_.y) + S(1 - spec0_.y) * fd)) * k,
                            (fdiel + m * (S(spec0_.z) + S(1 - spec0_.z) * fd)) * k);
         }
-        if (has(PrincipledLobe::clearcoat) && p_.clearcoat > 0) {
+        if (has_clearcoat()) {
             const S fr = S(0.04) + S(0.96) * fd;
             const S k = S(0.25 * p_.clearcoat) * fr * d.d_clearcoat * clearcoat_g(ci) * clearcoat_g(co);
             f = f + Rgb<S>(k);
@@ -362,7 +367,7 @@ private:
 
     PrincipledParams<T> p_;
     Rgb<T> tint_{T(1)}, sheen_color_{T(0)}, spec0_{T(0)}, transmission_color_{T(0)};
-    T diffuse_weight_ = T(1), eta_spec_ = T(1.5), clearcoat_alpha_ = T(0.001);
+    T diffuse_weight_ = T(1), eta_spec_ = T(1.5), clearcoat_alpha_ = T(0.001), gtr1_norm_ = T(0);
     Ggx<T> spec_{};
     RoughDielectric<T> dielectric_{T(0.1), T(1.5), MicrofacetDistribution::ggx, Masking::separable,
                                    MultipleScattering::off};
